@@ -1,0 +1,26 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(where_pkg)
+
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs sensor_msgs)
+
+catkin_python_setup()
+
+add_message_files(FILES
+  Human.msg
+  DetectionArray.msg
+  FusedHuman.msg
+  WhereArray.msg
+)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
+
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs)
+
+catkin_install_python(PROGRAMS
+  scripts/where_fuse
+  scripts/where_sim
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
+
+install(DIRECTORY config launch
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
+)

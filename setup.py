@@ -1,0 +1,8 @@
+"""Installs the ROS-free where_pkg library for catkin (see catkin_python_setup in CMakeLists)."""
+from setuptools import setup
+from catkin_pkg.python_setup import generate_distutils_setup
+
+setup(**generate_distutils_setup(
+    packages=["where_pkg", "where_pkg.fusion", "where_pkg.sim", "where_pkg.ros"],
+    package_dir={"": "."},
+))

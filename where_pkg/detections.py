@@ -1,0 +1,98 @@
+"""Plain data of the pipeline: unit detections, frames, fused humans, and their array form."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from .layout import Layout
+
+
+class DetectionError(ValueError):
+    """A detection that cannot be fused (unknown sensor, non-finite position, bad ROI)."""
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One human as one unit saw it.
+
+    ``position`` is the torso centre in the unit's optical frame (x right, y down,
+    z forward, metres); ``roi`` is (x, y, w, h) in that unit's image, pixels.
+    """
+
+    sensor: str
+    name: str
+    position: tuple[float, float, float]
+    roi: tuple[float, float, float, float]
+    confidence: float = 1.0
+
+    @property
+    def roi_size(self) -> float:
+        """The paper's ROI size: w * h."""
+        return self.roi[2] * self.roi[3]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The detections of all units that are fused together, with their capture stamp."""
+
+    stamp: float
+    detections: tuple[Detection, ...] = ()
+
+
+@dataclass(frozen=True)
+class FusedHuman:
+    """One person: the kept detection (``position`` in psn) and those it replaced."""
+
+    kept: Detection
+    position: tuple[float, float, float]
+    merged: tuple[Detection, ...] = ()
+
+
+@dataclass
+class DetectionBatch:
+    """A frame's detections as arrays, positions already in psn, for the fusion rules."""
+
+    detections: Sequence[Detection]
+    sensor: np.ndarray          # (N,) index into layout.sensor_ids
+    position: np.ndarray        # (N, 3) psn, metres
+    optical: np.ndarray         # (N, 3) the unit's optical frame, metres
+    roi: np.ndarray             # (N, 4) x, y, w, h pixels
+    roi_size: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        self.roi_size = self.roi[:, 2] * self.roi[:, 3]
+
+    def __len__(self) -> int:
+        return len(self.detections)
+
+
+def validate_detection(det: Detection, layout: Layout) -> None:
+    """Raise DetectionError naming what is wrong with one detection."""
+    if det.sensor not in layout.index:
+        raise DetectionError(f"detection {det.name!r}: unknown sensor {det.sensor!r} "
+                             f"(calibrated: {layout.sensor_ids})")
+    if len(det.position) != 3 or not all(math.isfinite(v) for v in det.position):
+        raise DetectionError(f"detection {det.sensor}/{det.name}: position must be 3 finite "
+                             f"numbers, got {list(det.position)}")
+    if len(det.roi) != 4 or not all(math.isfinite(v) for v in det.roi):
+        raise DetectionError(f"detection {det.sensor}/{det.name}: roi must be 4 finite numbers "
+                             f"(x, y, w, h), got {list(det.roi)}")
+    if det.roi[2] <= 0 or det.roi[3] <= 0:
+        raise DetectionError(f"detection {det.sensor}/{det.name}: roi width and height must be "
+                             f"positive, got {list(det.roi)}")
+
+
+def to_batch(detections: Sequence[Detection], layout: Layout) -> DetectionBatch:
+    """Validate detections and put them in psn with the calibration."""
+    for det in detections:
+        validate_detection(det, layout)
+    n = len(detections)
+    sensor = np.fromiter((layout.index[d.sensor] for d in detections), dtype=np.intp, count=n)
+    optical = np.array([d.position for d in detections], dtype=float).reshape(n, 3)
+    roi = np.array([d.roi for d in detections], dtype=float).reshape(n, 4)
+    rotation = layout.stacked_rotation[sensor]
+    position = np.einsum("nij,nj->ni", rotation, optical) + layout.stacked_position[sensor]
+    return DetectionBatch(detections, sensor, position, optical, roi)

@@ -1,0 +1,50 @@
+"""Fusion of unit detections into one set of people; rules are picked by name (registry)."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..detections import Detection, DetectionBatch, FusedHuman, to_batch
+from ..layout import Layout
+from .common import canonical_order
+from .registry import RULES, RuleSpec, parse_rule_options
+
+__all__ = ["Fuser", "RULES", "RuleSpec", "build_rule", "humans_from_owners"]
+
+
+def build_rule(layout: Layout):
+    """The rule the layout's ``fusion.method`` names, with its option block."""
+    name = layout.fusion.method
+    options = parse_rule_options(name, layout.fusion.options.get(name, {}),
+                                 f"{layout.source}: fusion.{name}")
+    return RULES[name].factory(layout, options)
+
+
+def humans_from_owners(batch: DetectionBatch, owner: np.ndarray) -> list[FusedHuman]:
+    """One FusedHuman per kept detection (owner[i] == i), biggest ROI first."""
+    order = canonical_order(batch).tolist()
+    merged: dict[int, list[Detection]] = {}
+    for i in order:
+        if owner[i] != i:
+            merged.setdefault(int(owner[i]), []).append(batch.detections[i])
+    return [FusedHuman(batch.detections[i], tuple(float(v) for v in batch.position[i]),
+                       tuple(merged.get(i, ())))
+            for i in order if owner[i] == i]
+
+
+class Fuser:
+    """A layout's fusion rule applied frame after frame (some rules use the stream)."""
+
+    def __init__(self, layout: Layout):
+        self.layout = layout
+        self.method = layout.fusion.method
+        self.rule = build_rule(layout)
+
+    def fuse(self, detections: Sequence[Detection]) -> list[FusedHuman]:
+        """Fuse one frame; raises DetectionError naming a bad detection."""
+        batch = to_batch(detections, self.layout)
+        return humans_from_owners(batch, self.rule.fuse(batch))
+
+    def reset(self) -> None:
+        self.rule.reset()

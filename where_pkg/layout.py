@@ -1,0 +1,273 @@
+"""The PSN layout: sensor calibration and fusion settings, loaded and validated from YAML.
+
+The same mapping is read by ``where_fuse`` from a file and by the ROS nodes from the
+parameter server, so validation lives here once. Every error names the key and the value.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from .geometry import SensorGeometry
+
+#: Kinect v1 defaults, used where a sensor entry leaves them out.
+DEFAULT_FOV = (57.0, 43.0)
+DEFAULT_RANGE = (0.5, 4.5)
+DEFAULT_IMAGE_SIZE = (640, 480)
+
+PARALLEL = "parallel"
+FACING = "facing"
+PAIR_CONFIGURATIONS = (PARALLEL, FACING)
+#: Pairs whose floor-plane headings differ by at most this are parallel, the rest facing.
+PARALLEL_MAX_HEADING_DIFF_DEG = 45.0
+
+_SENSOR_KEYS = {"position", "orientation", "fov", "range", "image_size", "device", "oni", "rate"}
+_TOP_KEYS = {"frame_id", "sensors", "pairs", "fusion"}
+
+
+class ConfigError(ValueError):
+    """A layout file or parameter set that cannot be used; the message names key and value."""
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """One PSN unit's calibration (psn pose of its body frame) and sensor model."""
+
+    id: str
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float]
+    fov: tuple[float, float] = DEFAULT_FOV
+    range: tuple[float, float] = DEFAULT_RANGE
+    image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def geometry(self) -> SensorGeometry:
+        return SensorGeometry(self.position, self.orientation, self.fov, self.range,
+                              self.image_size)
+
+    def to_dict(self) -> dict:
+        out = {"position": list(self.position), "orientation": list(self.orientation),
+               "fov": list(self.fov), "range": list(self.range),
+               "image_size": list(self.image_size)}
+        out.update(self.extra)
+        return out
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Which rule fuses, its distance threshold Td, and per-rule option blocks."""
+
+    method: str = "where"
+    distance_threshold: float = 0.5
+    options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+
+@dataclass
+class Layout:
+    """A whole PSN: frame, sensors by id, stated pair configurations, fusion settings."""
+
+    sensors: dict[str, SensorConfig]
+    fusion: FusionConfig = field(default_factory=FusionConfig)
+    frame_id: str = "psn"
+    pairs: dict[frozenset, str] = field(default_factory=dict)
+    source: str = "<layout>"
+
+    def __post_init__(self):
+        self.sensor_ids = sorted(self.sensors)
+        self.index = {sid: i for i, sid in enumerate(self.sensor_ids)}
+        self.geometries = [self.sensors[sid].geometry() for sid in self.sensor_ids]
+        # Stacked per-sensor pose, indexed like sensor_ids, for vectorised transforms.
+        self.stacked_rotation = np.stack([g.optical_to_psn for g in self.geometries])
+        self.stacked_position = np.stack([g.position for g in self.geometries])
+
+    def geometry(self, sensor_id: str) -> SensorGeometry:
+        return self.geometries[self.index[sensor_id]]
+
+    def pair_configuration(self, a: str, b: str) -> str:
+        """``parallel`` or ``facing``: as stated under ``pairs:``, else from the headings."""
+        stated = self.pairs.get(frozenset((a, b)))
+        if stated:
+            return stated
+        diff = abs((self.geometry(a).heading - self.geometry(b).heading + math.pi)
+                   % (2 * math.pi) - math.pi)
+        return PARALLEL if math.degrees(diff) <= PARALLEL_MAX_HEADING_DIFF_DEG else FACING
+
+    def with_fusion(self, method: str | None = None,
+                    distance_threshold: float | None = None) -> "Layout":
+        """A copy with the method and/or Td replaced (command-line overrides), validated."""
+        raw = {"method": method or self.fusion.method,
+               "distance_threshold": (self.fusion.distance_threshold
+                                      if distance_threshold is None else distance_threshold)}
+        raw.update(self.fusion.options)
+        fusion = _parse_fusion(raw, self.source)
+        return Layout(dict(self.sensors), fusion, self.frame_id, dict(self.pairs), self.source)
+
+    def to_dict(self) -> dict:
+        """The YAML/parameter-server form of this layout."""
+        fusion = {"method": self.fusion.method,
+                  "distance_threshold": self.fusion.distance_threshold}
+        fusion.update({k: dict(v) for k, v in self.fusion.options.items()})
+        return {"frame_id": self.frame_id,
+                "sensors": {sid: s.to_dict() for sid, s in self.sensors.items()},
+                "pairs": [{"sensors": sorted(k), "configuration": v}
+                          for k, v in self.pairs.items()],
+                "fusion": fusion}
+
+
+def load_layout(path: str) -> Layout:
+    """Read and validate a layout YAML file."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            data = yaml.safe_load(handle)
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read layout file: {err.strerror}") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+    return layout_from_dict(data, source=str(path))
+
+
+def layout_from_dict(data: Any, source: str = "<layout>") -> Layout:
+    """Validate a layout mapping (from YAML or the parameter server)."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: a layout must be a mapping with a 'sensors' key, "
+                          f"got {type(data).__name__}")
+    unknown = set(data) - _TOP_KEYS
+    if unknown:
+        raise ConfigError(f"{source}: unknown key(s) {sorted(unknown)} "
+                          f"(known: {sorted(_TOP_KEYS)})")
+    frame_id = data.get("frame_id", "psn")
+    if not isinstance(frame_id, str) or not frame_id:
+        raise ConfigError(f"{source}: frame_id must be a non-empty string, got {frame_id!r}")
+    raw_sensors = data.get("sensors")
+    if raw_sensors is None:
+        raise ConfigError(f"{source}: missing key 'sensors'")
+    sensors = _parse_sensors(raw_sensors, source)
+    pairs = _parse_pairs(data.get("pairs") or [], sensors, source)
+    fusion = _parse_fusion(data.get("fusion") or {}, source)
+    return Layout(sensors, fusion, frame_id, pairs, source)
+
+
+def _parse_sensors(raw: Any, source: str) -> dict[str, SensorConfig]:
+    if isinstance(raw, list):
+        # A list of entries with 'id' is accepted too; ids must still be unique.
+        entries = []
+        for i, item in enumerate(raw):
+            if not isinstance(item, Mapping) or "id" not in item:
+                raise ConfigError(f"{source}: sensors[{i}] must be a mapping with an 'id', "
+                                  f"got {item!r}")
+            entries.append((item["id"], {k: v for k, v in item.items() if k != "id"}))
+    elif isinstance(raw, Mapping):
+        entries = list(raw.items())
+    else:
+        raise ConfigError(f"{source}: sensors must be a mapping of sensor id to settings, "
+                          f"got {type(raw).__name__}")
+    if not entries:
+        raise ConfigError(f"{source}: sensors is empty; a PSN needs at least one sensor")
+    sensors: dict[str, SensorConfig] = {}
+    for sid, body in entries:
+        if not isinstance(sid, str) or not sid.strip():
+            raise ConfigError(f"{source}: sensor id must be a non-empty string, got {sid!r}")
+        if sid in sensors:
+            raise ConfigError(f"{source}: duplicate sensor id {sid!r}")
+        sensors[sid] = _parse_sensor(sid, body, f"{source}: sensors.{sid}")
+    return sensors
+
+
+def _parse_sensor(sid: str, body: Any, where: str) -> SensorConfig:
+    if not isinstance(body, Mapping):
+        raise ConfigError(f"{where}: must be a mapping, got {body!r}")
+    unknown = set(body) - _SENSOR_KEYS
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} "
+                          f"(known: {sorted(_SENSOR_KEYS)})")
+    for key in ("position", "orientation"):
+        if key not in body:
+            raise ConfigError(f"{where}: missing key '{key}'")
+    position = _numbers(body["position"], 3, f"{where}.position")
+    orientation = _numbers(body["orientation"], 3, f"{where}.orientation")
+    fov = _numbers(body.get("fov", DEFAULT_FOV), 2, f"{where}.fov")
+    if not all(0.0 < f < 180.0 for f in fov):
+        raise ConfigError(f"{where}.fov: each angle must be in (0, 180) degrees, got {list(fov)}")
+    depth_range = _numbers(body.get("range", DEFAULT_RANGE), 2, f"{where}.range")
+    if depth_range[0] < 0.0 or depth_range[0] >= depth_range[1]:
+        raise ConfigError(f"{where}.range: need 0 <= min < max metres, got {list(depth_range)}")
+    size = _numbers(body.get("image_size", DEFAULT_IMAGE_SIZE), 2, f"{where}.image_size")
+    if not all(s >= 1 and float(s).is_integer() for s in size):
+        raise ConfigError(f"{where}.image_size: need two positive whole pixel counts, "
+                          f"got {list(size)}")
+    extra = {k: body[k] for k in body if k not in ("position", "orientation", "fov", "range",
+                                                   "image_size")}
+    return SensorConfig(sid, position, orientation, fov, depth_range,
+                        (int(size[0]), int(size[1])), extra)
+
+
+def _parse_pairs(raw: Any, sensors: Mapping[str, SensorConfig], source: str) -> dict:
+    if not isinstance(raw, list):
+        raise ConfigError(f"{source}: pairs must be a list of "
+                          f"{{sensors: [a, b], configuration: parallel|facing}}, got {raw!r}")
+    pairs: dict[frozenset, str] = {}
+    for i, item in enumerate(raw):
+        where = f"{source}: pairs[{i}]"
+        if not isinstance(item, Mapping) or set(item) != {"sensors", "configuration"}:
+            raise ConfigError(f"{where}: need exactly the keys 'sensors' and 'configuration', "
+                              f"got {item!r}")
+        ids = item["sensors"]
+        if (not isinstance(ids, list) or len(ids) != 2 or ids[0] == ids[1]
+                or not all(isinstance(s, str) for s in ids)):
+            raise ConfigError(f"{where}.sensors: need two different sensor ids, got {ids!r}")
+        for sid in ids:
+            if sid not in sensors:
+                raise ConfigError(f"{where}.sensors: unknown sensor {sid!r} "
+                                  f"(known: {sorted(sensors)})")
+        conf = item["configuration"]
+        if conf not in PAIR_CONFIGURATIONS:
+            raise ConfigError(f"{where}.configuration: must be one of {list(PAIR_CONFIGURATIONS)}, "
+                              f"got {conf!r}")
+        key = frozenset(ids)
+        if key in pairs:
+            raise ConfigError(f"{where}: pair {ids} stated twice")
+        pairs[key] = conf
+    return pairs
+
+
+def _parse_fusion(raw: Any, source: str) -> FusionConfig:
+    # Imported here: the rule registry imports this module for its types.
+    from .fusion.registry import RULES, parse_rule_options
+
+    where = f"{source}: fusion"
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{where}: must be a mapping, got {raw!r}")
+    method = raw.get("method", "where")
+    if method not in RULES:
+        raise ConfigError(f"{where}.method: unknown method {method!r} (known: {sorted(RULES)})")
+    threshold = raw.get("distance_threshold", 0.5)
+    if (isinstance(threshold, bool) or not isinstance(threshold, (int, float))
+            or not math.isfinite(threshold) or threshold <= 0.0):
+        raise ConfigError(f"{where}.distance_threshold: must be a positive number of metres, "
+                          f"got {threshold!r}")
+    options = {}
+    for key, value in raw.items():
+        if key in ("method", "distance_threshold"):
+            continue
+        if key not in RULES:
+            raise ConfigError(f"{where}: unknown key {key!r} (known: method, distance_threshold, "
+                              f"or an option block named after a method: {sorted(RULES)})")
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}.{key}: option block must be a mapping, got {value!r}")
+        parse_rule_options(key, value, f"{where}.{key}")  # validate now, fail at start-up
+        options[key] = dict(value)
+    return FusionConfig(method, float(threshold), options)
+
+
+def _numbers(value: Any, count: int, where: str) -> tuple:
+    if (not isinstance(value, (list, tuple)) or len(value) != count
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise ConfigError(f"{where}: need a list of {count} numbers, got {value!r}")
+    if not all(math.isfinite(v) for v in value):
+        raise ConfigError(f"{where}: values must be finite, got {list(value)}")
+    return tuple(float(v) for v in value)
+
