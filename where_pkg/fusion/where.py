@@ -48,11 +48,11 @@ class WhereOptions:
 
     calibration_error: CalibrationError = field(default_factory=CalibrationError)
     depth_noise: float = 0.0015    # sigma of depth at 1 m, metres; grows with depth^2
-    position_noise: float = 0.08   # sigma of a detector's torso centre (body extent), metres
-    gate: float = 0.99             # probability inside the association gate (chi-square, 2 dof)
+    position_noise: float = 0.05   # sigma of a detector's torso centre, metres
+    gate: float = 0.95             # probability inside the association gate (chi-square, 2 dof)
     max_distance: float = 1.5      # never associate farther apart than this, metres
-    view_margin: float = 0.25      # a sensor still sees a person whose centre is this far
-    #                                outside its view (body half-width), metres
+    view_margin: float = 0.10      # a sensor still sees a person whose centre is this far
+    #                                outside its view (part of a body half-width), metres
     memory_frames: int = 15        # frames of agreement for full stream evidence; 0 = off
     memory_bonus: float = 6.0      # cost credit (Mahalanobis^2) of full stream evidence
     chunk_size: int = 64           # detections solved together (bounds the dense work)

@@ -1,0 +1,150 @@
+"""Each fusion rule on constructed cases: the paper's equations, the baseline, and where."""
+import math
+
+import numpy as np
+import pytest
+
+from where_pkg.detections import Detection
+from where_pkg.fusion import Fuser
+from where_pkg.layout import layout_from_dict
+
+ROI_BIG, ROI_SMALL = (100, 50, 80, 300), (100, 50, 60, 200)
+
+
+def seen(layout, sensor, name, psn, roi=ROI_SMALL):
+    """A detection of a person at psn point ``psn`` by ``sensor`` (perfect calibration)."""
+    optical = layout.geometry(sensor).to_optical(np.asarray(psn, dtype=float))
+    return Detection(sensor, name, tuple(optical), roi)
+
+
+def fuse(layout, method, detections):
+    humans = Fuser(layout.with_fusion(method)).fuse(detections)
+    return sorted((h.kept.sensor, h.kept.name, tuple(sorted((d.sensor, d.name) for d in h.merged)))
+                  for h in humans)
+
+
+# -- the paper's angle (eqs. 1-3) -----------------------------------------------------------
+def test_top_view_angle_is_the_papers_formula(paper_layout):
+    # tan(theta_i^n) = (O k^n - |x_i|) / |z_i| for the symmetric pair: O k^1 = 1.5 m.
+    geo = paper_layout.geometry("id1")
+    for lateral, depth in [(0.0, 3.0), (0.7, 2.0), (1.2, 4.0)]:
+        expected = math.atan((1.5 - lateral) / depth)
+        assert geo.top_view_angle(np.array([depth, lateral, 1.0])) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("method", ["paper", "where"])
+def test_eq1_eq2_people_in_one_view_each_stay_two(paper_layout, method):
+    # 0.36 m apart, close to the border: each in one view only (Fig. 7's trap).
+    a = seen(paper_layout, "id1", "p01", [2.9, 0.05, 1.0], ROI_BIG)    # id2 cannot see here
+    b = seen(paper_layout, "id2", "p01", [2.9, -0.31, 1.0])            # id1 cannot see here
+    geo1, geo2 = paper_layout.geometry("id1"), paper_layout.geometry("id2")
+    assert geo2.top_view_angle(np.array([2.9, 0.05, 1.0])) <= geo2.half_fov[0]
+    assert geo1.top_view_angle(np.array([2.9, -0.31, 1.0])) > geo1.half_fov[0]
+    assert len(fuse(paper_layout, method, [a, b])) == 2
+    assert len(fuse(paper_layout, "distance", [a, b])) == 1
+
+
+@pytest.mark.parametrize("method", ["paper", "where", "distance"])
+def test_eq3_one_person_in_the_overlap_keeps_bigger_roi(paper_layout, method):
+    a = seen(paper_layout, "id1", "p09", [3.8, 0.1, 1.0], ROI_BIG)
+    b = seen(paper_layout, "id2", "p04", [3.85, 0.05, 1.0], ROI_SMALL)
+    assert fuse(paper_layout, method, [b, a]) == [("id1", "p09", (("id2", "p04"),))]
+    bigger_b = seen(paper_layout, "id2", "p04", [3.85, 0.05, 1.0], (0, 0, 100, 400))
+    assert fuse(paper_layout, method, [a, bigger_b]) == [("id2", "p04", (("id1", "p09"),))]
+
+
+def test_eq3_overlap_pairs_one_to_one(paper_layout):
+    # Two people in the overlap, both seen by both units: two pairs, never one group.
+    people = [[3.9, 0.35, 1.0], [3.9, -0.35, 1.0]]
+    dets = [seen(paper_layout, s, f"p{i}", p) for s in ("id1", "id2")
+            for i, p in enumerate(people)]
+    out = fuse(paper_layout, "paper", dets)
+    assert len(out) == 2 and all(len(merged) == 1 for _, _, merged in out)
+
+
+# -- the paper's distance rule (eqs. 4-5) ---------------------------------------------------
+def test_eq4_eq5_facing_pair_within_td_is_one(paper_layout):
+    a = seen(paper_layout, "id1", "p01", [2.5, 1.5, 1.0], ROI_BIG)
+    b = seen(paper_layout, "id3", "p01", [2.8, 1.4, 1.1])   # 0.33 m off: calibration error
+    assert fuse(paper_layout, "paper", [a, b]) == [("id1", "p01", (("id3", "p01"),))]
+    far = seen(paper_layout, "id3", "p01", [3.05, 1.5, 1.0])  # 0.55 m > Td
+    assert len(fuse(paper_layout, "paper", [a, far])) == 2
+
+
+def test_eq5_nearest_of_each_sensor_only(paper_layout):
+    a = seen(paper_layout, "id1", "p01", [2.5, 1.5, 1.0], ROI_BIG)
+    near = seen(paper_layout, "id3", "p01", [2.6, 1.5, 1.0])
+    second = seen(paper_layout, "id3", "p02", [2.5, 1.9, 1.0])   # also < Td, but farther
+    assert fuse(paper_layout, "paper", [second, a, near]) == sorted(
+        [("id1", "p01", (("id3", "p01"),)), ("id3", "p02", ())])
+    # The baseline takes both.
+    assert len(fuse(paper_layout, "distance", [second, a, near])) == 1
+
+
+@pytest.mark.parametrize("method", ["paper", "where"])
+def test_same_sensor_never_merged(paper_layout, method):
+    a = seen(paper_layout, "id1", "p01", [2.5, 1.5, 1.0])
+    b = seen(paper_layout, "id1", "p02", [2.5, 1.7, 1.0])
+    assert len(fuse(paper_layout, method, [a, b])) == 2
+    assert len(fuse(paper_layout, "distance", [a, b])) == 1
+
+
+def test_distance_baseline_is_transitive_and_strict(paper_layout):
+    chain = [seen(paper_layout, s, "p01", [2.0 + 0.4 * i, 1.5, 1.0])
+             for i, s in enumerate(["id1", "id3", "id1"])]
+    assert len(fuse(paper_layout, "distance", chain)) == 1
+    exactly_td = [seen(paper_layout, "id1", "p01", [2.0, 1.5, 1.0]),
+                  seen(paper_layout, "id3", "p01", [2.5, 1.5, 1.0])]
+    assert len(fuse(paper_layout, "distance", exactly_td)) == 2   # dist < Td, not <=
+
+
+# -- where ----------------------------------------------------------------------------------
+SIDE_BY_SIDE = layout_from_dict({"sensors": {
+    "a": {"position": [0.0, 0.25, 1.0], "orientation": [0, 0, 0]},
+    "b": {"position": [0.0, -0.25, 1.0], "orientation": [0, 0, 0]}}})
+
+
+def test_where_gate_grows_with_range():
+    # The same 0.33 m disagreement across the rays: a calibration error at 4 m, two
+    # people at 1.5 m.
+    def count(depth):
+        return len(fuse(SIDE_BY_SIDE, "where",
+                        [seen(SIDE_BY_SIDE, "a", "p1", [depth, 0.165, 1.0]),
+                         seen(SIDE_BY_SIDE, "b", "p1", [depth, -0.165, 1.0])]))
+    assert count(4.2) == 1
+    assert count(1.5) == 2
+
+
+def test_where_assignment_is_global():
+    # Greedy nearest-first would pair a2-b1 (0.2 m) and leave a1, b2 apart: 3 people.
+    a1 = seen(SIDE_BY_SIDE, "a", "a1", [3.0, 0.22, 1.0])
+    a2 = seen(SIDE_BY_SIDE, "a", "a2", [3.0, -0.2, 1.0])
+    b1 = seen(SIDE_BY_SIDE, "b", "b1", [3.0, 0.0, 1.0])
+    b2 = seen(SIDE_BY_SIDE, "b", "b2", [3.0, -0.42, 1.0])
+    assert fuse(SIDE_BY_SIDE, "where", [a1, a2, b1, b2]) == sorted(
+        [("a", "a1", (("b", "b1"),)), ("a", "a2", (("b", "b2"),))])
+
+
+def test_where_uses_stream_evidence():
+    fuser = Fuser(SIDE_BY_SIDE.with_fusion("where"))
+    for _ in range(20):
+        assert len(fuser.fuse([seen(SIDE_BY_SIDE, "a", "p1", [2.0, 0.1, 1.0]),
+                               seen(SIDE_BY_SIDE, "b", "p7", [2.0, -0.1, 1.0])])) == 1
+    apart = [seen(SIDE_BY_SIDE, "a", "p1", [2.0, 0.175, 1.0]),
+             seen(SIDE_BY_SIDE, "b", "p7", [2.0, -0.175, 1.0])]
+    assert len(Fuser(SIDE_BY_SIDE.with_fusion("where")).fuse(apart)) == 2  # one frame: two
+    assert len(fuser.fuse(apart)) == 1                                      # after 20: one
+
+
+def test_where_partial_view_at_image_border_widens_gate():
+    # A box touching the image border shows part of a person: its centre is less sure.
+    inside = seen(SIDE_BY_SIDE, "a", "p1", [2.0, 0.16, 1.0])
+    lateral = [seen(SIDE_BY_SIDE, "b", "p1", [2.0, -0.16, 1.0], roi)
+               for roi in [(200, 50, 60, 200), (0, 50, 40, 200)]]
+    assert len(fuse(SIDE_BY_SIDE, "where", [inside, lateral[0]])) == 2
+    assert len(fuse(SIDE_BY_SIDE, "where", [inside, lateral[1]])) == 1
+
+
+def test_empty_frame_for_every_method(paper_layout):
+    for method in ("paper", "where", "distance"):
+        assert fuse(paper_layout, method, []) == []

@@ -1,0 +1,110 @@
+"""``where_fuse`` end to end, as a user runs it: good, empty and malformed input."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import CONFIG, FIGURE_SCENES, ROOT
+from where_pkg.jsonl import detection_record
+from where_pkg.scenes import load_scene
+
+SCRIPT = os.path.join(ROOT, "scripts", "where_fuse")
+PAPER = os.path.join(CONFIG, "paper.yaml")
+
+
+def run(args, stdin=""):
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.run([sys.executable, SCRIPT, *args], input=stdin, capture_output=True,
+                          text=True, env=env, timeout=60)
+
+
+def scene_line(path, stamp=0.0):
+    scene = load_scene(path)
+    return scene, json.dumps({"stamp": stamp,
+                              "detections": [detection_record(d) for d in scene.detections]})
+
+
+def test_help():
+    out = run(["--help"])
+    assert out.returncode == 0
+    assert "--config" in out.stdout and "--method" in out.stdout
+
+
+@pytest.mark.parametrize("method, expected", [("paper", 16), ("distance", 14), ("where", 16)])
+def test_fuses_a_scene_file(tmp_path, method, expected):
+    scene, line = scene_line(os.path.join(os.path.dirname(FIGURE_SCENES[0]), "fig9_crowd.yaml"))
+    layout_file = os.path.join(os.path.dirname(FIGURE_SCENES[0]), "paper_wide_layout.yaml")
+    src = tmp_path / "in.jsonl"
+    src.write_text(line + "\n" + line.replace('"stamp": 0.0', '"stamp": 0.5') + "\n")
+    out = run(["--config", layout_file, "--method", method, str(src), "-o",
+               str(tmp_path / "out.jsonl")])
+    assert out.returncode == 0, out.stderr
+    frames = [json.loads(x) for x in (tmp_path / "out.jsonl").read_text().splitlines()]
+    assert [f["stamp"] for f in frames] == [0.0, 0.5]
+    assert all(len(f["humans"]) == expected for f in frames)
+    human = frames[0]["humans"][0]
+    assert set(human) >= {"name", "sensor", "position", "roi", "merged"}
+    assert sum(1 + len(h["merged"]) for h in frames[0]["humans"]) == len(scene.detections)
+
+
+def test_threshold_changes_the_baseline():
+    _, line = scene_line(os.path.join(os.path.dirname(FIGURE_SCENES[0]), "fig7_border.yaml"))
+    wide = json.loads(run(["--config", PAPER, "--method", "distance"], line).stdout)
+    narrow = json.loads(run(["--config", PAPER, "--method", "distance", "--threshold", "0.2"],
+                            line).stdout)
+    assert len(wide["humans"]) == 1 and len(narrow["humans"]) == 2
+
+
+def test_empty_input():
+    out = run(["--config", PAPER], "")
+    assert out.returncode == 0 and out.stdout == ""
+    assert "0 frames" in out.stderr
+
+
+def test_empty_frame():
+    out = run(["--config", PAPER], '{"stamp": 1.5, "detections": []}\n')
+    assert json.loads(out.stdout) == {"stamp": 1.5, "humans": []}
+
+
+def test_malformed_lines_are_reported_and_skipped():
+    good = json.dumps({"stamp": 2.0, "detections": [
+        {"sensor": "id1", "name": "p01", "position": [0, 0, 2], "roi": [1, 2, 30, 90]}]})
+    lines = [
+        "{not json",
+        '{"stamp": 1.0}',
+        '{"stamp": 1.1, "detections": [{"sensor": "id9", "name": "p01", '
+        '"position": [0, 0, 2], "roi": [1, 2, 30, 90]}]}',
+        '{"stamp": 1.2, "detections": [{"sensor": "id1", "name": "p01", '
+        '"position": [NaN, 0, 2], "roi": [1, 2, 30, 90]}]}',
+        '{"stamp": 1.3, "detections": [{"sensor": "id1", "name": "p01", '
+        '"position": [0, 0, 2], "roi": [1, 2, 0, 90]}]}',
+        '{"stamp": "soon", "detections": []}',
+        good,
+    ]
+    out = run(["--config", PAPER], "\n".join(lines) + "\n")
+    assert out.returncode == 0
+    frames = [json.loads(x) for x in out.stdout.splitlines()]
+    assert len(frames) == len(lines)
+    for number, frame in enumerate(frames[:-1], start=1):
+        assert frame["humans"] == [] and frame["error"].startswith(f"line {number}:")
+    assert "'detections'" in frames[1]["error"]
+    assert "'id9'" in frames[2]["error"]
+    assert "nan" in frames[3]["error"].lower()
+    assert "roi" in frames[4]["error"]
+    assert frames[1]["stamp"] == 1.0 and frames[5]["stamp"] is None
+    assert len(frames[-1]["humans"]) == 1 and "error" not in frames[-1]
+    assert "<stdin>:3:" in out.stderr and "6 malformed" in out.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--config", "/nonexistent.yaml"], ["/nonexistent.yaml", "cannot read"]),
+    (["--config", PAPER, "/nonexistent.jsonl"], ["/nonexistent.jsonl"]),
+    (["--config", PAPER, "--threshold", "-1"], ["distance_threshold", "-1"]),
+])
+def test_bad_arguments_fail_with_a_message(args, words):
+    out = run(args)
+    assert out.returncode == 2
+    for word in words:
+        assert word in out.stderr

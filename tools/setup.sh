@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Installs what where_pkg needs and builds its catkin workspace in .ws/. Safe to run again.
+#
+# Debian 12: ROS 1 from Debian's own packages (run as root, or with sudo).
+# Ubuntu 20.04 + ROS Noetic: with /opt/ros/noetic present, the ROS packages come from there
+# (ros-noetic-*), the rest from Ubuntu; see README.md.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+
+if [ -f /opt/ros/noetic/setup.bash ]; then
+  ros_packages="ros-noetic-ros-base ros-noetic-rostest ros-noetic-message-generation
+    ros-noetic-message-runtime ros-noetic-std-msgs ros-noetic-geometry-msgs
+    ros-noetic-sensor-msgs ros-noetic-visualization-msgs ros-noetic-diagnostic-msgs
+    ros-noetic-tf2-ros python3-catkin-pkg"
+else
+  ros_packages="ros-core-dev catkin python3-catkin-pkg python3-rospy python3-rostest
+    python3-rosbag python3-roslaunch rosbash ros-message-generation ros-message-runtime
+    libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev libvisualization-msgs-dev
+    libdiagnostic-msgs-dev python3-std-msgs python3-geometry-msgs python3-sensor-msgs
+    python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros"
+fi
+packages="$ros_packages python3-numpy python3-scipy python3-yaml python3-pytest
+  python3-hypothesis python3-matplotlib libopenni2-0 libopenni2-dev cmake g++ make"
+
+missing=""
+for p in $packages; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" \
+    || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  echo "setup: installing Debian packages:$missing"
+  sudo=""
+  if [ "$(id -u)" != 0 ]; then
+    command -v sudo >/dev/null || { echo "setup: need root (or sudo) to install:$missing" >&2; exit 1; }
+    sudo=sudo
+  fi
+  $sudo apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends $missing
+fi
+
+# The catkin workspace. .ws/src/where_pkg mirrors this checkout entry by entry (links), all
+# but .ws itself: a link to the whole checkout would put the workspace inside its own
+# package, and rosrun would find every script several times over.
+mkdir -p .ws/src
+[ -L .ws/src/where_pkg ] && rm .ws/src/where_pkg
+mkdir -p .ws/src/where_pkg
+find .ws/src/where_pkg -maxdepth 1 -type l -delete
+for entry in * .ci; do
+  [ -e "$entry" ] && ln -s "../../../$entry" ".ws/src/where_pkg/$entry"
+done
+if [ -f /opt/ros/noetic/setup.bash ]; then
+  set +u; source /opt/ros/noetic/setup.bash; set -u
+fi
+export PATH="/usr/bin:$PATH"   # Debian's ROS 1 is built for /usr/bin/python3
+echo "setup: building the catkin workspace in .ws/"
+catkin_make -C .ws -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release \
+  > .ws/build.log 2>&1 || { tail -40 .ws/build.log >&2; echo "setup: catkin_make failed (full log: .ws/build.log)" >&2; exit 1; }
+echo "setup: ready. Use it with:  source tools/env.sh"

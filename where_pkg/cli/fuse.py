@@ -1,0 +1,87 @@
+"""``where_fuse``: offline fusion of a JSON-lines file of unit detections (no roscore)."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import IO, Sequence
+
+from ..detections import DetectionError
+from ..fusion import RULES, Fuser
+from ..jsonl import FrameFormatError, format_output, parse_frame, stamp_of
+from ..layout import ConfigError, load_layout
+
+PROGRESS_EVERY_S = 2.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="where_fuse",
+        description="Fuse the humans detected by PSN units, one frame per input line, into "
+                    "one set of people per frame (positions in the psn frame).",
+        epilog='Input line: {"stamp": 0.0, "detections": [{"sensor": "id1", "name": "p01", '
+               '"position": [x, y, z], "roi": [x, y, w, h]}]} with positions in the '
+               "sensor's optical frame. A malformed line is reported with its number and "
+               "gives an output frame with no humans and an \"error\" field.")
+    parser.add_argument("input", nargs="?", default="-",
+                        help="detections, JSON lines (default: standard input)")
+    parser.add_argument("--config", required=True,
+                        help="PSN layout YAML (calibration and fusion settings)")
+    parser.add_argument("--method", choices=sorted(RULES),
+                        help="fusion rule (default: the config's fusion.method)")
+    parser.add_argument("--threshold", type=float, metavar="M",
+                        help="distance threshold Td in metres for the paper and distance rules "
+                             "(default: the config's fusion.distance_threshold)")
+    parser.add_argument("-o", "--output", default="-", help="output file (default: stdout)")
+    parser.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        layout = load_layout(args.config).with_fusion(args.method, args.threshold)
+    except ConfigError as err:
+        print(f"where_fuse: {err}", file=sys.stderr)
+        return 2
+    try:
+        source = sys.stdin if args.input == "-" else open(args.input, encoding="utf-8")
+    except OSError as err:
+        print(f"where_fuse: cannot read {args.input}: {err.strerror}", file=sys.stderr)
+        return 2
+    try:
+        sink = sys.stdout if args.output == "-" else open(args.output, "w", encoding="utf-8")
+    except OSError as err:
+        print(f"where_fuse: cannot write {args.output}: {err.strerror}", file=sys.stderr)
+        return 2
+    name = "<stdin>" if args.input == "-" else args.input
+    with source, sink:
+        frames, bad = fuse_stream(Fuser(layout), source, sink, name, quiet=args.quiet)
+    if not args.quiet:
+        print(f"where_fuse: {frames} frames fused with '{layout.fusion.method}', "
+              f"{bad} malformed", file=sys.stderr)
+    return 0
+
+
+def fuse_stream(fuser: Fuser, source: IO[str], sink: IO[str], name: str,
+                quiet: bool = False) -> tuple[int, int]:
+    """Fuse line by line; returns (frames, malformed). Blank lines are skipped."""
+    frames = bad = 0
+    last_report = time.monotonic()
+    for number, line in enumerate(source, start=1):
+        if not line.strip():
+            continue
+        frames += 1
+        try:
+            stamp, detections = parse_frame(line)
+            out = format_output(stamp, fuser.fuse(detections))
+        except (FrameFormatError, DetectionError) as err:
+            bad += 1
+            if not quiet:
+                print(f"where_fuse: {name}:{number}: {err}; frame skipped", file=sys.stderr)
+            out = format_output(stamp_of(line), [], error=f"line {number}: {err}")
+        sink.write(out + "\n")
+        if not quiet and sys.stderr.isatty() and time.monotonic() - last_report > PROGRESS_EVERY_S:
+            last_report = time.monotonic()
+            print(f"where_fuse: {frames} frames ...", file=sys.stderr)
+    return frames, bad

@@ -1,0 +1,81 @@
+"""``where_sim``: simulate a scenario's unit detections (``where_fuse`` input) and ground truth."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from contextlib import ExitStack
+from typing import IO, Sequence
+
+from ..layout import ConfigError
+from ..sim import Simulation, detections_to_json, load_scenario, truth_to_json
+
+PROGRESS_EVERY_S = 2.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="where_sim",
+        description="Simulate people walking in a PSN and what each unit detects, with "
+                    "calibration error, depth noise, occlusion, misses and false positives. "
+                    "Writes one frame per line, the input format of where_fuse.",
+        epilog='Detections line: {"stamp": 0.0, "detections": [{"sensor": "id1", "name": '
+               '"p01", "position": [x, y, z], "roi": [x, y, w, h]}]} (optical frame). '
+               'Truth line: {"stamp": 0.0, "people": [{"id": "h01", "floor": [x, y, 0], '
+               '"torso": [x, y, z], "seen_by": ["id1"]}], "sources": [{"sensor": "id1", '
+               '"name": "p01", "person": "h01"}]} (psn). Scenario keys: see '
+               "where_pkg/sim/scenario.py and config/scenarios/.")
+    parser.add_argument("--scenario", required=True, help="scenario YAML file")
+    parser.add_argument("-o", "--output", default="-",
+                        help="detections, JSON lines (default: stdout)")
+    parser.add_argument("--truth", metavar="FILE", help="also write the ground truth here")
+    parser.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="seconds to simulate (default: the scenario's)")
+    parser.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario).with_overrides(args.seed, args.duration)
+    except ConfigError as err:
+        print(f"where_sim: {err}", file=sys.stderr)
+        return 2
+    with ExitStack() as stack:
+        try:
+            sink = (sys.stdout if args.output == "-"
+                    else stack.enter_context(open(args.output, "w", encoding="utf-8")))
+            truth = (stack.enter_context(open(args.truth, "w", encoding="utf-8"))
+                     if args.truth else None)
+        except OSError as err:
+            print(f"where_sim: cannot write {err.filename}: {err.strerror}", file=sys.stderr)
+            return 2
+        started = time.monotonic()
+        try:
+            detections = run(Simulation(scenario), sink, truth, args.quiet)
+        except ConfigError as err:
+            print(f"where_sim: {err}", file=sys.stderr)
+            return 2
+    if not args.quiet:
+        print(f"where_sim: {scenario.n_frames} frames, {detections} detections of "
+              f"{scenario.n_people} people by {len(scenario.layout.sensor_ids)} units "
+              f"in {time.monotonic() - started:.1f} s", file=sys.stderr)
+    return 0
+
+
+def run(sim: Simulation, sink: IO[str], truth: IO[str] | None, quiet: bool = False) -> int:
+    """Write the run's frames (and truth); returns the number of detections."""
+    count = 0
+    last_report = time.monotonic()
+    for k, frame in enumerate(sim.frames(), start=1):
+        sink.write(json.dumps(detections_to_json(frame)) + "\n")
+        if truth is not None:
+            truth.write(json.dumps(truth_to_json(frame)) + "\n")
+        count += len(frame.detections)
+        if not quiet and time.monotonic() - last_report > PROGRESS_EVERY_S:
+            last_report = time.monotonic()
+            print(f"where_sim: {k}/{sim.n_frames} frames ...", file=sys.stderr)
+    return count

@@ -1,0 +1,87 @@
+"""The ``where_fuse`` JSON-lines formats: unit detections in, fused humans out."""
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Sequence
+
+from .detections import Detection, FusedHuman
+
+
+class FrameFormatError(ValueError):
+    """An input line that is not a frame; the message names the field and the value."""
+
+
+def parse_frame(line: str) -> tuple[float, list[Detection]]:
+    """One input line -> (stamp, detections)."""
+    try:
+        data = json.loads(line)
+    except json.JSONDecodeError as err:
+        raise FrameFormatError(f"not valid JSON: {err.msg} at column {err.colno}") from err
+    if not isinstance(data, dict):
+        raise FrameFormatError(f"a frame must be a JSON object, got {type(data).__name__}")
+    stamp = data.get("stamp")
+    if not _is_number(stamp) or not math.isfinite(stamp):
+        raise FrameFormatError(f"'stamp' must be a finite number of seconds, got {stamp!r}")
+    raw = data.get("detections")
+    if not isinstance(raw, list):
+        raise FrameFormatError(f"'detections' must be a list, got {raw!r}")
+    return float(stamp), [_parse_detection(item, i) for i, item in enumerate(raw)]
+
+
+def stamp_of(line: str) -> float | None:
+    """The stamp of a line if it has a readable one, so an error frame keeps its time."""
+    try:
+        stamp = json.loads(line).get("stamp")
+    except (json.JSONDecodeError, AttributeError):
+        return None
+    return float(stamp) if _is_number(stamp) and math.isfinite(stamp) else None
+
+
+def _parse_detection(item: Any, i: int) -> Detection:
+    where = f"detections[{i}]"
+    if not isinstance(item, dict):
+        raise FrameFormatError(f"{where} must be an object, got {item!r}")
+    for key in ("sensor", "name"):
+        if not isinstance(item.get(key), str):
+            raise FrameFormatError(f"{where}.{key} must be a string, got {item.get(key)!r}")
+    position = _numbers(item.get("position"), 3, f"{where}.position")
+    roi = _numbers(item.get("roi"), 4, f"{where}.roi")
+    confidence = item.get("confidence", 1.0)
+    if not _is_number(confidence):
+        raise FrameFormatError(f"{where}.confidence must be a number, got {confidence!r}")
+    return Detection(item["sensor"], item["name"], position, roi, float(confidence))
+
+
+def _numbers(value: Any, count: int, where: str) -> tuple:
+    if not isinstance(value, list) or len(value) != count or not all(map(_is_number, value)):
+        raise FrameFormatError(f"{where} must be a list of {count} numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def detection_record(det: Detection) -> dict:
+    """A detection as an input-format object (the simulator writes these)."""
+    return {"sensor": det.sensor, "name": det.name, "position": list(det.position),
+            "roi": list(det.roi), "confidence": det.confidence}
+
+
+def human_record(human: FusedHuman) -> dict:
+    """A fused human as an output object: kept detection, psn position, provenance."""
+    kept = human.kept
+    return {"name": kept.name, "sensor": kept.sensor,
+            "position": [round(v, 6) for v in human.position], "roi": list(kept.roi),
+            "merged": [{"sensor": d.sensor, "name": d.name, "roi": list(d.roi)}
+                       for d in human.merged]}
+
+
+def format_output(stamp: float | None, humans: Sequence[FusedHuman],
+                  error: str | None = None) -> str:
+    """One output line for one input frame."""
+    record: dict[str, Any] = {"stamp": stamp, "humans": [human_record(h) for h in humans]}
+    if error is not None:
+        record["error"] = error
+    return json.dumps(record, separators=(",", ":"))
