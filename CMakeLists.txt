@@ -17,6 +17,7 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs
 
 catkin_install_python(PROGRAMS
   scripts/where_fuse
+  scripts/where_sim
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

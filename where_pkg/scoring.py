@@ -151,6 +151,7 @@ class Scorer:
         return frame
 
     def result(self) -> ScoreResult:
+        """The totals so far."""
         return self.totals
 
 

@@ -15,6 +15,7 @@ PROGRESS_EVERY_S = 2.0
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``where_sim``."""
     parser = argparse.ArgumentParser(
         prog="where_sim",
         description="Simulate people walking in a PSN and what each unit detects, with "
@@ -38,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``where_sim``; 0 on success, 2 on a bad scenario or an unwritable output."""
     args = build_parser().parse_args(argv)
     try:
         scenario = load_scenario(args.scenario).with_overrides(args.seed, args.duration)
@@ -75,7 +77,7 @@ def run(sim: Simulation, sink: IO[str], truth: IO[str] | None, quiet: bool = Fal
         if truth is not None:
             truth.write(json.dumps(truth_to_json(frame)) + "\n")
         count += len(frame.detections)
-        if not quiet and time.monotonic() - last_report > PROGRESS_EVERY_S:
+        if not quiet and sys.stderr.isatty() and time.monotonic() - last_report > PROGRESS_EVERY_S:
             last_report = time.monotonic()
             print(f"where_sim: {k}/{sim.n_frames} frames ...", file=sys.stderr)
     return count

@@ -2,10 +2,15 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, Mapping
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+from scipy.spatial.distance import pdist
 
 from ..detections import DetectionBatch
 from ..layout import ConfigError
@@ -42,13 +47,61 @@ def owners_from_labels(labels: np.ndarray, rank: np.ndarray) -> np.ndarray:
 
     That member is the one the paper keeps: the biggest ROI.
     """
-    n = len(labels)
-    if n == 0:
-        return np.zeros(0, dtype=np.intp)
-    best_rank = np.full(labels.max() + 1, n, dtype=np.intp)
-    np.minimum.at(best_rank, labels, rank)
-    by_rank = np.argsort(rank)
-    return by_rank[best_rank[labels]]
+    first: dict[int, int] = {}
+    label_list = labels.tolist()
+    for index in np.argsort(rank).tolist():
+        first.setdefault(label_list[index], index)
+    return np.array([first[label] for label in label_list], dtype=np.intp)
+
+
+#: Below this many points a dense distance matrix beats building a k-d tree.
+DENSE_LIMIT = 64
+#: Up to this many edges, components are found by a Python union-find.
+SMALL_EDGE_COUNT = 64
+
+
+def close_pairs(points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index pairs (i < j) of points at most ``radius`` apart, and their distances.
+
+    Dense for small frames (k-d tree set-up costs more than it saves there), a k-d tree
+    above, so large frames stay near-linear.
+    """
+    n = len(points)
+    if n <= DENSE_LIMIT:
+        dist = pdist(points)
+        close = np.flatnonzero(dist <= radius)
+        upper_i, upper_j = _upper_pairs(n)
+        return upper_i[close], upper_j[close], dist[close]
+    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    return i, j, np.linalg.norm(points[i] - points[j], axis=1)
+
+
+@functools.lru_cache(maxsize=DENSE_LIMIT + 1)
+def _upper_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of each entry of a condensed (pdist) distance vector."""
+    return np.triu_indices(n, 1)
+
+
+def component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Connected-component label of each of n nodes, given undirected edges (i, j)."""
+    if len(i) <= SMALL_EDGE_COUNT:
+        # Union-find in plain Python: for a handful of edges it beats scipy's sparse set-up.
+        parent = list(range(n))
+
+        def root(a):
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+
+        for a, b in zip(i.tolist(), j.tolist()):
+            ra, rb = root(a), root(b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+        return np.array([root(a) for a in range(n)], dtype=np.intp)
+    graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
 
 
 def options_from_mapping(cls, raw: Mapping[str, Any], where: str):

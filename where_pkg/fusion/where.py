@@ -19,13 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ..detections import DetectionBatch
 from ..layout import Layout
-from .common import canonical_order, options_from_mapping, rank_of, require, sorted_by_rank
+from .common import (canonical_order, close_pairs, component_labels, options_from_mapping,
+                     owners_from_labels, rank_of, require, sorted_by_rank)
 from .registry import RuleSpec, register
 
 
@@ -49,6 +47,8 @@ class WhereOptions:
     calibration_error: CalibrationError = field(default_factory=CalibrationError)
     depth_noise: float = 0.0015    # sigma of depth at 1 m, metres; grows with depth^2
     position_noise: float = 0.05   # sigma of a detector's torso centre, metres
+    surface_sigma: float = 0.10    # sigma along the ray of where a detector puts the centre:
+    #                                depth sees the near surface, a body is ~0.25 m deep
     gate: float = 0.95             # probability inside the association gate (chi-square, 2 dof)
     max_distance: float = 1.5      # never associate farther apart than this, metres
     view_margin: float = 0.10      # a sensor still sees a person whose centre is this far
@@ -58,7 +58,8 @@ class WhereOptions:
     chunk_size: int = 64           # detections solved together (bounds the dense work)
 
     def validate(self, where: str) -> None:
-        for key in ("depth_noise", "position_noise", "view_margin", "memory_bonus"):
+        for key in ("depth_noise", "position_noise", "surface_sigma", "view_margin",
+                    "memory_bonus"):
             value = getattr(self, key)
             require(value >= 0, where, key, value, "must be >= 0")
         require(0 < self.gate < 1, where, "gate", self.gate, "must be a probability in (0, 1)")
@@ -84,30 +85,26 @@ class AssociationMemory:
         self.frame = 0
         self.forget_after = 4 * frames
 
-    def pairs(self, keys: list[tuple]) -> list[tuple[int, int, float]]:
-        """(i, j, strength) for remembered pairs among the given detection keys."""
+    def pairs(self, keys: list[tuple]) -> dict[tuple[int, int], float]:
+        """{(i, j): strength} (i < j) for remembered pairs among the detection keys."""
         if not self.strength:
-            return []
+            return {}
         where = {k: i for i, k in enumerate(keys)}
-        out = []
+        out = {}
         for i, key in enumerate(keys):
             for other, value in self.strength.get(key, {}).items():
                 j = where.get(other)
                 if j is not None and j > i:
-                    out.append((i, j, value))
+                    out[(i, j)] = value
         return out
 
-    def update(self, keys: list[tuple], clusters: list[np.ndarray]) -> None:
+    def update(self, keys: list[tuple], groups: list[list[int]]) -> None:
         """Strengthen pairs fused this frame, weaken remembered pairs that were not."""
         if not self.step:
             return
         self.frame += 1
-        together = set()
-        for members in clusters:
-            for a in members.tolist():
-                for b in members.tolist():
-                    if a != b:
-                        together.add((keys[a], keys[b]))
+        together = {(keys[a], keys[b]) for members in groups for a in members for b in members
+                    if a != b}
         present = set(keys)
         for key in keys:
             self.last_seen[key] = self.frame
@@ -142,6 +139,13 @@ class WhereRule:
         self.depth_min = np.array([g.depth_range[0] for g in geos])
         self.depth_max = np.array([g.depth_range[1] for g in geos])
         self.image_width = np.array([g.image_size[0] for g in geos], dtype=float)
+        self.sensor_xy = layout.stacked_position[:, :2]
+        # Optical x and z axes in psn, per sensor: a point's optical x = optical_x . (p - t).
+        self.optical_x = layout.stacked_rotation[:, :, 0]
+        self.optical_z = layout.stacked_rotation[:, :, 2]
+        self.margin_base = o.view_margin + 2.0 * self.translation_sigma
+        self.margin_per_metre = 2.0 * self.rotation_sigma
+        self.iso_variance = o.position_noise ** 2 + self.translation_sigma ** 2
         self.memory = AssociationMemory(o.memory_frames)
 
     def reset(self) -> None:
@@ -149,145 +153,199 @@ class WhereRule:
 
     # -- per-detection error model and visibility -------------------------------------------
     def covariances(self, batch: DetectionBatch) -> np.ndarray:
-        """(N, 2, 2) floor-plane covariance of each detection's psn position."""
+        """(N, 2, 2) floor-plane covariance of each detection's psn position.
+
+        Sigma = (iso + across) I + (along - across) u u^T, u the unit ray from the sensor:
+        detector and translation error in every direction, rotation error across the ray
+        (growing with range), depth noise (growing with depth^2) and the near-surface
+        offset along it.
+        """
         o = self.options
-        ray = batch.position[:, :2] - self.layout.stacked_position[batch.sensor, :2]
-        rng = np.maximum(np.linalg.norm(ray, axis=1), 0.1)
-        along = ray / rng[:, None]
-        across = np.stack([-along[:, 1], along[:, 0]], axis=1)
-        depth = np.abs(batch.optical[:, 2])
-        var_along = (o.depth_noise * depth ** 2) ** 2
-        var_across = (self.rotation_sigma * rng) ** 2
+        ray = batch.position[:, :2] - self.sensor_xy[batch.sensor]
+        rx, ry = ray[:, 0], ray[:, 1]
+        r2 = np.maximum(rx * rx + ry * ry, 0.01)
+        depth2 = batch.optical[:, 2] ** 2
+        var_along = (o.depth_noise * depth2) ** 2 + o.surface_sigma ** 2
+        var_across = self.rotation_sigma ** 2 * r2
         # A box touching the left or right image border shows part of the person: its
-        # centre is biased inwards by up to a body half-width.
-        width = self.image_width[batch.sensor]
-        clipped = (batch.roi[:, 0] <= 1.0) | (batch.roi[:, 0] + batch.roi[:, 2] >= width - 1.0)
-        var_across = var_across + np.where(clipped, o.view_margin ** 2, 0.0)
-        iso = o.position_noise ** 2 + self.translation_sigma ** 2
-        cov = (var_along[:, None, None] * along[:, :, None] * along[:, None, :]
-               + var_across[:, None, None] * across[:, :, None] * across[:, None, :])
-        cov[:, 0, 0] += iso
-        cov[:, 1, 1] += iso
+        # centre is biased inwards, across the ray, by up to the view margin.
+        x0 = batch.roi[:, 0]
+        clipped = (x0 <= 1.0) | (x0 + batch.roi[:, 2] >= self.image_width[batch.sensor] - 1.0)
+        var_across += clipped * o.view_margin ** 2
+        base = self.iso_variance + var_across
+        coef = (var_along - var_across) / r2
+        cov = np.empty((len(rx), 2, 2))
+        cov[:, 0, 0] = base + coef * rx * rx
+        cov[:, 1, 1] = base + coef * ry * ry
+        cov[:, 0, 1] = cov[:, 1, 0] = coef * rx * ry
         return cov
 
-    def visibility(self, batch: DetectionBatch) -> np.ndarray:
-        """(N, S): could sensor s have seen a person at detection i's position?
+    def could_see(self, points: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+        """Could sensor ``sensors[k]`` have seen a person at psn point ``points[k]``?
 
-        The frustum is widened by the body half-width and twice the calibration error at
-        that range. The vertical angle is not tested: a person spans floor to head height.
+        The frustum (horizontal angle, depth range) is widened by the view margin and twice
+        the calibration error at that range. The vertical angle is not tested: a person
+        spans floor to head height, so the centre may be out of the vertical view.
         """
-        layout = self.layout
-        rel = batch.position[None, :, :] - layout.stacked_position[:, None, :]
-        optical = np.einsum("sji,snj->sni", layout.stacked_rotation, rel)
-        x, z = optical[..., 0], optical[..., 2]
-        rng = np.linalg.norm(rel[..., :2], axis=-1)
-        margin = (self.options.view_margin
-                  + 2.0 * (self.translation_sigma + self.rotation_sigma * rng))
-        inside = (z >= self.depth_min[:, None] - margin) & (z <= self.depth_max[:, None] + margin)
-        inside &= np.abs(x) <= self.tan_half_hfov[:, None] * np.maximum(z, 0.0) + margin
-        return inside.T
+        rel = points - self.layout.stacked_position[sensors]
+        x = (self.optical_x[sensors] * rel).sum(1)
+        z = (self.optical_z[sensors] * rel).sum(1)
+        rng = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
+        margin = self.margin_base + self.margin_per_metre * rng
+        return ((z >= self.depth_min[sensors] - margin) & (z <= self.depth_max[sensors] + margin)
+                & (np.abs(x) <= self.tan_half_hfov[sensors] * np.maximum(z, 0.0) + margin))
 
     # -- fusion -----------------------------------------------------------------------------
     def fuse(self, batch: DetectionBatch) -> np.ndarray:
         n = len(batch)
-        owner = np.arange(n)
         if n == 0:
             self.memory.update([], [])
-            return owner
+            return np.zeros(0, dtype=np.intp)
         rank = rank_of(canonical_order(batch))
-        xy = batch.position[:, :2]
+        sensor, xy = batch.sensor, batch.position[:, :2]
         cov = self.covariances(batch)
-        visible = self.visibility(batch)
         keys = [(d.sensor, d.name) for d in batch.detections]
-        remembered = self.memory.pairs(keys)
-        clusters: list[np.ndarray] = []
-        for chunk in self._chunks(xy):
-            clusters += self._assign(sorted_by_rank(chunk, rank), batch.sensor, xy, cov, visible,
-                                     remembered)
-        for members in clusters:
-            owner[members] = members[np.argmin(rank[members])]
-        self.memory.update(keys, [m for m in clusters if len(m) > 1])
-        return owner
+        # Pairs that could be one person: other sensors, each where the other's sensor could
+        # see it, within the error gate (less the credit of a remembered association).
+        i, j, _ = close_pairs(xy, self.options.max_distance)
+        other = sensor[i] != sensor[j]
+        i, j = i[other], j[other]
+        seen = self.could_see(batch.position[np.concatenate([i, j])],
+                              np.concatenate([sensor[j], sensor[i]]))
+        plausible = seen[:len(i)] & seen[len(i):]
+        i, j = i[plausible], j[plausible]
+        bonus = self._remembered_bonus(keys, i, j)
+        d2 = _mahalanobis2(xy[i] - xy[j], cov[i] + cov[j]) - bonus
+        within = d2 < self.gate
+        pairs = _Pairs(i[within], j[within], bonus[within])
+        labels = component_labels(n, pairs.i, pairs.j)
+        # A lone detection, or two of different sensors that only have each other, need no
+        # assignment; larger groups of candidates are solved sensor by sensor.
+        crowded = np.bincount(labels)[labels] >= 3
+        if crowded.any():
+            fresh = labels.max() + 1
+            for chunk in self._chunks(np.flatnonzero(crowded), labels, xy):
+                chunk = sorted_by_rank(chunk, rank)
+                local = self._assign(chunk, sensor, xy, cov, pairs, n)
+                labels[chunk] = local + fresh
+                fresh += int(local.max()) + 1
+        self.memory.update(keys, _multi_member_groups(labels))
+        return owners_from_labels(labels, rank)
 
-    def _chunks(self, xy: np.ndarray) -> list[np.ndarray]:
-        """Index sets that can be solved apart: no feasible pair crosses two of them."""
-        n = len(xy)
-        size = self.options.chunk_size
-        if n <= size:
-            return [np.arange(n)]
-        pairs = cKDTree(xy).query_pairs(self.options.max_distance, output_type="ndarray")
-        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-        labels = connected_components(graph, directed=False)[1]
-        by_label = np.argsort(labels, kind="stable")
-        bounds = np.flatnonzero(np.diff(labels[by_label])) + 1
-        chunks, current = [], []
-        for comp in np.split(by_label, bounds):
-            if current and sum(map(len, current)) + len(comp) > size:
+    def _remembered_bonus(self, keys, i, j) -> np.ndarray:
+        """Cost credit of each candidate pair (i < j) from the association memory."""
+        remembered = self.memory.pairs(keys)
+        if not remembered or not len(i):
+            return np.zeros(len(i))
+        credit = self.options.memory_bonus
+        return np.array([remembered.get(pair, 0.0) * credit
+                         for pair in zip(i.tolist(), j.tolist())])
+
+    def _chunks(self, members: np.ndarray, labels: np.ndarray, xy: np.ndarray):
+        """The crowded components, packed into chunks of about chunk_size detections.
+
+        Components never share a candidate pair, so they can be solved in any grouping;
+        packing neighbours together (3 m floor cells) keeps few sensors per chunk.
+        """
+        by_label = members[np.argsort(labels[members], kind="stable")]
+        if len(by_label) <= self.options.chunk_size:
+            return [by_label]
+        comps = np.split(by_label, np.flatnonzero(np.diff(labels[by_label])) + 1)
+        cells = [tuple(np.floor(xy[c].mean(axis=0) / 3.0)) for c in comps]
+        chunks, current, filled = [], [], 0
+        for k in sorted(range(len(comps)), key=cells.__getitem__):
+            if current and filled + len(comps[k]) > self.options.chunk_size:
                 chunks.append(np.concatenate(current))
-                current = []
-            current.append(comp)
+                current, filled = [], 0
+            current.append(comps[k])
+            filled += len(comps[k])
         chunks.append(np.concatenate(current))
         return chunks
 
-    def _assign(self, idx, sensor_of, xy, cov, visible, remembered) -> list[np.ndarray]:
-        """Group one chunk's detections, sensor by sensor, by global assignment."""
-        o = self.options
+    def _assign(self, idx, sensor_of, xy_all, cov_all, pairs: "_Pairs", n: int) -> np.ndarray:
+        """Group one chunk's detections sensor by sensor, each sensor by a global (Hungarian)
+        assignment against the groups so far; returns a group label per detection.
+
+        A detection may join a group when it is within the gate of the group's fused
+        position and a plausible pair with every member.
+        """
         m = len(idx)
-        local_sensor = sensor_of[idx]
-        pts = xy[idx]
-        near = (np.linalg.norm(pts[:, None] - pts[None], axis=-1) <= o.max_distance)
+        sensor, pts, cov = sensor_of[idx], xy_all[idx], cov_all[idx]
+        info = _inverse2(cov)
+        info_vec = np.einsum("nij,nj->ni", info, pts)
+        local = np.full(n, -1)
+        local[idx] = np.arange(m)
+        li, lj = local[pairs.i], local[pairs.j]
+        inside = (li >= 0) & (lj >= 0)
+        li, lj = li[inside], lj[inside]
+        compatible = np.zeros((m, m), dtype=bool)
+        compatible[li, lj] = compatible[lj, li] = True
         bonus = np.zeros((m, m))
-        if remembered:
-            where = {g: i for i, g in enumerate(idx.tolist())}
-            for gi, gj, value in remembered:
-                li, lj = where.get(gi), where.get(gj)
-                if li is not None and lj is not None:
-                    bonus[li, lj] = bonus[lj, li] = value * o.memory_bonus
-        vis = visible[idx]
-        n_sensors = visible.shape[1]
-        members: list[list[int]] = []
-        mean = np.zeros((0, 2))
-        ccov = np.zeros((0, 2, 2))
-        cmask = np.zeros((0, n_sensors), dtype=bool)
-        cvis = np.zeros((0, n_sensors), dtype=bool)
-        cnear = np.zeros((0, m), dtype=bool)
-        cbonus = np.zeros((0, m))
-        for s in np.unique(local_sensor).tolist():
-            rows = np.flatnonzero(local_sensor == s)
-            assigned = np.zeros(len(rows), dtype=bool)
-            if members:
-                delta = pts[rows][:, None, :] - mean[None]
-                total = cov[idx[rows]][:, None] + ccov[None]
-                d2 = _mahalanobis2(delta, total) - cbonus[:, rows].T
-                feasible = ((d2 < self.gate) & cvis[None, :, s]
-                            & (vis[rows][:, None, :] | ~cmask[None]).all(-1)
-                            & cnear[:, rows].T)
-                cost = np.where(feasible, d2, self.gate)
-                r, c = linear_sum_assignment(cost)
-                for ri, ci in zip(r.tolist(), c.tolist()):
-                    if not feasible[ri, ci]:
-                        continue
-                    li = rows[ri]
-                    assigned[ri] = True
-                    members[ci].append(li)
-                    mean[ci], ccov[ci] = _fuse_gaussians(mean[ci], ccov[ci], pts[li],
-                                                         cov[idx[li]])
-                    cmask[ci, s] = True
-                    cvis[ci] &= vis[li]
-                    cnear[ci] &= near[li]
-                    cbonus[ci] = np.maximum(cbonus[ci], bonus[li])
-            new = rows[~assigned]
-            if len(new):
-                members += [[li] for li in new.tolist()]
-                mean = np.concatenate([mean, pts[new]])
-                ccov = np.concatenate([ccov, cov[idx[new]]])
-                mask = np.zeros((len(new), n_sensors), dtype=bool)
-                mask[:, s] = True
-                cmask = np.concatenate([cmask, mask])
-                cvis = np.concatenate([cvis, vis[new]])
-                cnear = np.concatenate([cnear, near[new]])
-                cbonus = np.concatenate([cbonus, bonus[new]])
-        return [idx[np.array(g)] for g in members]
+        bonus[li, lj] = bonus[lj, li] = pairs.bonus[inside]
+        label = np.full(m, -1, dtype=np.intp)
+        # Group state, preallocated: information form, who is compatible with every member,
+        # stream credit.
+        g_info = np.zeros((m, 2, 2))
+        g_vec = np.zeros((m, 2))
+        g_compatible = np.zeros((m, m), dtype=bool)
+        g_bonus = np.zeros((m, m))
+        count = 0
+        by_sensor = np.argsort(sensor, kind="stable")
+        for rows in np.split(by_sensor, np.flatnonzero(np.diff(sensor[by_sensor])) + 1):
+            if count:
+                feasible = g_compatible[:count, rows].T
+                if feasible.any():
+                    g_cov = _inverse2(g_info[:count])
+                    g_mean = np.einsum("gij,gj->gi", g_cov, g_vec[:count])
+                    d2 = (_mahalanobis2(pts[rows][:, None, :] - g_mean[None],
+                                        cov[rows][:, None] + g_cov[None])
+                          - g_bonus[:count, rows].T)
+                    feasible &= d2 < self.gate
+                    r, c = linear_sum_assignment(np.where(feasible, d2, self.gate))
+                    keep = feasible[r, c]
+                    r, c = rows[r[keep]], c[keep]
+                    label[r] = c
+                    g_info[c] += info[r]
+                    g_vec[c] += info_vec[r]
+                    g_compatible[c] &= compatible[r]
+                    g_bonus[c] = np.maximum(g_bonus[c], bonus[r])
+            new = rows[label[rows] < 0]
+            end = count + len(new)
+            label[new] = np.arange(count, end)
+            g_info[count:end] = info[new]
+            g_vec[count:end] = info_vec[new]
+            g_compatible[count:end] = compatible[new]
+            g_bonus[count:end] = bonus[new]
+            count = end
+        return label
+
+
+def _multi_member_groups(labels: np.ndarray) -> list[list[int]]:
+    """Index lists of the labels held by more than one detection."""
+    shared = np.flatnonzero(np.bincount(labels)[labels] > 1)
+    groups: dict[int, list[int]] = {}
+    for index, label in zip(shared.tolist(), labels[shared].tolist()):
+        groups.setdefault(label, []).append(index)
+    return list(groups.values())
+
+
+@dataclass
+class _Pairs:
+    """Candidate pairs (i < j) of a frame that could be one person, and their stream credit."""
+
+    i: np.ndarray
+    j: np.ndarray
+    bonus: np.ndarray
+
+
+def _inverse2(cov: np.ndarray) -> np.ndarray:
+    """Inverses of (..., 2, 2) matrices in closed form (np.linalg.inv is slow on tiny ones)."""
+    a, b, c, d = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 0], cov[..., 1, 1]
+    det = a * d - b * c
+    out = np.empty_like(cov)
+    out[..., 0, 0], out[..., 0, 1] = d / det, -b / det
+    out[..., 1, 0], out[..., 1, 1] = -c / det, a / det
+    return out
 
 
 def _mahalanobis2(delta: np.ndarray, cov: np.ndarray) -> np.ndarray:
@@ -296,13 +354,6 @@ def _mahalanobis2(delta: np.ndarray, cov: np.ndarray) -> np.ndarray:
     det = a * d - b * c
     x, y = delta[..., 0], delta[..., 1]
     return (d * x * x - (b + c) * x * y + a * y * y) / det
-
-
-def _fuse_gaussians(mean_a, cov_a, mean_b, cov_b):
-    """Product of two Gaussian estimates of the same floor point."""
-    info_a, info_b = np.linalg.inv(cov_a), np.linalg.inv(cov_b)
-    cov = np.linalg.inv(info_a + info_b)
-    return cov @ (info_a @ mean_a + info_b @ mean_b), cov
 
 
 register(RuleSpec("where", WhereRule,

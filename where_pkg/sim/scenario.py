@@ -1,0 +1,340 @@
+"""Simulation scenarios: the YAML file (layout, room, people, sensor errors, clock), validated.
+
+Keys (all but ``layout`` and ``people`` optional)::
+
+    layout: paper.yaml          # file (beside this one or in config/), or an inline layout
+    room: {x: [0, 5], y: [-2, 2]}   # psn metres; default: the sensors' views at torso height
+    people: 8                   # random walkers; or a list of scripted people; or
+                                # {walkers: 8, scripted: [...]}
+    #   scripted person: {at: [x, y]} standing, or {path: [[t, x, y], ...]};
+    #   optional radius, height (metres)
+    min_spacing: 0.45           # metres, centre to centre on the floor
+    speed: [0.5, 1.4]           # walkers, m/s (a number: all the same)
+    pause: [0.0, 2.0]           # walkers, seconds at each waypoint
+    body: {radius: [0.2, 0.25], height: [1.55, 1.95]}
+    calibration_error: {translation: 0.05, rotation: 1.0, pitch: 0.0, roll: 0.0}
+    depth_noise: 0.0015         # sigma along the ray = depth_noise * z^2
+    lateral_noise: 0.03         # metres
+    surface_bias: 0.5           # fraction of the body radius towards the sensor
+    miss_rate: 0.0              # per frame and visible person
+    false_positive_rate: 0.0    # mean false detections per unit and frame
+    false_positive_frames: 10   # mean lifetime of a false detection, frames
+    min_visible: 0.4            # least visible fraction of the body width
+    min_visible_height: 0.25    # least visible fraction of the body height
+    max_occlusion: 0.65         # most covered fraction still detected
+    track_gap: 5                # frames a unit keeps a name without seeing the person
+    duration: 60.0              # seconds
+    rate: 30.0                  # frames per second
+    seed: 0
+    description: free text
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from ..layout import ConfigError, Layout, load_layout, layout_from_dict
+from .observe import CalibrationNoise, ObservationModel
+from .people import BodyModel, MotionModel, Room, ScriptedPerson
+
+#: The repository's (or installed share's) config/ folder, searched for layout files.
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+#: Torso height at which the default room is the union of the sensors' views, metres.
+DEFAULT_ROOM_HEIGHT = 1.0
+#: Grid step of the default-room search, metres.
+DEFAULT_ROOM_STEP = 0.05
+#: Most of the inset room walkers' spacing discs may cover (random placement jams near 0.55).
+MAX_PLACEMENT_COVERAGE = 0.45
+
+_OBSERVATION_KEYS = {f.name for f in dataclasses.fields(ObservationModel)}
+_KEYS = ({"layout", "room", "people", "min_spacing", "speed", "pause", "body",
+          "calibration_error", "duration", "rate", "seed", "description"}
+         | _OBSERVATION_KEYS)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: everything a simulation run needs."""
+
+    layout: Layout
+    room: Room
+    walkers: int = 0
+    scripted: tuple[ScriptedPerson, ...] = ()
+    body: BodyModel = field(default_factory=BodyModel)
+    motion: MotionModel = field(default_factory=MotionModel)
+    calibration: CalibrationNoise = field(default_factory=CalibrationNoise)
+    observation: ObservationModel = field(default_factory=ObservationModel)
+    duration: float = 10.0
+    rate: float = 30.0
+    seed: int = 0
+    description: str = ""
+    source: str = "<scenario>"
+
+    @property
+    def n_frames(self) -> int:
+        """Frames in a run: duration times rate, at least one."""
+        return max(1, int(round(self.duration * self.rate)))
+
+    @property
+    def n_people(self) -> int:
+        """Walkers and scripted people."""
+        return self.walkers + len(self.scripted)
+
+    def with_overrides(self, seed: int | None = None,
+                       duration: float | None = None) -> "Scenario":
+        """A copy with the seed and/or duration replaced (command-line options), validated."""
+        changes: dict[str, Any] = {}
+        if seed is not None:
+            changes["seed"] = _whole(seed, "seed", self.source, minimum=0)
+        if duration is not None:
+            changes["duration"] = _positive(duration, "duration", self.source)
+        return dataclasses.replace(self, **changes)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file."""
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8") as handle:
+            data = yaml.safe_load(handle)
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read scenario file: {err.strerror}") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+    return scenario_from_dict(data, source=str(path), base_dir=path.parent)
+
+
+def scenario_from_dict(data: Any, source: str = "<scenario>",
+                       base_dir: str | Path | None = None) -> Scenario:
+    """Validate a scenario mapping; relative layout paths resolve against ``base_dir`` first,
+    then the package's config/ folder.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: a scenario must be a mapping, got {type(data).__name__}")
+    unknown = set(data) - _KEYS
+    if unknown:
+        raise ConfigError(f"{source}: unknown key(s) {sorted(unknown)} (known: {sorted(_KEYS)})")
+    for key in ("layout", "people"):
+        if key not in data:
+            raise ConfigError(f"{source}: missing key '{key}'")
+    layout = _layout(data["layout"], source, base_dir)
+    body = _body(data.get("body", {}), source)
+    motion = MotionModel(
+        speed=_span(data.get("speed", MotionModel.speed), "speed", source, positive=True),
+        pause=_span(data.get("pause", MotionModel.pause), "pause", source),
+        min_spacing=_nonnegative(data.get("min_spacing", MotionModel.min_spacing),
+                                 "min_spacing", source))
+    room = (_room(data["room"], source) if "room" in data
+            else room_from_views(layout, DEFAULT_ROOM_HEIGHT))
+    walkers, scripted = _people(data["people"], source)
+    _check_room_fits(room, walkers, body, motion, source)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError(f"{source}: description: must be text, got {description!r}")
+    return Scenario(
+        layout=layout, room=room, walkers=walkers, scripted=scripted, body=body,
+        motion=motion, calibration=_calibration(data.get("calibration_error", {}), source),
+        observation=_observation(data, source),
+        duration=_positive(data.get("duration", Scenario.duration), "duration", source),
+        rate=_positive(data.get("rate", Scenario.rate), "rate", source),
+        seed=_whole(data.get("seed", Scenario.seed), "seed", source, minimum=0),
+        description=description, source=source)
+
+
+def room_from_views(layout: Layout, height: float) -> Room:
+    """The floor rectangle bounding where some sensor sees a point at ``height``."""
+    reach = max(g.depth_range[1] for g in layout.geometries)
+    lo = layout.stacked_position[:, :2].min(axis=0) - reach
+    hi = layout.stacked_position[:, :2].max(axis=0) + reach
+    xs = np.arange(lo[0], hi[0] + DEFAULT_ROOM_STEP, DEFAULT_ROOM_STEP)
+    ys = np.arange(lo[1], hi[1] + DEFAULT_ROOM_STEP, DEFAULT_ROOM_STEP)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    points = np.stack([gx, gy, np.full_like(gx, height)], axis=-1).reshape(-1, 3)
+    seen = np.zeros(len(points), dtype=bool)
+    for geo in layout.geometries:
+        seen |= geo.in_view(points)
+    if not seen.any():
+        raise ConfigError(f"{layout.source}: no sensor sees anything at {height} m above the "
+                          f"floor; give the scenario a 'room'")
+    inside = points[seen]
+    return Room((float(inside[:, 0].min()), float(inside[:, 0].max())),
+                (float(inside[:, 1].min()), float(inside[:, 1].max())))
+
+
+# -- parts ----------------------------------------------------------------------------------
+def _layout(value: Any, source: str, base_dir: str | Path | None) -> Layout:
+    if isinstance(value, Mapping):
+        return layout_from_dict(value, source=f"{source}: layout")
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{source}: layout: must be a layout file name or a mapping, "
+                          f"got {value!r}")
+    candidates = [Path(value)] if Path(value).is_absolute() else [
+        Path(d) / value for d in ([base_dir] if base_dir is not None else []) + [CONFIG_DIR]]
+    for path in candidates:
+        if path.is_file():
+            return load_layout(str(path))
+    raise ConfigError(f"{source}: layout: no file {value!r} "
+                      f"(looked in: {[str(p.parent) for p in candidates]})")
+
+
+def _room(value: Any, source: str) -> Room:
+    if not isinstance(value, Mapping) or set(value) != {"x", "y"}:
+        raise ConfigError(f"{source}: room: need {{x: [min, max], y: [min, max]}} metres, "
+                          f"got {value!r}")
+    x = _span(value["x"], "room.x", source, strict=True)
+    y = _span(value["y"], "room.y", source, strict=True)
+    return Room(x, y)
+
+
+def _body(value: Any, source: str) -> BodyModel:
+    if not isinstance(value, Mapping) or set(value) - {"radius", "height"}:
+        raise ConfigError(f"{source}: body: need a mapping with radius and/or height "
+                          f"(each [min, max] metres), got {value!r}")
+    return BodyModel(
+        radius=_span(value.get("radius", BodyModel.radius), "body.radius", source,
+                     positive=True),
+        height=_span(value.get("height", BodyModel.height), "body.height", source,
+                     positive=True))
+
+
+def _people(value: Any, source: str) -> tuple[int, tuple[ScriptedPerson, ...]]:
+    if isinstance(value, list):
+        value = {"scripted": value}
+    elif not isinstance(value, Mapping):
+        return _whole(value, "people", source, minimum=0), ()
+    unknown = set(value) - {"walkers", "scripted"}
+    if unknown:
+        raise ConfigError(f"{source}: people: unknown key(s) {sorted(unknown)} "
+                          f"(known: ['scripted', 'walkers'])")
+    walkers = _whole(value.get("walkers", 0), "people.walkers", source, minimum=0)
+    raw = value.get("scripted", [])
+    if not isinstance(raw, list):
+        raise ConfigError(f"{source}: people.scripted: must be a list, got {raw!r}")
+    return walkers, tuple(_scripted(item, f"people.scripted[{i}]", source)
+                          for i, item in enumerate(raw))
+
+
+def _scripted(item: Any, key: str, source: str) -> ScriptedPerson:
+    if (not isinstance(item, Mapping) or len({"at", "path"} & set(item)) != 1
+            or set(item) - {"at", "path", "radius", "height"}):
+        raise ConfigError(f"{source}: {key}: need {{at: [x, y]}} or {{path: [[t, x, y], ...]}}"
+                          f", optionally radius and height, got {item!r}")
+    if "at" in item:
+        x, y = _numbers(item["at"], 2, f"{key}.at", source)
+        path: tuple[tuple[float, float, float], ...] = ((0.0, x, y),)
+    else:
+        raw = item["path"]
+        if not isinstance(raw, list) or not raw:
+            raise ConfigError(f"{source}: {key}.path: need a non-empty list of [t, x, y], "
+                              f"got {raw!r}")
+        path = tuple(_numbers(p, 3, f"{key}.path[{i}]", source) for i, p in enumerate(raw))
+        times = [p[0] for p in path]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ConfigError(f"{source}: {key}.path: times must increase, got {times}")
+    size = {k: _positive(item[k], f"{key}.{k}", source) for k in ("radius", "height")
+            if k in item}
+    return ScriptedPerson(path, **size)
+
+
+def _calibration(value: Any, source: str) -> CalibrationNoise:
+    if value is None or value == 0:
+        return CalibrationNoise()
+    known = {f.name for f in dataclasses.fields(CalibrationNoise)}
+    if not isinstance(value, Mapping) or set(value) - known:
+        raise ConfigError(f"{source}: calibration_error: need a mapping with keys from "
+                          f"{sorted(known)}, got {value!r}")
+    sigmas = {k: _nonnegative(v, f"calibration_error.{k}", source) for k, v in value.items()}
+    for key in ("rotation", "pitch", "roll"):
+        if sigmas.get(key, 0.0) >= 45.0:
+            raise ConfigError(f"{source}: calibration_error.{key}: must be below 45 degrees, "
+                              f"got {value[key]!r}")
+    return CalibrationNoise(**sigmas)
+
+
+def _observation(data: Mapping, source: str) -> ObservationModel:
+    defaults = ObservationModel()
+    values: dict[str, Any] = {}
+    for key in _OBSERVATION_KEYS & set(data):
+        value = data[key]
+        if key == "track_gap":
+            values[key] = _whole(value, key, source, minimum=0)
+            continue
+        number = _nonnegative(value, key, source)
+        if key in ("surface_bias", "min_visible", "min_visible_height", "max_occlusion"):
+            _check(0.0 <= number <= 1.0, key, value, source, "must be in [0, 1]")
+        if key == "miss_rate":
+            _check(number < 1.0, key, value, source, "must be a probability in [0, 1)")
+        if key == "false_positive_frames":
+            _check(number >= 1.0, key, value, source, "must be >= 1 frame")
+        values[key] = number
+    return dataclasses.replace(defaults, **values)
+
+
+def _check_room_fits(room: Room, walkers: int, body: BodyModel, motion: MotionModel,
+                     source: str) -> None:
+    inner = room.inset(body.radius[1])
+    if walkers and (inner.x[0] >= inner.x[1] or inner.y[0] >= inner.y[1]):
+        raise ConfigError(f"{source}: room: too small for a body of radius {body.radius[1]} m, "
+                          f"got {room.to_dict()}")
+    coverage = walkers * math.pi * (motion.min_spacing / 2.0) ** 2 / max(inner.area, 1e-12)
+    if walkers and coverage > MAX_PLACEMENT_COVERAGE:
+        raise ConfigError(f"{source}: people: {walkers} walkers {motion.min_spacing} m apart "
+                          f"do not fit in room {room.to_dict()}; use fewer or a bigger room")
+
+
+# -- scalar checks, each naming the key and the value ---------------------------------------
+def _check(condition: bool, key: str, value: Any, source: str, expectation: str) -> None:
+    if not condition:
+        raise ConfigError(f"{source}: {key}: {expectation}, got {value!r}")
+
+
+def _number(value: Any, key: str, source: str) -> float:
+    _check(not isinstance(value, bool) and isinstance(value, (int, float))
+           and math.isfinite(value), key, value, source, "must be a finite number")
+    return float(value)
+
+
+def _nonnegative(value: Any, key: str, source: str) -> float:
+    number = _number(value, key, source)
+    _check(number >= 0.0, key, value, source, "must be >= 0")
+    return number
+
+
+def _positive(value: Any, key: str, source: str) -> float:
+    number = _number(value, key, source)
+    _check(number > 0.0, key, value, source, "must be > 0")
+    return number
+
+
+def _whole(value: Any, key: str, source: str, minimum: int) -> int:
+    number = _number(value, key, source)
+    _check(number.is_integer() and number >= minimum, key, value, source,
+           f"must be a whole number >= {minimum}")
+    return int(number)
+
+
+def _numbers(value: Any, count: int, key: str, source: str) -> tuple[float, ...]:
+    _check(isinstance(value, (list, tuple)) and len(value) == count, key, value, source,
+           f"need a list of {count} numbers")
+    return tuple(_number(v, key, source) for v in value)
+
+
+def _span(value: Any, key: str, source: str, positive: bool = False,
+          strict: bool = False) -> tuple[float, float]:
+    """A [min, max] range (a single number means min = max)."""
+    lo, hi = (value, value) if not isinstance(value, (list, tuple)) else (
+        _numbers(value, 2, key, source))
+    lo, hi = _number(lo, key, source), _number(hi, key, source)
+    _check(lo < hi if strict else lo <= hi, key, value, source,
+           "need [min, max] with min < max" if strict else "need [min, max] with min <= max")
+    if positive:
+        _check(lo > 0.0, key, value, source, "must be > 0")
+    else:
+        _check(strict or lo >= 0.0, key, value, source, "must be >= 0")
+    return lo, hi
