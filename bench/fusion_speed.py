@@ -6,6 +6,7 @@ Run: tools/env.sh python3 bench/fusion_speed.py [--repeats 5]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import statistics
@@ -96,7 +97,9 @@ def main(argv=None) -> int:
     for method in METHODS:
         layout = paper.with_fusion(method)
         rule, batch, fuser = build_rule(layout), to_batch(frame, layout), Fuser(layout)
-        core = median_of(args.repeats, lambda: time_calls(lambda: rule.fuse(batch)))
+        # A fresh batch per call: the per-frame canonical order is part of the work.
+        core = median_of(args.repeats,
+                         lambda: time_calls(lambda: rule.fuse(dataclasses.replace(batch))))
         full = median_of(args.repeats, lambda: time_calls(lambda: fuser.fuse(frame)))
         print(f"| {method} | {1 / core:,.0f} | {1 / full:,.0f} |")
 
@@ -104,7 +107,7 @@ def main(argv=None) -> int:
     print("| sensors | detections | " + " | ".join(f"{m} ms" for m in METHODS) + " |")
     print("|---:|---:|" + "---:|" * len(METHODS))
     sizes, times = [], {m: [] for m in METHODS}
-    for columns in (2, 4, 8, 16, 32):
+    for columns in (2, 4, 8, 16, 32, 64):
         length = 2.5 * (columns - 1)
         people = spaced_points(rng, int(8.5 * columns), (0.0, length), (0.6, 4.4))
         dets = synthetic_detections(hall_layout(columns), people, rng)
@@ -113,8 +116,8 @@ def main(argv=None) -> int:
         for method in METHODS:
             lay = layout.with_fusion(method)
             rule, batch = build_rule(lay), to_batch(dets, lay)
-            seconds = median_of(args.repeats,
-                                lambda: time_calls(lambda: rule.fuse(batch), 0.2))
+            seconds = median_of(args.repeats, lambda: time_calls(
+                lambda: rule.fuse(dataclasses.replace(batch)), 0.2))
             times[method].append(seconds)
             row.append(f"{1000 * seconds:.2f}")
         sizes.append(len(dets))

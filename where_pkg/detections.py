@@ -1,6 +1,7 @@
 """Plain data of the pipeline: unit detections, frames, fused humans, and their array form."""
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -67,6 +68,27 @@ class DetectionBatch:
 
     def __len__(self) -> int:
         return len(self.detections)
+
+    @functools.cached_property
+    def order(self) -> np.ndarray:
+        """Detection indices, biggest ROI first; ties by sensor, name, then position.
+
+        Rules walk detections in this order so that their result never depends on the
+        order in which the units' detections arrived.
+        """
+        if not self.detections:
+            return np.zeros(0, dtype=np.intp)
+        names = np.array([d.name for d in self.detections])
+        return np.lexsort((self.roi[:, 1], self.roi[:, 0], self.position[:, 2],
+                           self.position[:, 1], self.position[:, 0], names, self.sensor,
+                           -self.roi_size))
+
+    @functools.cached_property
+    def rank(self) -> np.ndarray:
+        """Inverse of ``order``: rank[i] is detection i's place in it."""
+        rank = np.empty_like(self.order)
+        rank[self.order] = np.arange(len(self.order))
+        return rank
 
 
 def validate_detection(det: Detection, layout: Layout) -> None:

@@ -7,7 +7,6 @@ import numpy as np
 
 from ..detections import Detection, DetectionBatch, FusedHuman, to_batch
 from ..layout import Layout
-from .common import canonical_order
 from .registry import RULES, RuleSpec, parse_rule_options
 
 __all__ = ["Fuser", "RULES", "RuleSpec", "build_rule", "humans_from_owners"]
@@ -23,7 +22,7 @@ def build_rule(layout: Layout):
 
 def humans_from_owners(batch: DetectionBatch, owner: np.ndarray) -> list[FusedHuman]:
     """One FusedHuman per kept detection (owner[i] == i), biggest ROI first."""
-    order = canonical_order(batch).tolist()
+    order = batch.order.tolist()
     merged: dict[int, list[Detection]] = {}
     for i in order:
         if owner[i] != i:

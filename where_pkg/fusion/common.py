@@ -16,40 +16,17 @@ from ..detections import DetectionBatch
 from ..layout import ConfigError
 
 
-def canonical_order(batch: DetectionBatch) -> np.ndarray:
-    """Detection indices, biggest ROI first; ties by sensor, name, then position.
-
-    Rules walk detections in this order so that their result never depends on the order
-    in which the units' detections arrived.
-    """
-    if len(batch) == 0:
-        return np.zeros(0, dtype=np.intp)
-    names = np.array([d.name for d in batch.detections])
-    keys = (batch.roi[:, 1], batch.roi[:, 0], batch.position[:, 2], batch.position[:, 1], batch.position[:, 0], names,
-            batch.sensor, -batch.roi_size)
-    return np.lexsort(keys)
-
-
-def rank_of(order: np.ndarray) -> np.ndarray:
-    """Inverse permutation: rank[i] is detection i's place in ``order``."""
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return rank
-
-
 def sorted_by_rank(indices: np.ndarray, rank: np.ndarray) -> np.ndarray:
     """``indices`` reordered by canonical rank."""
     return indices[np.argsort(rank[indices], kind="stable")]
 
 
-def owners_from_labels(labels: np.ndarray, rank: np.ndarray) -> np.ndarray:
-    """For group labels (N,), the index of each group's best-ranked member, per detection.
-
-    That member is the one the paper keeps: the biggest ROI.
-    """
+def owners_from_labels(labels: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """For group labels (N,), the index of each group's first member in the canonical
+    ``order``, per detection: the one the paper keeps, the biggest ROI."""
     first: dict[int, int] = {}
     label_list = labels.tolist()
-    for index in np.argsort(rank).tolist():
+    for index in order.tolist():
         first.setdefault(label_list[index], index)
     return np.array([first[label] for label in label_list], dtype=np.intp)
 

@@ -7,8 +7,7 @@ import numpy as np
 
 from ..detections import DetectionBatch
 from ..layout import Layout
-from .common import (canonical_order, close_pairs, component_labels, options_from_mapping,
-                     owners_from_labels, rank_of)
+from .common import close_pairs, component_labels, options_from_mapping, owners_from_labels
 from .registry import RuleSpec, register
 
 
@@ -30,7 +29,7 @@ class DistanceRule:
         # close_pairs keeps pairs with distance <= r; the paper's test is strict (< Td).
         i, j, _ = close_pairs(batch.position, np.nextafter(self.threshold, 0.0))
         labels = component_labels(len(batch), i, j)
-        return owners_from_labels(labels, rank_of(canonical_order(batch)))
+        return owners_from_labels(labels, batch.order)
 
     def reset(self) -> None:
         """Stateless."""

@@ -8,15 +8,13 @@ biggest ROI first, each group holding at most one detection per sensor.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.spatial import cKDTree
 
 from ..detections import DetectionBatch
 from ..layout import PARALLEL, Layout
-from .common import canonical_order, options_from_mapping, rank_of, sorted_by_rank
+from .common import close_pairs, options_from_mapping
 from .registry import RuleSpec, register
 
 
@@ -26,24 +24,25 @@ class PaperOptions:
 
 
 def parallel_partners(batch: DetectionBatch, layout: Layout, a: int, b: int,
-                      rank: np.ndarray) -> list[tuple]:
+                      of_a: np.ndarray, of_b: np.ndarray) -> list[tuple]:
     """Eqs. 1-3 for one parallel pair: the (i, j) detection pairs that are one person.
 
     A detection of sensor a lies in the overlap when its top-view angle from sensor b's
     axis is within b's half horizontal FOV (and vice versa): it is also in b's view. Such
-    detections of a and of b are paired one to one (decision 3), nearest first overall.
+    detections of a and of b are paired one to one (decision 3), nearest overall.
     Detections of a outside b's view are a's alone (eq. 1), and likewise for b (eq. 2).
+    ``of_a``, ``of_b``: the sensors' detections in canonical order, so that ties in the
+    assignment never depend on arrival order.
     """
     geo_a, geo_b = layout.geometries[a], layout.geometries[b]
-    # Canonical order in, so that ties in the assignment never depend on arrival order.
-    ia = sorted_by_rank(np.flatnonzero(batch.sensor == a), rank)
-    ib = sorted_by_rank(np.flatnonzero(batch.sensor == b), rank)
-    overlap_a = ia[geo_b.top_view_angle(batch.position[ia]) <= geo_b.half_fov[0]]
-    overlap_b = ib[geo_a.top_view_angle(batch.position[ib]) <= geo_a.half_fov[0]]
-    if len(overlap_a) == 0 or len(overlap_b) == 0:
+    overlap_a = of_a[geo_b.top_view_angle(batch.position[of_a]) <= geo_b.half_fov[0]]
+    if len(overlap_a) == 0:
+        return []
+    overlap_b = of_b[geo_a.top_view_angle(batch.position[of_b]) <= geo_a.half_fov[0]]
+    if len(overlap_b) == 0:
         return []
     diff = batch.position[overlap_a][:, None, :] - batch.position[overlap_b][None, :, :]
-    rows, cols = linear_sum_assignment(np.linalg.norm(diff, axis=-1))
+    rows, cols = linear_sum_assignment(np.sqrt((diff ** 2).sum(-1)))
     return list(zip(overlap_a[rows].tolist(), overlap_b[cols].tolist()))
 
 
@@ -58,53 +57,55 @@ class PaperRule:
         ids = layout.sensor_ids
         self.parallel = np.array([[a != b and layout.pair_configuration(a, b) == PARALLEL
                                    for b in ids] for a in ids], dtype=bool)
+        # Parallel pairs whose views can share a person at all (within both depth ranges).
+        reach = np.array([g.depth_range[1] for g in layout.geometries])
+        apart = np.linalg.norm(layout.stacked_position[:, None] - layout.stacked_position[None],
+                               axis=-1)
+        self.parallel_pairs = [(a, b) for a, b in zip(*np.nonzero(np.triu(
+            self.parallel & (apart <= reach[:, None] + reach[None, :]), 1)))]
 
     def fuse(self, batch: DetectionBatch) -> np.ndarray:
         n = len(batch)
         owner = np.arange(n)
         if n == 0:
             return owner
-        order = canonical_order(batch)
-        rank = rank_of(order)
+        order = batch.order
         sensor = batch.sensor.tolist()
-        present = sorted(set(sensor))
-        partner: dict[tuple[int, int], int] = {}
-        for a, b in combinations(present, 2):
-            if self.parallel[a, b]:
-                for i, j in parallel_partners(batch, self.layout, a, b, rank):
-                    partner[(i, b)] = j
-                    partner[(j, a)] = i
-        close = cKDTree(batch.position).query_pairs(np.nextafter(self.threshold, 0.0),
-                                                    output_type="ndarray")
-        neighbours: list[list[int]] = [[] for _ in range(n)]
-        for i, j in close.tolist():
+        by_sensor: dict[int, list[int]] = {}
+        for i in order.tolist():
+            by_sensor.setdefault(sensor[i], []).append(i)
+        partners: list[list[int]] = [[] for _ in range(n)]
+        for a, b in self.parallel_pairs:
+            if a in by_sensor and b in by_sensor:
+                for i, j in parallel_partners(batch, self.layout, int(a), int(b),
+                                              np.array(by_sensor[a]), np.array(by_sensor[b])):
+                    partners[i].append(j)
+                    partners[j].append(i)
+        close_i, close_j, dist = close_pairs(batch.position, np.nextafter(self.threshold, 0.0))
+        rank = batch.rank.tolist()
+        neighbours: list[list[tuple]] = [[] for _ in range(n)]
+        for i, j, d in zip(close_i.tolist(), close_j.tolist(), dist.tolist()):
             if sensor[i] != sensor[j] and not self.parallel[sensor[i], sensor[j]]:
-                neighbours[i].append(j)
-                neighbours[j].append(i)
-        grouped = np.zeros(n, dtype=bool)
+                neighbours[i].append((d, rank[j], j))
+                neighbours[j].append((d, rank[i], i))
+        grouped = [False] * n
         for i in order.tolist():
             if grouped[i]:
                 continue
             grouped[i] = True
-            members = self._facing_matches(batch, i, neighbours[i], grouped, rank)
-            members += [j for s in present
-                        if (j := partner.get((i, s))) is not None and not grouped[j]]
+            # Eq. 5: per other (facing) sensor, the nearest ungrouped detection within Td.
+            nearest: dict[int, tuple] = {}
+            for candidate in neighbours[i]:
+                j = candidate[2]
+                if not grouped[j] and (sensor[j] not in nearest
+                                       or candidate < nearest[sensor[j]]):
+                    nearest[sensor[j]] = candidate
+            members = [c[2] for c in nearest.values()]
+            members += [j for j in partners[i] if not grouped[j]]
             for j in members:
                 grouped[j] = True
                 owner[j] = i
         return owner
-
-    def _facing_matches(self, batch, i, candidates, grouped, rank) -> list[int]:
-        """Eq. 5: per other (facing) sensor, the nearest ungrouped detection closer than Td."""
-        nearest: dict[int, tuple[float, int]] = {}
-        for j in candidates:
-            if grouped[j]:
-                continue
-            dist = float(np.linalg.norm(batch.position[i] - batch.position[j]))
-            s = int(batch.sensor[j])
-            if s not in nearest or (dist, rank[j]) < nearest[s][:2]:
-                nearest[s] = (dist, rank[j], j)
-        return [j for _, _, j in nearest.values()]
 
     def reset(self) -> None:
         """Stateless."""

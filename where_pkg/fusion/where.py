@@ -22,8 +22,8 @@ from scipy.optimize import linear_sum_assignment
 
 from ..detections import DetectionBatch
 from ..layout import Layout
-from .common import (canonical_order, close_pairs, component_labels, options_from_mapping,
-                     owners_from_labels, rank_of, require, sorted_by_rank)
+from .common import (close_pairs, component_labels, options_from_mapping, owners_from_labels,
+                     require, sorted_by_rank)
 from .registry import RuleSpec, register
 
 
@@ -55,7 +55,7 @@ class WhereOptions:
     #                                outside its view (part of a body half-width), metres
     memory_frames: int = 15        # frames of agreement for full stream evidence; 0 = off
     memory_bonus: float = 6.0      # cost credit (Mahalanobis^2) of full stream evidence
-    chunk_size: int = 64           # detections solved together (bounds the dense work)
+    chunk_size: int = 128          # detections solved together (bounds the dense work)
 
     def validate(self, where: str) -> None:
         for key in ("depth_noise", "position_noise", "surface_sigma", "view_margin",
@@ -76,52 +76,63 @@ class WhereOptions:
 
 
 class AssociationMemory:
-    """How consistently two unit tracks (sensor, name) have been fused together lately."""
+    """How consistently two unit tracks (sensor, name) have been fused together lately.
+
+    Strength rises by 1/frames each frame the two are fused, falls twice as fast each frame
+    both are seen but not fused, and is forgotten with a track unseen for 4 x frames.
+    """
 
     def __init__(self, frames: int):
         self.step = 1.0 / frames if frames else 0.0
-        self.strength: dict[tuple, dict[tuple, float]] = {}
+        self.partners: dict[tuple, dict[tuple, float]] = {}
         self.last_seen: dict[tuple, int] = {}
         self.frame = 0
         self.forget_after = 4 * frames
 
     def pairs(self, keys: list[tuple]) -> dict[tuple[int, int], float]:
         """{(i, j): strength} (i < j) for remembered pairs among the detection keys."""
-        if not self.strength:
+        if not self.partners:
             return {}
         where = {k: i for i, k in enumerate(keys)}
         out = {}
         for i, key in enumerate(keys):
-            for other, value in self.strength.get(key, {}).items():
+            for other, value in self.partners.get(key, {}).items():
                 j = where.get(other)
                 if j is not None and j > i:
                     out[(i, j)] = value
         return out
 
-    def update(self, keys: list[tuple], groups: list[list[int]]) -> None:
-        """Strengthen pairs fused this frame, weaken remembered pairs that were not."""
+    def update(self, keys: list[tuple], groups: list[list[int]],
+               remembered: dict[tuple[int, int], float]) -> None:
+        """Strengthen the pairs fused this frame, weaken the ``remembered`` ones (from
+        ``pairs(keys)`` this frame) that were not."""
         if not self.step:
             return
         self.frame += 1
-        together = {(keys[a], keys[b]) for members in groups for a in members for b in members
-                    if a != b}
-        present = set(keys)
-        for key in keys:
-            self.last_seen[key] = self.frame
-            partners = self.strength.setdefault(key, {})
-            for other in list(partners):
-                if other in present and (key, other) not in together:
-                    partners[other] -= 2 * self.step
-                    if partners[other] <= 0:
-                        del partners[other]
-        for a, b in together:
-            partners = self.strength[a]
-            partners[b] = min(1.0, partners.get(b, 0.0) + self.step)
+        together = {(a, b) for members in groups for a in members for b in members if a < b}
+        for i, j in remembered.keys() - together:
+            self._add(keys[i], keys[j], -2.0 * self.step)
+        for i, j in together:
+            self._add(keys[i], keys[j], self.step)
+        self.last_seen.update(dict.fromkeys(keys, self.frame))
+        if self.frame % 30 == 0:
+            self._forget_stale()
+
+    def _add(self, a: tuple, b: tuple, change: float) -> None:
+        for one, two in ((a, b), (b, a)):
+            partners = self.partners.setdefault(one, {})
+            value = min(1.0, partners.get(two, 0.0) + change)
+            if value > 0.0:
+                partners[two] = value
+            else:
+                partners.pop(two, None)
+
+    def _forget_stale(self) -> None:
         stale = [k for k, seen in self.last_seen.items() if self.frame - seen > self.forget_after]
         for key in stale:
             del self.last_seen[key]
-            for other in self.strength.pop(key, {}):
-                self.strength.get(other, {}).pop(key, None)
+            for other in self.partners.pop(key, {}):
+                self.partners.get(other, {}).pop(key, None)
 
 
 class WhereRule:
@@ -138,7 +149,7 @@ class WhereRule:
         self.tan_half_hfov = np.array([g.tan_half_fov[0] for g in geos])
         self.depth_min = np.array([g.depth_range[0] for g in geos])
         self.depth_max = np.array([g.depth_range[1] for g in geos])
-        self.image_width = np.array([g.image_size[0] for g in geos], dtype=float)
+        self.right_edge = np.array([g.image_size[0] - 1.0 for g in geos])
         self.sensor_xy = layout.stacked_position[:, :2]
         # Optical x and z axes in psn, per sensor: a point's optical x = optical_x . (p - t).
         self.optical_x = layout.stacked_rotation[:, :, 0]
@@ -153,7 +164,7 @@ class WhereRule:
 
     # -- per-detection error model and visibility -------------------------------------------
     def covariances(self, batch: DetectionBatch) -> np.ndarray:
-        """(N, 2, 2) floor-plane covariance of each detection's psn position.
+        """(3, N) floor-plane covariance (xx, xy, yy) of each detection's psn position.
 
         Sigma = (iso + across) I + (along - across) u u^T, u the unit ray from the sensor:
         detector and translation error in every direction, rotation error across the ray
@@ -170,15 +181,12 @@ class WhereRule:
         # A box touching the left or right image border shows part of the person: its
         # centre is biased inwards, across the ray, by up to the view margin.
         x0 = batch.roi[:, 0]
-        clipped = (x0 <= 1.0) | (x0 + batch.roi[:, 2] >= self.image_width[batch.sensor] - 1.0)
+        clipped = (x0 <= 1.0) | (x0 + batch.roi[:, 2] >= self.right_edge[batch.sensor])
         var_across += clipped * o.view_margin ** 2
         base = self.iso_variance + var_across
         coef = (var_along - var_across) / r2
-        cov = np.empty((len(rx), 2, 2))
-        cov[:, 0, 0] = base + coef * rx * rx
-        cov[:, 1, 1] = base + coef * ry * ry
-        cov[:, 0, 1] = cov[:, 1, 0] = coef * rx * ry
-        return cov
+        # Three arrays (xx, xy, yy) rather than (N, 2, 2): cheaper on small frames.
+        return np.stack([base + coef * rx * rx, coef * rx * ry, base + coef * ry * ry])
 
     def could_see(self, points: np.ndarray, sensors: np.ndarray) -> np.ndarray:
         """Could sensor ``sensors[k]`` have seen a person at psn point ``points[k]``?
@@ -199,25 +207,29 @@ class WhereRule:
     def fuse(self, batch: DetectionBatch) -> np.ndarray:
         n = len(batch)
         if n == 0:
-            self.memory.update([], [])
+            self.memory.update([], [], {})
             return np.zeros(0, dtype=np.intp)
-        rank = rank_of(canonical_order(batch))
+        rank = batch.rank
         sensor, xy = batch.sensor, batch.position[:, :2]
         cov = self.covariances(batch)
         keys = [(d.sensor, d.name) for d in batch.detections]
-        # Pairs that could be one person: other sensors, each where the other's sensor could
-        # see it, within the error gate (less the credit of a remembered association).
+        remembered = self.memory.pairs(keys)
+        # Pairs that could be one person: other sensors, within the error gate (less the
+        # credit of a remembered association), each where the other's sensor could see it.
         i, j, _ = close_pairs(xy, self.options.max_distance)
         other = sensor[i] != sensor[j]
         i, j = i[other], j[other]
+        bonus = self._remembered_bonus(remembered, i, j)
+        dx, dy = (xy[i] - xy[j]).T
+        sxx, sxy, syy = cov[:, i] + cov[:, j]
+        d2 = (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / (sxx * syy - sxy * sxy)
+        d2 -= bonus
+        within = d2 < self.gate
+        i, j = i[within], j[within]
         seen = self.could_see(batch.position[np.concatenate([i, j])],
                               np.concatenate([sensor[j], sensor[i]]))
         plausible = seen[:len(i)] & seen[len(i):]
-        i, j = i[plausible], j[plausible]
-        bonus = self._remembered_bonus(keys, i, j)
-        d2 = _mahalanobis2(xy[i] - xy[j], cov[i] + cov[j]) - bonus
-        within = d2 < self.gate
-        pairs = _Pairs(i[within], j[within], bonus[within])
+        pairs = _Pairs(i[plausible], j[plausible], bonus[within][plausible])
         labels = component_labels(n, pairs.i, pairs.j)
         # A lone detection, or two of different sensors that only have each other, need no
         # assignment; larger groups of candidates are solved sensor by sensor.
@@ -226,15 +238,14 @@ class WhereRule:
             fresh = labels.max() + 1
             for chunk in self._chunks(np.flatnonzero(crowded), labels, xy):
                 chunk = sorted_by_rank(chunk, rank)
-                local = self._assign(chunk, sensor, xy, cov, pairs, n)
+                local = self._assign(chunk, labels[chunk], sensor, xy, cov, pairs, n)
                 labels[chunk] = local + fresh
                 fresh += int(local.max()) + 1
-        self.memory.update(keys, _multi_member_groups(labels))
-        return owners_from_labels(labels, rank)
+        self.memory.update(keys, _multi_member_groups(labels), remembered)
+        return owners_from_labels(labels, batch.order)
 
-    def _remembered_bonus(self, keys, i, j) -> np.ndarray:
+    def _remembered_bonus(self, remembered, i, j) -> np.ndarray:
         """Cost credit of each candidate pair (i < j) from the association memory."""
-        remembered = self.memory.pairs(keys)
         if not remembered or not len(i):
             return np.zeros(len(i))
         credit = self.options.memory_bonus
@@ -262,15 +273,21 @@ class WhereRule:
         chunks.append(np.concatenate(current))
         return chunks
 
-    def _assign(self, idx, sensor_of, xy_all, cov_all, pairs: "_Pairs", n: int) -> np.ndarray:
+    def _assign(self, idx, component, sensor_of, xy_all, cov_all, pairs: "_Pairs",
+                n: int) -> np.ndarray:
         """Group one chunk's detections sensor by sensor, each sensor by a global (Hungarian)
         assignment against the groups so far; returns a group label per detection.
 
         A detection may join a group when it is within the gate of the group's fused
-        position and a plausible pair with every member.
+        position and a plausible pair with every member. Components never mix, so step k
+        takes the k-th sensor (in id order) of every component at once: a chunk needs as
+        many steps as its most-seen component has sensors, not as the chunk has sensors.
         """
         m = len(idx)
-        sensor, pts, cov = sensor_of[idx], xy_all[idx], cov_all[idx]
+        sensor, pts = sensor_of[idx], xy_all[idx]
+        cov = np.empty((m, 2, 2))
+        cov[:, 0, 0], cov[:, 1, 1] = cov_all[0, idx], cov_all[2, idx]
+        cov[:, 0, 1] = cov[:, 1, 0] = cov_all[1, idx]
         info = _inverse2(cov)
         info_vec = np.einsum("nij,nj->ni", info, pts)
         local = np.full(n, -1)
@@ -290,8 +307,13 @@ class WhereRule:
         g_compatible = np.zeros((m, m), dtype=bool)
         g_bonus = np.zeros((m, m))
         count = 0
-        by_sensor = np.argsort(sensor, kind="stable")
-        for rows in np.split(by_sensor, np.flatnonzero(np.diff(sensor[by_sensor])) + 1):
+        n_sensors = len(self.layout.sensor_ids)
+        codes, which = np.unique(component * n_sensors + sensor, return_inverse=True)
+        comp_of_code = codes // n_sensors
+        first_of_comp = np.searchsorted(comp_of_code, comp_of_code)
+        step = (np.arange(len(codes)) - first_of_comp)[which]
+        by_step = np.argsort(step, kind="stable")
+        for rows in np.split(by_step, np.flatnonzero(np.diff(step[by_step])) + 1):
             if count:
                 feasible = g_compatible[:count, rows].T
                 if feasible.any():
@@ -322,11 +344,10 @@ class WhereRule:
 
 def _multi_member_groups(labels: np.ndarray) -> list[list[int]]:
     """Index lists of the labels held by more than one detection."""
-    shared = np.flatnonzero(np.bincount(labels)[labels] > 1)
     groups: dict[int, list[int]] = {}
-    for index, label in zip(shared.tolist(), labels[shared].tolist()):
+    for index, label in enumerate(labels.tolist()):
         groups.setdefault(label, []).append(index)
-    return list(groups.values())
+    return [g for g in groups.values() if len(g) > 1]
 
 
 @dataclass
