@@ -6,19 +6,37 @@ import pytest
 
 from where_pkg.detections import Detection
 from where_pkg.fusion import Fuser
+from where_pkg.fusion.where import WhereOptions
 from where_pkg.layout import layout_from_dict
 
 ROI_BIG, ROI_SMALL = (100, 50, 80, 300), (100, 50, 60, 200)
 
 
-def seen(layout, sensor, name, psn, roi=ROI_SMALL):
-    """A detection of a person at psn point ``psn`` by ``sensor`` (perfect calibration)."""
-    optical = layout.geometry(sensor).to_optical(np.asarray(psn, dtype=float))
-    return Detection(sensor, name, tuple(optical), roi)
+#: Depth detectors report a person's near surface: this far in front of the centre (the
+#: where rule's default surface_offset).
+SURFACE = WhereOptions().surface_offset
+
+
+def seen(layout, sensor, name, psn, roi=ROI_SMALL, surface=0.0):
+    """The detection of a person centred at psn point ``psn`` by ``sensor`` (perfect
+    calibration), ``surface`` metres towards the sensor along the floor: 0 for units that
+    report the body centre, as the paper's skeleton trackers did."""
+    geo = layout.geometry(sensor)
+    point = np.asarray(psn, dtype=float)
+    ray = point[:2] - geo.position[:2]
+    point[:2] -= surface * ray / np.linalg.norm(ray)
+    return Detection(sensor, name, tuple(geo.to_optical(point)), roi)
+
+
+def centre_reporting(layout, method):
+    """The layout with ``method``; where is told the units report body centres."""
+    data = layout.with_fusion(method).to_dict()
+    data["fusion"]["where"] = {"surface_offset": 0.0}
+    return layout_from_dict(data)
 
 
 def fuse(layout, method, detections):
-    humans = Fuser(layout.with_fusion(method)).fuse(detections)
+    humans = Fuser(centre_reporting(layout, method)).fuse(detections)
     return sorted((h.kept.sensor, h.kept.name, tuple(sorted((d.sensor, d.name) for d in h.merged)))
                   for h in humans)
 
@@ -143,6 +161,16 @@ def test_where_partial_view_at_image_border_widens_gate():
                for roi in [(200, 50, 60, 200), (0, 50, 40, 200)]]
     assert len(fuse(SIDE_BY_SIDE, "where", [inside, lateral[0]])) == 2
     assert len(fuse(SIDE_BY_SIDE, "where", [inside, lateral[1]])) == 1
+
+
+def test_where_puts_near_surface_detections_back_on_the_body(paper_layout):
+    # Facing depth units see opposite sides of one person: their reports are ~0.2 m apart
+    # along the line between them, plus calibration error. where knows the offset.
+    a = seen(paper_layout, "id1", "p01", [2.5, 1.5, 1.0], ROI_BIG, surface=SURFACE)
+    b = seen(paper_layout, "id3", "p01", [2.65, 1.6, 1.0], surface=SURFACE)
+    assert len(Fuser(paper_layout.with_fusion("where")).fuse([a, b])) == 1
+    # Told the units report centres, the same 0.45 m looks like two people.
+    assert len(fuse(paper_layout, "where", [a, b])) == 2
 
 
 def test_empty_frame_for_every_method(paper_layout):

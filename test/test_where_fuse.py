@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import yaml
 
 from conftest import CONFIG, FIGURE_SCENES, ROOT
 from where_pkg.jsonl import detection_record
@@ -35,10 +36,11 @@ def test_help():
 @pytest.mark.parametrize("method, expected", [("paper", 16), ("distance", 14), ("where", 16)])
 def test_fuses_a_scene_file(tmp_path, method, expected):
     scene, line = scene_line(os.path.join(os.path.dirname(FIGURE_SCENES[0]), "fig9_crowd.yaml"))
-    layout_file = os.path.join(os.path.dirname(FIGURE_SCENES[0]), "paper_wide_layout.yaml")
+    layout_file = tmp_path / "layout.yaml"   # the scene's layout, as the scene tells where
+    layout_file.write_text(yaml.safe_dump(scene.layout.to_dict()))
     src = tmp_path / "in.jsonl"
     src.write_text(line + "\n" + line.replace('"stamp": 0.0', '"stamp": 0.5') + "\n")
-    out = run(["--config", layout_file, "--method", method, str(src), "-o",
+    out = run(["--config", str(layout_file), "--method", method, str(src), "-o",
                str(tmp_path / "out.jsonl")])
     assert out.returncode == 0, out.stderr
     frames = [json.loads(x) for x in (tmp_path / "out.jsonl").read_text().splitlines()]

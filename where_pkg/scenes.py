@@ -22,6 +22,11 @@ from .layout import ConfigError, Layout, layout_from_dict, load_layout
 #: Torso centre height as a fraction of body height; body width for ROIs, metres.
 TORSO_HEIGHT_FRACTION = 0.6
 BODY_WIDTH = 0.45
+#: How far in front of a person's centre (towards the sensor, along the floor) the units
+#: of a scene report them, unless the scene file says (``surface_offset``): 0, as the
+#: paper's skeleton-tracking units report the body centre; a depth detector that sees the
+#: near surface would be ~0.1 m. The scene's where rule is told the same value.
+SURFACE_OFFSET = 0.0
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config")
 
 
@@ -107,7 +112,13 @@ def load_scene(path: str) -> Scene:
         offsets[sid] = vec
     people = [_parse_person(item, i, layout, path) for i, item in
               enumerate(data.get("people") or [])]
-    detections, source_of = scene_detections(layout, people, offsets, path)
+    surface = data.get("surface_offset", SURFACE_OFFSET)
+    if isinstance(surface, bool) or not isinstance(surface, (int, float)) or surface < 0:
+        raise ConfigError(f"{path}: surface_offset must be a number >= 0 metres, got {surface!r}")
+    data_layout = layout.to_dict()
+    data_layout["fusion"].setdefault("where", {})["surface_offset"] = float(surface)
+    layout = layout_from_dict(data_layout, source=layout.source)
+    detections, source_of = scene_detections(layout, people, offsets, path, float(surface))
     return Scene(str(data.get("description", "")), layout, people, detections, source_of,
                  {str(k): int(v) for k, v in (data.get("expected") or {}).items()},
                  {str(k): str(v) for k, v in (data.get("expected_kept") or {}).items()})
@@ -126,10 +137,12 @@ def _parse_person(item: Any, i: int, layout: Layout, path: str) -> PlacedPerson:
 
 
 def scene_detections(layout: Layout, people: list[PlacedPerson], offsets: Mapping,
-                     where: str = "<scene>") -> tuple[list[Detection], dict]:
+                     where: str = "<scene>", surface_offset: float = SURFACE_OFFSET
+                     ) -> tuple[list[Detection], dict]:
     """The detection each sensor makes of each person it saw, in its optical frame.
 
-    A sensor's detection lands at the person's torso plus that sensor's calibration offset
+    A sensor's detection lands at the person's torso, moved ``surface_offset`` towards the
+    sensor (the near surface a depth detector sees), plus that sensor's calibration offset
     (in psn); units name their people p01, p02, ... in the order of the file.
     """
     counters = {sid: 0 for sid in layout.sensor_ids}
@@ -144,6 +157,8 @@ def scene_detections(layout: Layout, people: list[PlacedPerson], offsets: Mappin
             name = person.names.get(sid, f"p{counters[sid]:02d}")
             torso = np.array([person.floor[0], person.floor[1],
                               TORSO_HEIGHT_FRACTION * person.height])
+            ray = torso[:2] - geo.position[:2]
+            torso[:2] -= surface_offset * ray / max(float(np.linalg.norm(ray)), 1e-9)
             torso = torso + offsets.get(sid, np.zeros(3))
             optical = geo.to_optical(torso)
             detections.append(Detection(sid, name, tuple(float(v) for v in optical), roi))

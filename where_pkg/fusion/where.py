@@ -47,8 +47,10 @@ class WhereOptions:
     calibration_error: CalibrationError = field(default_factory=CalibrationError)
     depth_noise: float = 0.0015    # sigma of depth at 1 m, metres; grows with depth^2
     position_noise: float = 0.05   # sigma of a detector's torso centre, metres
-    surface_sigma: float = 0.10    # sigma along the ray of where a detector puts the centre:
-    #                                depth sees the near surface, a body is ~0.25 m deep
+    surface_offset: float = 0.10   # a depth detector's centre lies this far in front of the
+    #                                person's (it sees the near surface), metres; 0 for
+    #                                detectors that report the body centre (skeletons)
+    surface_sigma: float = 0.08    # sigma of that offset along the ray, metres
     gate: float = 0.95             # probability inside the association gate (chi-square, 2 dof)
     max_distance: float = 1.5      # never associate farther apart than this, metres
     view_margin: float = 0.10      # a sensor still sees a person whose centre is this far
@@ -56,10 +58,14 @@ class WhereOptions:
     memory_frames: int = 15        # frames of agreement for full stream evidence; 0 = off
     memory_bonus: float = 6.0      # cost credit (Mahalanobis^2) of full stream evidence
     chunk_size: int = 128          # detections solved together (bounds the dense work)
+    self_calibration: bool = True  # learn each sensor's systematic offset from the stream
+    calibration_gate: float = 0.999  # loose gate of the lone pairs it learns from
+    calibration_window: int = 300  # frames the offset estimates average over
+    calibration_min_pairs: int = 30  # pairs of a sensor pair before its offset is used
 
     def validate(self, where: str) -> None:
-        for key in ("depth_noise", "position_noise", "surface_sigma", "view_margin",
-                    "memory_bonus"):
+        for key in ("depth_noise", "position_noise", "surface_offset", "surface_sigma",
+                    "view_margin", "memory_bonus"):
             value = getattr(self, key)
             require(value >= 0, where, key, value, "must be >= 0")
         require(0 < self.gate < 1, where, "gate", self.gate, "must be a probability in (0, 1)")
@@ -68,11 +74,63 @@ class WhereOptions:
         require(self.memory_frames >= 0, where, "memory_frames", self.memory_frames,
                 "must be >= 0")
         require(self.chunk_size >= 2, where, "chunk_size", self.chunk_size, "must be >= 2")
+        require(self.gate <= self.calibration_gate < 1, where, "calibration_gate",
+                self.calibration_gate, "must be a probability in [gate, 1)")
+        for key in ("calibration_window", "calibration_min_pairs"):
+            value = getattr(self, key)
+            require(value >= 1, where, key, value, "must be >= 1")
 
     @property
     def gate_value(self) -> float:
         """Chi-square quantile for 2 degrees of freedom."""
         return -2.0 * math.log(1.0 - self.gate)
+
+
+class OffsetEstimator:
+    """Each sensor's systematic floor-plane offset, learned from the stream.
+
+    Calibration error is not noise: a sensor that is 15 cm or 1.5 degrees off is off in
+    every frame. Pairs of detections of two sensors that are surely one person (see
+    WhereRule._learn_offsets) have a mean residual that estimates the two sensors'
+    relative offset. Per-sensor corrections are then the least-
+    squares solution of c_a - c_b = r_ab over all sensor pairs with enough evidence, pulled
+    towards zero where a sensor has none (so the psn frame stays where it was calibrated).
+    """
+
+    RESOLVE_EVERY = 30   # frames between least-squares solutions
+    PRIOR_WEIGHT = 5.0   # pull of each correction towards 0, in pairs' worth
+
+    def __init__(self, n_sensors: int, window: int, min_pairs: int):
+        self.window, self.min_pairs = window, min_pairs
+        self.residual = np.zeros((n_sensors, n_sensors, 2))   # mean of p_a - p_b, a < b
+        self.count = np.zeros((n_sensors, n_sensors))
+        self.correction = np.zeros((n_sensors, 2))
+        self.frames = 0
+
+    def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray) -> None:
+        """Fold in residuals p_a - p_b of unambiguous pairs (sensor a < sensor b)."""
+        for sa, sb, r in zip(a.tolist(), b.tolist(), residual):
+            self.count[sa, sb] += 1
+            rate = 1.0 / min(self.count[sa, sb], self.window)
+            self.residual[sa, sb] += rate * (r - self.residual[sa, sb])
+        self.frames += 1
+        if self.frames % self.RESOLVE_EVERY == 0:
+            self._solve()
+
+    def _solve(self) -> None:
+        weight = np.minimum(self.count, self.window) * (self.count >= self.min_pairs)
+        n = len(weight)
+        normal = np.eye(n) * self.PRIOR_WEIGHT
+        rhs = np.zeros((n, 2))
+        for a, b in zip(*np.nonzero(weight)):
+            w, r = weight[a, b], self.residual[a, b]
+            normal[a, a] += w
+            normal[b, b] += w
+            normal[a, b] -= w
+            normal[b, a] -= w
+            rhs[a] += w * r
+            rhs[b] -= w * r
+        self.correction = np.linalg.solve(normal, rhs)
 
 
 class AssociationMemory:
@@ -138,6 +196,9 @@ class AssociationMemory:
 class WhereRule:
     """The generalised WHERE fusion; keeps state (stream evidence) between frames."""
 
+    #: Nobody else may stand this close to a pair the offset estimator learns from, metres.
+    ISOLATION_RADIUS = 0.8
+
     def __init__(self, layout: Layout, options: WhereOptions | None = None):
         self.layout = layout
         self.options = options or WhereOptions()
@@ -157,10 +218,15 @@ class WhereRule:
         self.margin_base = o.view_margin + 2.0 * self.translation_sigma
         self.margin_per_metre = 2.0 * self.rotation_sigma
         self.iso_variance = o.position_noise ** 2 + self.translation_sigma ** 2
-        self.memory = AssociationMemory(o.memory_frames)
+        self.loose_gate = -2.0 * math.log(1.0 - o.calibration_gate)
+        self.reset()
 
     def reset(self) -> None:
-        self.memory = AssociationMemory(self.options.memory_frames)
+        """Forget the stream: association memory and learned offsets."""
+        o = self.options
+        self.memory = AssociationMemory(o.memory_frames)
+        self.offsets = OffsetEstimator(len(self.layout.sensor_ids), o.calibration_window,
+                                       o.calibration_min_pairs)
 
     # -- per-detection error model and visibility -------------------------------------------
     def covariances(self, batch: DetectionBatch) -> np.ndarray:
@@ -210,7 +276,17 @@ class WhereRule:
             self.memory.update([], [], {})
             return np.zeros(0, dtype=np.intp)
         rank = batch.rank
-        sensor, xy = batch.sensor, batch.position[:, :2]
+        sensor = batch.sensor
+        # The person's centre: the detection pushed back along the ray by the near-surface
+        # offset, then corrected by its sensor's learned calibration offset.
+        position = batch.position.copy()
+        ray = position[:, :2] - self.sensor_xy[sensor]
+        length = np.sqrt(ray[:, 0] ** 2 + ray[:, 1] ** 2)
+        position[:, :2] += ray * (self.options.surface_offset / np.maximum(length, 0.1))[:, None]
+        centred = position[:, :2].copy()
+        if self.options.self_calibration:
+            position[:, :2] -= self.offsets.correction[sensor]
+        xy = position[:, :2]
         cov = self.covariances(batch)
         keys = [(d.sensor, d.name) for d in batch.detections]
         remembered = self.memory.pairs(keys)
@@ -223,13 +299,18 @@ class WhereRule:
         dx, dy = (xy[i] - xy[j]).T
         sxx, sxy, syy = cov[:, i] + cov[:, j]
         d2 = (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / (sxx * syy - sxy * sxy)
-        d2 -= bonus
-        within = d2 < self.gate
-        i, j = i[within], j[within]
-        seen = self.could_see(batch.position[np.concatenate([i, j])],
+        within = d2 - bonus < self.gate
+        learn = d2 < self.loose_gate if self.options.self_calibration else within
+        candidate = within | learn
+        i, j, within, learn = i[candidate], j[candidate], within[candidate], learn[candidate]
+        seen = self.could_see(position[np.concatenate([i, j])],
                               np.concatenate([sensor[j], sensor[i]]))
         plausible = seen[:len(i)] & seen[len(i):]
-        pairs = _Pairs(i[plausible], j[plausible], bonus[within][plausible])
+        if self.options.self_calibration:
+            learn &= plausible
+            self._learn_offsets(i[learn], j[learn], sensor, centred, xy)
+        keep = within & plausible
+        pairs = _Pairs(i[keep], j[keep], bonus[candidate][keep])
         labels = component_labels(n, pairs.i, pairs.j)
         # A lone detection, or two of different sensors that only have each other, need no
         # assignment; larger groups of candidates are solved sensor by sensor.
@@ -243,6 +324,32 @@ class WhereRule:
                 fresh += int(local.max()) + 1
         self.memory.update(keys, _multi_member_groups(labels), remembered)
         return owners_from_labels(labels, batch.order)
+
+    def _learn_offsets(self, i, j, sensor, raw_xy, xy) -> None:
+        """Feed the offset estimator the pairs that are surely one person.
+
+        (i, j) are plausible pairs within the loose gate. A pair teaches when each is the
+        other's only such candidate and nobody else stands within ISOLATION_RADIUS of
+        either (two people side by side can look like one person seen with an offset).
+        Chosen on corrected positions ``xy``; the residual is of the calibrated ones.
+        """
+        n_sensors = len(self.layout.sensor_ids)
+        codes = np.concatenate([i * n_sensors + sensor[j], j * n_sensors + sensor[i]])
+        unique, counts = np.unique(codes, return_counts=True)
+        alone = counts[np.searchsorted(unique, codes)] == 1
+        keep = alone[:len(i)] & alone[len(i):]
+        i, j = i[keep], j[keep]
+        if not len(i):
+            return
+        ni, nj, _ = close_pairs(xy, self.ISOLATION_RADIUS)
+        crowd = np.bincount(np.concatenate([ni, nj]), minlength=len(xy))
+        # Near each of a lone pair stands only its partner (and other units' detections of
+        # the same person, which would make it a group of three and break 'alone').
+        isolated = (crowd[i] == 1) & (crowd[j] == 1)
+        i, j = i[isolated], j[isolated]
+        flip = sensor[i] > sensor[j]
+        first, second = np.where(flip, j, i), np.where(flip, i, j)
+        self.offsets.add(sensor[first], sensor[second], raw_xy[first] - raw_xy[second])
 
     def _remembered_bonus(self, remembered, i, j) -> np.ndarray:
         """Cost credit of each candidate pair (i < j) from the association memory."""
