@@ -18,6 +18,7 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs
 catkin_install_python(PROGRAMS
   scripts/where_fuse
   scripts/where_sim
+  scripts/where_demo
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

@@ -15,7 +15,7 @@ bench: setup
 	@tools/env.sh python3 bench/fusion_accuracy.py
 
 lint:
-	@tools/env.sh python3 -m ruff check where_pkg scripts test bench || tools/env.sh python3 -m pycodestyle --max-line-length=100 where_pkg test bench
+	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts
 
 clean:
 	rm -rf .ws

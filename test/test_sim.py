@@ -372,7 +372,7 @@ def test_jsonl_round_trip():
     assert write_truth(frames, truth_text) == len(frames)
     first = json.loads(det_text.getvalue().splitlines()[0])
     assert set(first) == {"stamp", "detections"}
-    assert set(first["detections"][0]) == {"sensor", "name", "position", "roi"}
+    assert set(first["detections"][0]) == {"sensor", "name", "position", "roi", "confidence"}
     back = list(read_detections(io.StringIO(det_text.getvalue())))
     truth = list(read_truth(io.StringIO(truth_text.getvalue())))
     assert len(back) == len(truth) == len(frames)

@@ -26,7 +26,8 @@ def parse_frame(line: str) -> tuple[float, list[Detection]]:
     raw = data.get("detections")
     if not isinstance(raw, list):
         raise FrameFormatError(f"'detections' must be a list, got {raw!r}")
-    return float(stamp), [_parse_detection(item, i) for i, item in enumerate(raw)]
+    return float(stamp), [detection_from_record(item, f"detections[{i}]")
+                          for i, item in enumerate(raw)]
 
 
 def stamp_of(line: str) -> float | None:
@@ -38,8 +39,8 @@ def stamp_of(line: str) -> float | None:
     return float(stamp) if _is_number(stamp) and math.isfinite(stamp) else None
 
 
-def _parse_detection(item: Any, i: int) -> Detection:
-    where = f"detections[{i}]"
+def detection_from_record(item: Any, where: str) -> Detection:
+    """A Detection from its input-format object; FrameFormatError naming ``where``."""
     if not isinstance(item, dict):
         raise FrameFormatError(f"{where} must be an object, got {item!r}")
     for key in ("sensor", "name"):
@@ -63,17 +64,23 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+#: Decimals kept of positions written to JSON lines (micrometres).
+POSITION_DECIMALS = 6
+
+
 def detection_record(det: Detection) -> dict:
     """A detection as an input-format object (the simulator writes these)."""
-    return {"sensor": det.sensor, "name": det.name, "position": list(det.position),
-            "roi": list(det.roi), "confidence": det.confidence}
+    return {"sensor": det.sensor, "name": det.name,
+            "position": [round(float(v), POSITION_DECIMALS) for v in det.position],
+            "roi": [float(v) for v in det.roi], "confidence": det.confidence}
 
 
 def human_record(human: FusedHuman) -> dict:
     """A fused human as an output object: kept detection, psn position, provenance."""
     kept = human.kept
     return {"name": kept.name, "sensor": kept.sensor,
-            "position": [round(v, 6) for v in human.position], "roi": list(kept.roi),
+            "position": [round(v, POSITION_DECIMALS) for v in human.position],
+            "roi": list(kept.roi),
             "merged": [{"sensor": d.sensor, "name": d.name, "roi": list(d.roi)}
                        for d in human.merged]}
 
@@ -85,3 +92,23 @@ def format_output(stamp: float | None, humans: Sequence[FusedHuman],
     if error is not None:
         record["error"] = error
     return json.dumps(record, separators=(",", ":"))
+
+
+def parse_output(line: str) -> tuple[float | None, list[FusedHuman]]:
+    """One ``where_fuse`` output line back to (stamp, fused humans), for scoring files.
+
+    The kept and merged detections carry sensor, name and ROI; their ``position`` is the
+    psn position of the person (the output holds no optical-frame positions).
+    """
+    data = json.loads(line)
+    humans = []
+    for i, item in enumerate(data.get("humans", [])):
+        where = f"humans[{i}]"
+        position = _numbers(item.get("position"), 3, f"{where}.position")
+        kept = Detection(item["sensor"], item["name"], position,
+                         _numbers(item.get("roi"), 4, f"{where}.roi"))
+        merged = tuple(Detection(m["sensor"], m["name"], position,
+                                 _numbers(m.get("roi"), 4, f"{where}.merged.roi"))
+                       for m in item.get("merged", []))
+        humans.append(FusedHuman(kept, position, merged))
+    return data.get("stamp"), humans

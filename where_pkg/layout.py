@@ -6,6 +6,7 @@ parameter server, so validation lives here once. Every error names the key and t
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -13,6 +14,9 @@ import numpy as np
 import yaml
 
 from .geometry import SensorGeometry
+
+#: The package's config/ folder, where layout file names are also looked up.
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config")
 
 #: Kinect v1 defaults, used where a sensor entry leaves them out.
 DEFAULT_FOV = (57.0, 43.0)
@@ -118,16 +122,37 @@ class Layout:
                 "fusion": fusion}
 
 
-def load_layout(path: str) -> Layout:
-    """Read and validate a layout YAML file."""
+def read_yaml(path, what: str) -> Any:
+    """The parsed YAML of a file; ConfigError naming the file if unreadable or invalid."""
     try:
         with open(path, encoding="utf-8") as handle:
-            data = yaml.safe_load(handle)
+            return yaml.safe_load(handle)
     except OSError as err:
-        raise ConfigError(f"{path}: cannot read layout file: {err.strerror}") from err
+        raise ConfigError(f"{path}: cannot read {what} file: {err.strerror}") from err
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML: {err}") from err
-    return layout_from_dict(data, source=str(path))
+
+
+def load_layout(path: str) -> Layout:
+    """Read and validate a layout YAML file."""
+    return layout_from_dict(read_yaml(path, "layout"), source=str(path))
+
+
+def resolve_layout(value: Any, base_dir, where: str) -> Layout:
+    """A layout given inline, or as a file name: absolute, beside the file that names it
+    (``base_dir``), or in the package's ``config/`` folder."""
+    if isinstance(value, Mapping):
+        return layout_from_dict(value, source=f"{where}: layout")
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{where}: layout: must be a layout file name or a mapping, "
+                          f"got {value!r}")
+    folders = ([base_dir] if base_dir is not None else []) + [CONFIG_DIR]
+    candidates = [value] if os.path.isabs(value) else [os.path.join(d, value) for d in folders]
+    for path in candidates:
+        if os.path.isfile(path):
+            return load_layout(path)
+    raise ConfigError(f"{where}: layout: no file {value!r} "
+                      f"(looked in: {[os.path.dirname(p) for p in candidates]})")
 
 
 def layout_from_dict(data: Any, source: str = "<layout>") -> Layout:
@@ -270,4 +295,3 @@ def _numbers(value: Any, count: int, where: str) -> tuple:
     if not all(math.isfinite(v) for v in value):
         raise ConfigError(f"{where}: values must be finite, got {list(value)}")
     return tuple(float(v) for v in value)
-

@@ -13,11 +13,10 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from .detections import Detection
 from .geometry import SensorGeometry
-from .layout import ConfigError, Layout, layout_from_dict, load_layout
+from .layout import ConfigError, Layout, layout_from_dict, read_yaml, resolve_layout
 
 #: Torso centre height as a fraction of body height; body width for ROIs, metres.
 TORSO_HEIGHT_FRACTION = 0.6
@@ -27,7 +26,6 @@ BODY_WIDTH = 0.45
 #: paper's skeleton-tracking units report the body centre; a depth detector that sees the
 #: near surface would be ~0.1 m. The scene's where rule is told the same value.
 SURFACE_OFFSET = 0.0
-CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config")
 
 
 @dataclass(frozen=True)
@@ -52,19 +50,6 @@ class Scene:
     source_of: dict[tuple[str, str], str]      # (sensor, name) -> person id
     expected_count: dict[str, int]             # method -> number of humans kept
     expected_kept: dict[str, str]              # person id -> sensor whose detection is kept
-
-
-def resolve_layout(value: Any, base_dir: str, where: str) -> Layout:
-    """A layout given inline, or as a path relative to ``base_dir`` or to ``config/``."""
-    if isinstance(value, Mapping):
-        return layout_from_dict(value, source=f"{where} (inline layout)")
-    if not isinstance(value, str):
-        raise ConfigError(f"{where}: layout must be a file name or a mapping, got {value!r}")
-    for candidate in (os.path.join(base_dir, value), os.path.join(CONFIG_DIR, value)):
-        if os.path.isfile(candidate):
-            return load_layout(candidate)
-    raise ConfigError(f"{where}: layout file {value!r} not found (looked in {base_dir} and "
-                      f"{CONFIG_DIR})")
 
 
 def person_box(geometry: SensorGeometry, floor_xy, height: float) -> np.ndarray:
@@ -95,11 +80,7 @@ def roi_of(geometry: SensorGeometry, floor_xy, height: float) -> tuple | None:
 
 def load_scene(path: str) -> Scene:
     """Read a constructed scene file; errors name the file, the key and the value."""
-    try:
-        with open(path, encoding="utf-8") as handle:
-            data = yaml.safe_load(handle)
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read scene: {err.strerror}") from err
+    data = read_yaml(path, "scene")
     if not isinstance(data, Mapping):
         raise ConfigError(f"{path}: a scene must be a mapping")
     layout = resolve_layout(data.get("layout"), os.path.dirname(os.path.abspath(path)), path)

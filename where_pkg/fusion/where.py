@@ -101,29 +101,33 @@ class OffsetEstimator:
     PRIOR_WEIGHT = 5.0   # pull of each correction towards 0, in pairs' worth
 
     def __init__(self, n_sensors: int, window: int, min_pairs: int):
-        self.window, self.min_pairs = window, min_pairs
-        self.residual = np.zeros((n_sensors, n_sensors, 2))   # mean of p_a - p_b, a < b
-        self.count = np.zeros((n_sensors, n_sensors))
+        self.n_sensors, self.window, self.min_pairs = n_sensors, window, min_pairs
+        # Per sensor pair (a < b): running mean of p_a - p_b, and how many pairs made it.
+        self.residual: dict[tuple[int, int], list[float]] = {}
+        self.count: dict[tuple[int, int], int] = {}
         self.correction = np.zeros((n_sensors, 2))
         self.frames = 0
 
-    def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray) -> None:
+    def add(self, a: list[int], b: list[int], residual: list[list[float]]) -> None:
         """Fold in residuals p_a - p_b of unambiguous pairs (sensor a < sensor b)."""
-        for sa, sb, r in zip(a.tolist(), b.tolist(), residual):
-            self.count[sa, sb] += 1
-            rate = 1.0 / min(self.count[sa, sb], self.window)
-            self.residual[sa, sb] += rate * (r - self.residual[sa, sb])
+        for key, (rx, ry) in zip(zip(a, b), residual):
+            count = self.count.get(key, 0) + 1
+            self.count[key] = count
+            mean = self.residual.setdefault(key, [rx, ry])
+            rate = 1.0 / min(count, self.window)
+            mean[0] += rate * (rx - mean[0])
+            mean[1] += rate * (ry - mean[1])
         self.frames += 1
         if self.frames % self.RESOLVE_EVERY == 0:
             self._solve()
 
     def _solve(self) -> None:
-        weight = np.minimum(self.count, self.window) * (self.count >= self.min_pairs)
-        n = len(weight)
-        normal = np.eye(n) * self.PRIOR_WEIGHT
-        rhs = np.zeros((n, 2))
-        for a, b in zip(*np.nonzero(weight)):
-            w, r = weight[a, b], self.residual[a, b]
+        normal = np.eye(self.n_sensors) * self.PRIOR_WEIGHT
+        rhs = np.zeros((self.n_sensors, 2))
+        for (a, b), count in self.count.items():
+            if count < self.min_pairs:
+                continue
+            w, r = min(count, self.window), np.array(self.residual[(a, b)])
             normal[a, a] += w
             normal[b, b] += w
             normal[a, b] -= w
@@ -229,7 +233,8 @@ class WhereRule:
                                        o.calibration_min_pairs)
 
     # -- per-detection error model and visibility -------------------------------------------
-    def covariances(self, batch: DetectionBatch) -> np.ndarray:
+    def covariances(self, batch: DetectionBatch, ray: np.ndarray | None = None,
+                    r2: np.ndarray | None = None) -> np.ndarray:
         """(3, N) floor-plane covariance (xx, xy, yy) of each detection's psn position.
 
         Sigma = (iso + across) I + (along - across) u u^T, u the unit ray from the sensor:
@@ -238,9 +243,10 @@ class WhereRule:
         offset along it.
         """
         o = self.options
-        ray = batch.position[:, :2] - self.sensor_xy[batch.sensor]
+        if ray is None:
+            ray = batch.position[:, :2] - self.sensor_xy[batch.sensor]
+            r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
         rx, ry = ray[:, 0], ray[:, 1]
-        r2 = np.maximum(rx * rx + ry * ry, 0.01)
         depth2 = batch.optical[:, 2] ** 2
         var_along = (o.depth_noise * depth2) ** 2 + o.surface_sigma ** 2
         var_across = self.rotation_sigma ** 2 * r2
@@ -281,20 +287,20 @@ class WhereRule:
         # offset, then corrected by its sensor's learned calibration offset.
         position = batch.position.copy()
         ray = position[:, :2] - self.sensor_xy[sensor]
-        length = np.sqrt(ray[:, 0] ** 2 + ray[:, 1] ** 2)
-        position[:, :2] += ray * (self.options.surface_offset / np.maximum(length, 0.1))[:, None]
-        centred = position[:, :2].copy()
+        r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
+        position[:, :2] += ray * (self.options.surface_offset / np.sqrt(r2))[:, None]
         if self.options.self_calibration:
+            centred = position[:, :2].copy()
             position[:, :2] -= self.offsets.correction[sensor]
         xy = position[:, :2]
-        cov = self.covariances(batch)
+        cov = self.covariances(batch, ray, r2)
         keys = [(d.sensor, d.name) for d in batch.detections]
         remembered = self.memory.pairs(keys)
         # Pairs that could be one person: other sensors, within the error gate (less the
         # credit of a remembered association), each where the other's sensor could see it.
-        i, j, _ = close_pairs(xy, self.options.max_distance)
-        other = sensor[i] != sensor[j]
-        i, j = i[other], j[other]
+        all_i, all_j, dist = close_pairs(xy, self.options.max_distance)
+        other = sensor[all_i] != sensor[all_j]
+        i, j = all_i[other], all_j[other]
         bonus = self._remembered_bonus(remembered, i, j)
         dx, dy = (xy[i] - xy[j]).T
         sxx, sxy, syy = cov[:, i] + cov[:, j]
@@ -308,7 +314,9 @@ class WhereRule:
         plausible = seen[:len(i)] & seen[len(i):]
         if self.options.self_calibration:
             learn &= plausible
-            self._learn_offsets(i[learn], j[learn], sensor, centred, xy)
+            near = dist < self.ISOLATION_RADIUS
+            crowd = np.bincount(np.concatenate([all_i[near], all_j[near]]), minlength=n)
+            self._learn_offsets(i[learn], j[learn], sensor, centred, crowd)
         keep = within & plausible
         pairs = _Pairs(i[keep], j[keep], bonus[candidate][keep])
         labels = component_labels(n, pairs.i, pairs.j)
@@ -319,37 +327,29 @@ class WhereRule:
             fresh = labels.max() + 1
             for chunk in self._chunks(np.flatnonzero(crowded), labels, xy):
                 chunk = sorted_by_rank(chunk, rank)
-                local = self._assign(chunk, labels[chunk], sensor, xy, cov, pairs, n)
+                local = self._assign(chunk, labels[chunk], sensor, xy, cov, pairs, n, rank)
                 labels[chunk] = local + fresh
                 fresh += int(local.max()) + 1
         self.memory.update(keys, _multi_member_groups(labels), remembered)
         return owners_from_labels(labels, batch.order)
 
-    def _learn_offsets(self, i, j, sensor, raw_xy, xy) -> None:
+    def _learn_offsets(self, i, j, sensor, raw_xy, crowd) -> None:
         """Feed the offset estimator the pairs that are surely one person.
 
         (i, j) are plausible pairs within the loose gate. A pair teaches when each is the
         other's only such candidate and nobody else stands within ISOLATION_RADIUS of
         either (two people side by side can look like one person seen with an offset).
-        Chosen on corrected positions ``xy``; the residual is of the calibrated ones.
+        ``crowd``: how many detections stand within ISOLATION_RADIUS of each. The pairs are
+        chosen on corrected positions; the residual is of the calibrated ones.
         """
-        n_sensors = len(self.layout.sensor_ids)
-        codes = np.concatenate([i * n_sensors + sensor[j], j * n_sensors + sensor[i]])
-        unique, counts = np.unique(codes, return_counts=True)
-        alone = counts[np.searchsorted(unique, codes)] == 1
-        keep = alone[:len(i)] & alone[len(i):]
-        i, j = i[keep], j[keep]
-        if not len(i):
-            return
-        ni, nj, _ = close_pairs(xy, self.ISOLATION_RADIUS)
-        crowd = np.bincount(np.concatenate([ni, nj]), minlength=len(xy))
-        # Near each of a lone pair stands only its partner (and other units' detections of
-        # the same person, which would make it a group of three and break 'alone').
+        # Near each of a lone pair stands only its partner: that also makes each the other's
+        # only candidate.
         isolated = (crowd[i] == 1) & (crowd[j] == 1)
         i, j = i[isolated], j[isolated]
         flip = sensor[i] > sensor[j]
         first, second = np.where(flip, j, i), np.where(flip, i, j)
-        self.offsets.add(sensor[first], sensor[second], raw_xy[first] - raw_xy[second])
+        self.offsets.add(sensor[first].tolist(), sensor[second].tolist(),
+                         (raw_xy[first] - raw_xy[second]).tolist())
 
     def _remembered_bonus(self, remembered, i, j) -> np.ndarray:
         """Cost credit of each candidate pair (i < j) from the association memory."""
@@ -381,7 +381,7 @@ class WhereRule:
         return chunks
 
     def _assign(self, idx, component, sensor_of, xy_all, cov_all, pairs: "_Pairs",
-                n: int) -> np.ndarray:
+                n: int, global_rank: np.ndarray) -> np.ndarray:
         """Group one chunk's detections sensor by sensor, each sensor by a global (Hungarian)
         assignment against the groups so far; returns a group label per detection.
 
@@ -413,6 +413,8 @@ class WhereRule:
         g_vec = np.zeros((m, 2))
         g_compatible = np.zeros((m, m), dtype=bool)
         g_bonus = np.zeros((m, m))
+        g_rank = np.zeros(m)
+        rank = global_rank[idx]
         count = 0
         n_sensors = len(self.layout.sensor_ids)
         codes, which = np.unique(component * n_sensors + sensor, return_inverse=True)
@@ -430,7 +432,10 @@ class WhereRule:
                                         cov[rows][:, None] + g_cov[None])
                           - g_bonus[:count, rows].T)
                     feasible &= d2 < self.gate
-                    r, c = linear_sum_assignment(np.where(feasible, d2, self.gate))
+                    # A tiny cost by canonical rank makes ties (identical detections) break
+                    # the same way whatever else shares the chunk.
+                    tie = (TIE_BREAK / n ** 2) * np.outer(rank[rows] + 1, g_rank[:count] + 1)
+                    r, c = linear_sum_assignment(np.where(feasible, d2 + tie, self.gate))
                     keep = feasible[r, c]
                     r, c = rows[r[keep]], c[keep]
                     label[r] = c
@@ -441,12 +446,17 @@ class WhereRule:
             new = rows[label[rows] < 0]
             end = count + len(new)
             label[new] = np.arange(count, end)
+            g_rank[count:end] = rank[new]
             g_info[count:end] = info[new]
             g_vec[count:end] = info_vec[new]
             g_compatible[count:end] = compatible[new]
             g_bonus[count:end] = bonus[new]
             count = end
         return label
+
+
+#: Scale of the rank tie-break added to assignment costs (Mahalanobis^2 units).
+TIE_BREAK = 1e-6
 
 
 def _multi_member_groups(labels: np.ndarray) -> list[list[int]]:

@@ -20,13 +20,12 @@ from dataclasses import dataclass, field
 from typing import IO, Any, Iterable, Iterator, Mapping, Optional, Tuple
 
 from ..detections import Detection, Frame
+from ..jsonl import POSITION_DECIMALS, FrameFormatError, detection_from_record, detection_record
+
 
 class RecordError(ValueError):
     """A line of a detections or truth file that cannot be read; names the line and field."""
 
-
-#: Decimals written for positions: micrometres, far below any sensor noise.
-POSITION_DECIMALS = 6
 
 #: (sensor id, unit's track name) -> true person id, None for a false positive.
 Sources = Mapping[Tuple[str, str], Optional[str]]
@@ -70,20 +69,6 @@ def _point(values: Iterable[float]) -> list[float]:
     return [round(float(v), POSITION_DECIMALS) for v in values]
 
 
-def detection_to_json(det: Detection) -> dict:
-    """The JSON object of one detection in the ``where_fuse`` format."""
-    return {"sensor": det.sensor, "name": det.name, "position": _point(det.position),
-            "roi": [float(v) for v in det.roi]}
-
-
-def detection_from_json(obj: Any, where: str) -> Detection:
-    """A Detection from its JSON object; RecordError naming ``where`` and the bad field."""
-    _require_keys(obj, ("sensor", "name", "position", "roi"), where)
-    return Detection(str(obj["sensor"]), str(obj["name"]),
-                     _numbers(obj["position"], 3, f"{where}.position"),
-                     _numbers(obj["roi"], 4, f"{where}.roi"))
-
-
 def truth_to_json(frame: TruthFrame) -> dict:
     """The JSON object of one frame's ground truth."""
     return {"stamp": frame.stamp,
@@ -114,7 +99,7 @@ def truth_from_json(obj: Any, where: str) -> TruthFrame:
 
 def detections_to_json(frame: Frame | SimFrame) -> dict:
     """The JSON object of one frame's detections (a ``where_fuse`` input line)."""
-    return {"stamp": frame.stamp, "detections": [detection_to_json(d) for d in frame.detections]}
+    return {"stamp": frame.stamp, "detections": [detection_record(d) for d in frame.detections]}
 
 
 def write_detections(frames: Iterable[Frame | SimFrame], stream: IO[str]) -> int:
@@ -139,8 +124,11 @@ def read_detections(stream: IO[str], source: str = "<detections>") -> Iterator[F
     """Frames of a detections JSON-lines file; RecordError naming the line on a bad one."""
     for where, obj in _lines(stream, source):
         _require_keys(obj, ("stamp", "detections"), where)
-        dets = tuple(detection_from_json(d, f"{where}.detections[{i}]")
-                     for i, d in enumerate(_list(obj["detections"], f"{where}.detections")))
+        try:
+            dets = tuple(detection_from_record(d, f"{where}.detections[{i}]")
+                         for i, d in enumerate(_list(obj["detections"], f"{where}.detections")))
+        except FrameFormatError as err:
+            raise RecordError(str(err)) from err
         yield Frame(_number(obj["stamp"], f"{where}.stamp"), dets)
 
 

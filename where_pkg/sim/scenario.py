@@ -37,14 +37,11 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
-from ..layout import ConfigError, Layout, load_layout, layout_from_dict
+from ..layout import ConfigError, Layout, read_yaml, resolve_layout
 from .observe import CalibrationNoise, ObservationModel
 from .people import BodyModel, MotionModel, Room, ScriptedPerson
 
-#: The repository's (or installed share's) config/ folder, searched for layout files.
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 #: Torso height at which the default room is the union of the sensors' views, metres.
 DEFAULT_ROOM_HEIGHT = 1.0
 #: Grid step of the default-room search, metres.
@@ -100,13 +97,7 @@ class Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file."""
     path = Path(path)
-    try:
-        with open(path, encoding="utf-8") as handle:
-            data = yaml.safe_load(handle)
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read scenario file: {err.strerror}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+    data = read_yaml(path, "scenario")
     return scenario_from_dict(data, source=str(path), base_dir=path.parent)
 
 
@@ -123,7 +114,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
     for key in ("layout", "people"):
         if key not in data:
             raise ConfigError(f"{source}: missing key '{key}'")
-    layout = _layout(data["layout"], source, base_dir)
+    layout = resolve_layout(data["layout"], base_dir, source)
     body = _body(data.get("body", {}), source)
     motion = MotionModel(
         speed=_span(data.get("speed", MotionModel.speed), "speed", source, positive=True),
@@ -168,21 +159,6 @@ def room_from_views(layout: Layout, height: float) -> Room:
 
 
 # -- parts ----------------------------------------------------------------------------------
-def _layout(value: Any, source: str, base_dir: str | Path | None) -> Layout:
-    if isinstance(value, Mapping):
-        return layout_from_dict(value, source=f"{source}: layout")
-    if not isinstance(value, str) or not value:
-        raise ConfigError(f"{source}: layout: must be a layout file name or a mapping, "
-                          f"got {value!r}")
-    candidates = [Path(value)] if Path(value).is_absolute() else [
-        Path(d) / value for d in ([base_dir] if base_dir is not None else []) + [CONFIG_DIR]]
-    for path in candidates:
-        if path.is_file():
-            return load_layout(str(path))
-    raise ConfigError(f"{source}: layout: no file {value!r} "
-                      f"(looked in: {[str(p.parent) for p in candidates]})")
-
-
 def _room(value: Any, source: str) -> Room:
     if not isinstance(value, Mapping) or set(value) != {"x", "y"}:
         raise ConfigError(f"{source}: room: need {{x: [min, max], y: [min, max]}} metres, "
