@@ -260,20 +260,23 @@ class WhereRule:
         # Three arrays (xx, xy, yy) rather than (N, 2, 2): cheaper on small frames.
         return np.stack([base + coef * rx * rx, coef * rx * ry, base + coef * ry * ry])
 
-    def could_see(self, points: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+    def could_see(self, points: np.ndarray, sensors: np.ndarray) -> tuple[np.ndarray, ...]:
         """Could sensor ``sensors[k]`` have seen a person at psn point ``points[k]``?
 
-        The frustum (horizontal angle, depth range) is widened by the view margin and twice
-        the calibration error at that range. The vertical angle is not tested: a person
-        spans floor to head height, so the centre may be out of the vertical view.
+        Returns (could, surely): in the frustum (horizontal angle, depth range) widened by
+        the view margin and twice the calibration error at that range; and in the frustum
+        itself. The vertical angle is not tested: a person spans floor to head height, so
+        the centre may be out of the vertical view.
         """
         rel = points - self.layout.stacked_position[sensors]
-        x = (self.optical_x[sensors] * rel).sum(1)
+        x = np.abs((self.optical_x[sensors] * rel).sum(1))
         z = (self.optical_z[sensors] * rel).sum(1)
         rng = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
         margin = self.margin_base + self.margin_per_metre * rng
-        return ((z >= self.depth_min[sensors] - margin) & (z <= self.depth_max[sensors] + margin)
-                & (np.abs(x) <= self.tan_half_hfov[sensors] * np.maximum(z, 0.0) + margin))
+        near, far = self.depth_min[sensors], self.depth_max[sensors]
+        edge = self.tan_half_hfov[sensors] * np.maximum(z, 0.0)
+        could = (z >= near - margin) & (z <= far + margin) & (x <= edge + margin)
+        return could, could & (z >= near) & (z <= far) & (x <= edge)
 
     # -- fusion -----------------------------------------------------------------------------
     def fuse(self, batch: DetectionBatch) -> np.ndarray:
@@ -309,11 +312,12 @@ class WhereRule:
         learn = d2 < self.loose_gate if self.options.self_calibration else within
         candidate = within | learn
         i, j, within, learn = i[candidate], j[candidate], within[candidate], learn[candidate]
-        seen = self.could_see(position[np.concatenate([i, j])],
-                              np.concatenate([sensor[j], sensor[i]]))
+        seen, surely = self.could_see(position[np.concatenate([i, j])],
+                                      np.concatenate([sensor[j], sensor[i]]))
         plausible = seen[:len(i)] & seen[len(i):]
         if self.options.self_calibration:
-            learn &= plausible
+            # Learn only where both units surely see the place: in their overlap.
+            learn &= surely[:len(i)] & surely[len(i):]
             near = dist < self.ISOLATION_RADIUS
             crowd = np.bincount(np.concatenate([all_i[near], all_j[near]]), minlength=n)
             self._learn_offsets(i[learn], j[learn], sensor, centred, crowd)
