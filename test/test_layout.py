@@ -117,6 +117,14 @@ def test_duplicate_sensor_id_in_list_form():
         layout_from_dict(data)
 
 
+def test_duplicate_sensor_id_in_a_file(tmp_path):
+    path = tmp_path / "twice.yaml"
+    path.write_text("sensors:\n  id1: {position: [0, 0, 1], orientation: [0, 0, 0]}\n"
+                    "  id1: {position: [1, 0, 1], orientation: [0, 0, 0]}\n")
+    with pytest.raises(ConfigError, match="duplicate key 'id1'"):
+        load_layout(str(path))
+
+
 def test_unreadable_and_invalid_files(tmp_path):
     with pytest.raises(ConfigError, match="cannot read"):
         load_layout(str(tmp_path / "none.yaml"))

@@ -1,6 +1,7 @@
 """``where_fuse`` end to end, as a user runs it: good, empty and malformed input."""
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -25,6 +26,14 @@ def scene_line(path, stamp=0.0):
     scene = load_scene(path)
     return scene, json.dumps({"stamp": stamp,
                               "detections": [detection_record(d) for d in scene.detections]})
+
+
+@pytest.mark.skipif(shutil.which("rosrun") is None, reason="rosrun not on PATH")
+def test_rosrun_finds_it():
+    out = subprocess.run(["rosrun", "where_pkg", "where_fuse", "--help"], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "usage: where_fuse" in out.stdout
 
 
 def test_help():

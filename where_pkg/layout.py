@@ -122,11 +122,26 @@ class Layout:
                 "fusion": fusion}
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A safe loader that refuses a key given twice in one mapping (plain YAML keeps the
+    last silently: a sensor id written twice would lose a sensor)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
 def read_yaml(path, what: str) -> Any:
     """The parsed YAML of a file; ConfigError naming the file if unreadable or invalid."""
     try:
         with open(path, encoding="utf-8") as handle:
-            return yaml.safe_load(handle)
+            return yaml.load(handle, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
     except OSError as err:
         raise ConfigError(f"{path}: cannot read {what} file: {err.strerror}") from err
     except yaml.YAMLError as err:

@@ -1,1 +1,0 @@
-"""ROS glue: the only part of where_pkg that imports rospy and message types."""
