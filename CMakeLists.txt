@@ -19,9 +19,15 @@ catkin_install_python(PROGRAMS
   scripts/where_fuse
   scripts/where_sim
   scripts/where_demo
+  scripts/where_fusion
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
 install(DIRECTORY config
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  add_rostest(test/test_fusion_bad_input.test)
+endif()

@@ -17,7 +17,7 @@ else
   ros_packages="ros-core-dev catkin python3-catkin-pkg python3-rospy python3-rostest
     python3-rosbag python3-roslaunch rosbash ros-message-generation ros-message-runtime
     libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev libvisualization-msgs-dev
-    libdiagnostic-msgs-dev python3-std-msgs python3-geometry-msgs python3-sensor-msgs
+    libdiagnostic-msgs-dev librostest-dev python3-std-msgs python3-geometry-msgs python3-sensor-msgs
     python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros"
 fi
 packages="$ros_packages python3-numpy python3-scipy python3-yaml python3-pytest

@@ -28,6 +28,8 @@ class Detection:
     position: tuple[float, float, float]
     roi: tuple[float, float, float, float]
     confidence: float = 1.0
+    joints: tuple[tuple[float, float, float], ...] = ()   # same frame as position, metres
+    joint_names: tuple[str, ...] = ()                      # one per joint (head, left_hand...)
 
     @property
     def roi_size(self) -> float:

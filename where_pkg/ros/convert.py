@@ -1,0 +1,70 @@
+"""Conversions between the core's plain data and where_pkg's messages, in one place.
+
+No master is needed: these are pure functions over message objects.
+"""
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+from geometry_msgs.msg import Point
+from sensor_msgs.msg import RegionOfInterest
+
+from where_pkg.detections import Detection, FusedHuman
+from where_pkg.msg import DetectionArray, FusedHuman as FusedHumanMsg, Human, WhereArray
+
+
+def _point(values) -> Point:
+    x, y, z = (float(v) for v in values)
+    return Point(x=x, y=y, z=z)
+
+
+def roi_to_msg(roi: Sequence[float]) -> RegionOfInterest:
+    """(x, y, w, h) pixels to RegionOfInterest, clipped at 0 (the message is unsigned)."""
+    x, y, w, h = (max(0, int(round(v))) for v in roi)
+    return RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h)
+
+
+def human_to_msg(det: Detection, position=None) -> Human:
+    """A detection as a Human; ``position`` overrides its own (e.g. the psn one on /where)."""
+    return Human(name=det.name, sensor=det.sensor,
+                 position=_point(det.position if position is None else position),
+                 roi=roi_to_msg(det.roi), confidence=float(det.confidence),
+                 joints=[_point(j) for j in det.joints], joint_names=list(det.joint_names))
+
+
+def human_from_msg(msg: Human, sensor: str | None = None) -> Detection:
+    """A Human as a detection of ``sensor`` (default: the one it names)."""
+    p, r = msg.position, msg.roi
+    return Detection(sensor or msg.sensor, msg.name, (p.x, p.y, p.z),
+                     (float(r.x_offset), float(r.y_offset), float(r.width), float(r.height)),
+                     float(msg.confidence), tuple((j.x, j.y, j.z) for j in msg.joints),
+                     tuple(msg.joint_names))
+
+
+def detections_to_msg(sensor: str, frame_id: str, stamp, detections: Sequence[Detection]
+                      ) -> DetectionArray:
+    """One unit's frame as the DetectionArray it publishes on ``detector``."""
+    msg = DetectionArray(sensor=sensor, humans=[human_to_msg(d) for d in detections])
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def detections_from_msg(msg: DetectionArray) -> list[Detection]:
+    """The detections of a DetectionArray, each of the array's sensor."""
+    return [human_from_msg(h, msg.sensor) for h in msg.humans]
+
+
+def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str = "psn",
+                 received: Mapping[tuple[str, str], Human] | None = None) -> WhereArray:
+    """The fused set as /where: each kept detection with its psn position, and the merged
+    detections as they were received (``received`` by (sensor, name), when known)."""
+    received = received or {}
+    out = WhereArray(method=method)
+    out.header.stamp = stamp
+    out.header.frame_id = frame_id
+    for human in humans:
+        merged = [received.get((d.sensor, d.name)) or human_to_msg(d) for d in human.merged]
+        out.humans.append(FusedHumanMsg(human=human_to_msg(human.kept, human.position),
+                                        merged=merged))
+    return out
