@@ -9,12 +9,14 @@
     ``~max_future`` (float, 0.5): a stamp further ahead of now (s) is refused.
     ``~detector_topic`` (str, ``/{sensor}/detector``): each unit's topic, ``{sensor}``
     replaced by its id.
-    ``~image_rate`` (float, 10): Hz of ``/where/image`` (0: never).
+    ``~image_rate`` (float, 10): most Hz of ``/where/image`` (0: never).
+    ``~markers_rate`` (float, 10): most Hz of ``/where/markers``.
     ``~image_width`` (int, 640): pixels of the top view.
 :ROS Subscribers:
     each unit's ``detector`` (where_pkg/DetectionArray).
 :ROS Publishers:
-    ``where`` (where_pkg/WhereArray), ``where/markers`` (visualization_msgs/MarkerArray:
+    ``where`` (where_pkg/WhereArray; fused each time new frames arrived),
+    ``where/markers`` (visualization_msgs/MarkerArray:
     people with names, each sensor's view), ``where/image`` (sensor_msgs/Image, rgb8 top
     view: kept humans green and numbered, redundant ones yellow), ``/diagnostics``
     (diagnostic_msgs/DiagnosticArray, per unit: rate, age, received, dropped by reason,
@@ -24,6 +26,7 @@
 from __future__ import annotations
 
 import sys
+import threading
 import time
 
 import numpy as np
@@ -80,6 +83,10 @@ class FusionNode:
         self.method = layout.fusion.method
         self.latencies: list[float] = []
         self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
+        self.changed = threading.Condition()   # guards live, received, waiting_since
+        self.waiting_since: float | None = None   # first unfused arrival (perf_counter)
+        self.markers_period = 1.0 / params["markers_rate"]
+        self.last_markers = 0.0
         self.where_pub = rospy.Publisher("where", WhereArray, queue_size=10)
         self.marker_pub = rospy.Publisher("where/markers", MarkerArray, queue_size=2)
         self.image_pub = rospy.Publisher("where/image", Image, queue_size=2)
@@ -94,31 +101,52 @@ class FusionNode:
                                       queue_size=5, tcp_nodelay=True)
                      for sid in layout.sensor_ids]
         self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+        self.worker = threading.Thread(target=self.fuse_forever, name="where_fusion",
+                                       daemon=True)
+        self.worker.start()
         rospy.loginfo("where_fusion: %d units, method %s", len(self.subs), self.method)
 
     def on_detections(self, msg: DetectionArray, unit: str) -> None:
-        started = time.perf_counter()
-        now = rospy.get_time()
-        reason = self.live.accept(unit, msg.sensor, msg.header.frame_id,
-                                  msg.header.stamp.to_sec(), detections_from_msg(msg), now)
+        """Check and keep a unit's frame, and wake the fusion thread."""
+        arrived = time.perf_counter()
+        detections = detections_from_msg(msg)
+        with self.changed:
+            reason = self.live.accept(unit, msg.sensor, msg.header.frame_id,
+                                      msg.header.stamp.to_sec(), detections, rospy.get_time())
+            if reason is None:
+                self.received[unit] = {(unit, h.name): h for h in msg.humans}
+                if self.waiting_since is None:
+                    self.waiting_since = arrived
+                self.changed.notify()
         if reason is not None:
             rospy.logwarn_throttle(5.0, "where_fusion: dropped a message on %s's topic: %s",
                                    unit, reason)
-            return
-        self.received[unit] = {(unit, h.name): h for h in msg.humans}
-        stamp, humans, used = self.live.fuse(now)
-        received = {}
-        for sid in used:
-            received.update(self.received.get(sid, {}))
-        out = where_to_msg(humans, rospy.Time.from_sec(stamp), self.method,
-                           self.layout.frame_id, received)
-        self.where_pub.publish(out)
-        self.latencies.append(time.perf_counter() - started)
-        del self.latencies[:-LATENCY_WINDOW]
-        self.publish_markers(humans, out.header.stamp)
-        if self.view is not None and now - self.last_image >= self.image_period:
-            self.last_image = now
-            self.publish_image(humans, out.header.stamp)
+
+    def fuse_forever(self) -> None:
+        """Fuse whenever new frames arrived: at once when idle; under load, one fusion takes
+        every frame that came in during the previous one (no fixed-rate lag, no backlog)."""
+        while not rospy.is_shutdown():
+            with self.changed:
+                while self.waiting_since is None:
+                    if not self.changed.wait(timeout=0.5) and rospy.is_shutdown():
+                        return
+                arrived, self.waiting_since = self.waiting_since, None
+                now = rospy.get_time()
+                stamp, humans, used = self.live.fuse(now)
+                received = {}
+                for sid in used:
+                    received.update(self.received.get(sid, {}))
+            out = where_to_msg(humans, rospy.Time.from_sec(stamp), self.method,
+                               self.layout.frame_id, received)
+            self.where_pub.publish(out)
+            self.latencies.append(time.perf_counter() - arrived)
+            del self.latencies[:-LATENCY_WINDOW]
+            if now - self.last_markers >= self.markers_period:
+                self.last_markers = now
+                self.publish_markers(humans, out.header.stamp)
+            if self.view is not None and now - self.last_image >= self.image_period:
+                self.last_image = now
+                self.publish_image(humans, out.header.stamp)
 
     def publish_markers(self, humans, stamp) -> None:
         markers = MarkerArray()
@@ -163,10 +191,12 @@ class FusionNode:
 
     def publish_diagnostics(self, _event=None) -> None:
         now = rospy.get_time()
+        with self.changed:
+            health = self.live.health(now)
         out = DiagnosticArray()
         out.header.stamp = rospy.Time.now()
         latency = np.array(self.latencies) * 1000.0
-        for unit in self.live.health(now):
+        for unit in health:
             status = DiagnosticStatus(name=f"where_fusion: unit {unit.sensor}",
                                       hardware_id=unit.sensor)
             if unit.age is None:
@@ -201,11 +231,12 @@ def read_params() -> dict:
            "threshold": params.get("threshold"),
            "detector_topic": params.get("detector_topic", "/{sensor}/detector"),
            "image_rate": params.get("image_rate", 10.0),
+           "markers_rate": params.get("markers_rate", 10.0),
            "image_width": params.get("image_width", 640)}
     if "{sensor}" not in str(out["detector_topic"]):
         raise ConfigError(f"~detector_topic: must contain {{sensor}}, got "
                           f"{out['detector_topic']!r}")
-    for key, low in (("image_rate", 0.0), ("image_width", 64)):
+    for key, low in (("image_rate", 0.0), ("image_width", 64), ("markers_rate", 0.1)):
         value = out[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or value < low:
             raise ConfigError(f"~{key}: must be a number >= {low}, got {value!r}")

@@ -1,0 +1,170 @@
+"""Latency and CPU of the where_fusion node under load, with a real roscore.
+
+A driver (this process) publishes synthetic detections for U units at 30 Hz each (phases
+staggered) to a real where_fusion node and listens to /where. Reported:
+- fusion latency inside the node: receipt of a unit's message to publish of /where
+  (the node's own figures in /diagnostics, last 300 fusions, median over the run);
+- end to end: capture stamp of the newest detections to /where received by the driver;
+- /where rate; CPU of the node and of the driver (share of one core).
+
+Run: tools/env.sh python3 bench/ros_latency.py [--seconds 20] [--units 4 16]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from fusion_speed import hall_layout, spaced_points, synthetic_detections  # noqa: E402
+from where_pkg.layout import load_layout  # noqa: E402
+
+RATE_HZ = 30.0
+NODE_ARGS = os.environ.get("WHERE_FUSION_ARGS", "_image_rate:=10").split()
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as handle:
+        fields = handle.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def layout_for(units: int):
+    if units == 4:
+        return load_layout(os.path.join(ROOT, "config", "paper.yaml")), (0.6, 4.4), (-2.4, 2.4)
+    columns = units // 2
+    return hall_layout(columns), (0.0, 2.5 * (columns - 1)), (0.6, 4.4)
+
+
+def run(units: int, seconds: float, people: int) -> dict:
+    import rospy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from where_pkg.msg import DetectionArray, WhereArray
+    from where_pkg.ros.convert import detections_to_msg
+
+    layout, xs, ys = layout_for(units)
+    rng = np.random.default_rng(3)
+    crowd = people if units == 4 else people * units // 4
+    frames = []   # a few frames of detections, cycled
+    for _ in range(30):
+        dets = synthetic_detections(layout, spaced_points(rng, crowd, xs, ys), rng)
+        frames.append({sid: [d for d in dets if d.sensor == sid] for sid in layout.sensor_ids})
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
+    os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
+    processes = [subprocess.Popen(["roscore", "-p", str(port)], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(3.0)
+        with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as handle:
+            yaml.safe_dump(layout.to_dict(), handle)
+        subprocess.run(["rosparam", "load", handle.name, "/psn"], env=env, check=True)
+        os.unlink(handle.name)
+        node = subprocess.Popen(["rosrun", "where_pkg", "where_fusion", *NODE_ARGS],
+                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        processes.append(node)
+        rospy.init_node("latency_driver", anonymous=True, disable_signals=True)
+        pubs = {sid: rospy.Publisher(f"/{sid}/detector", DetectionArray, queue_size=10,
+                                     tcp_nodelay=True) for sid in layout.sensor_ids}
+        end_to_end, node_p50, node_p99 = [], [], []
+
+        def on_where(msg):
+            end_to_end.append(time.time() - msg.header.stamp.to_sec())
+
+        def on_diag(msg):
+            for status in msg.status:
+                if status.name == "where_fusion: fusion" and status.values:
+                    values = {kv.key: float(kv.value) for kv in status.values
+                              if kv.key.startswith("latency")}
+                    node_p50.append(values["latency_p50_ms"])
+                    node_p99.append(values["latency_p99_ms"])
+
+        rospy.Subscriber("/where", WhereArray, on_where, queue_size=100, tcp_nodelay=True)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag)
+        time.sleep(3.0)   # connections
+        slot = 1.0 / (RATE_HZ * units)
+        order = list(layout.sensor_ids)
+        start = time.time()
+        cpu_node0, cpu_self0 = cpu_seconds(node.pid), cpu_seconds(os.getpid())
+        k = 0
+        while time.time() - start < seconds:
+            due = start + k * slot
+            pause = due - time.time()
+            if pause > 0:
+                time.sleep(pause)
+            sid = order[k % units]
+            frame = frames[(k // units) % len(frames)]
+            pubs[sid].publish(detections_to_msg(sid, f"{sid}_optical_frame",
+                                                rospy.Time.from_sec(time.time()), frame[sid]))
+            k += 1
+        elapsed = time.time() - start
+        cpu_node = (cpu_seconds(node.pid) - cpu_node0) / elapsed
+        cpu_self = (cpu_seconds(os.getpid()) - cpu_self0) / elapsed
+        time.sleep(1.5)
+        rospy.signal_shutdown("done")
+        e2e = np.array(end_to_end) * 1000.0
+        return {"units": units, "people": crowd, "published": k,
+                "where_rate": len(end_to_end) / elapsed,
+                "node_p50": float(np.median(node_p50)) if node_p50 else float("nan"),
+                "node_p99": float(np.median(node_p99)) if node_p99 else float("nan"),
+                "e2e_p50": float(np.median(e2e)), "e2e_p99": float(np.percentile(e2e, 99)),
+                "cpu_node": cpu_node, "cpu_driver": cpu_self}
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in processes:
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=20.0, help="load duration per run")
+    parser.add_argument("--units", type=int, nargs="+", default=[4, 16],
+                        help="unit counts (4 = the paper's layout, more = a hall)")
+    parser.add_argument("--people", type=int, default=8, help="people per four units")
+    args = parser.parse_args(argv)
+    print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:.0f} s per run, "
+          f"{RATE_HZ:.0f} Hz per unit")
+    print("| units | people | /where Hz | node latency p50 ms | node p99 ms | end-to-end p50 ms "
+          "| e2e p99 ms | node CPU | driver CPU |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for units in args.units:
+        # Each run in its own process: rospy allows one init_node per process.
+        out = subprocess.run([sys.executable, __file__, "--one", str(units), str(args.seconds),
+                              str(args.people)], capture_output=True, text=True)
+        if out.returncode != 0:
+            print(out.stderr, file=sys.stderr)
+            return 1
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        print(f"| {r['units']} | {r['people']} | {r['where_rate']:.1f} | {r['node_p50']:.2f} | "
+              f"{r['node_p99']:.2f} | {r['e2e_p50']:.2f} | {r['e2e_p99']:.2f} | "
+              f"{100 * r['cpu_node']:.0f} % | {100 * r['cpu_driver']:.0f} % |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 5 and sys.argv[1] == "--one":
+        result = run(int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]))
+        print(json.dumps(result))
+        sys.exit(0)
+    sys.exit(main())
