@@ -20,6 +20,10 @@ catkin_install_python(PROGRAMS
   scripts/where_sim
   scripts/where_demo
   scripts/where_fusion
+  scripts/where_psn_demo
+  scripts/where_sim_world
+  scripts/where_unit
+  scripts/where_units
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -30,4 +34,7 @@ install(DIRECTORY config
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/test_fusion_bad_input.test)
+  add_rostest(test/test_psn_faults.test)
+  add_rostest(test/test_psn.test)
+  add_rostest(test/test_units.test)
 endif()

@@ -1,10 +1,15 @@
 # where_pkg: `make demo` runs the main job, `make test` every test; both set up first.
-.PHONY: setup demo test bench lint clean
+.PHONY: setup demo demo-offline test bench lint clean
 
 setup:
 	@tools/setup.sh
 
+# psn.launch on the simulated paper PSN, watched live; DURATION=seconds (default 20).
 demo: setup
+	@tools/env.sh where_psn_demo
+
+# The same without ROS: the paper's figures and a simulated walk through where_fuse.
+demo-offline: setup
 	@tools/env.sh where_demo
 
 test: setup
@@ -13,6 +18,7 @@ test: setup
 bench: setup
 	@tools/env.sh python3 bench/fusion_speed.py
 	@tools/env.sh python3 bench/fusion_accuracy.py
+	@tools/env.sh python3 bench/ros_latency.py
 
 lint:
 	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts

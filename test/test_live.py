@@ -6,7 +6,7 @@ import pytest
 
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.layout import ConfigError
-from where_pkg.live import LiveConfig, LiveFusion, optical_frame
+from where_pkg.live import LiveConfig, LiveFusion, optical_frame, seen_count
 from where_pkg.render import KEPT, MERGED, TopView
 
 
@@ -87,3 +87,12 @@ def test_top_view_draws_kept_green_and_merged_yellow(paper_layout):
     assert not np.all(empty == KEPT, axis=-1).any()
     row, col = view.pixel((2.5, 1.5))
     assert green[max(row - 30, 0):row + 30, col - 30:col + 30].any()
+
+
+def test_seen_count_is_the_people_some_unit_reported(paper_layout):
+    truth = {5.0: {"h1": (2.5, 1.5), "h2": (2.5, -1.5), "h3": (4.0, 0.0)}}
+    id1 = [det("id1", "p01", (0.05, 0.0, 2.45))]                 # h1, 7 cm off
+    id2 = [det("id2", "p01", (0.0, 0.0, 2.5)), det("id2", "p02", (2.0, 0.0, 2.5))]  # h2, none
+    frames = [("id1", 5.0, id1), ("id2", 5.0, id2), ("id3", 5.0, [])]
+    assert seen_count(frames, truth, paper_layout) == 2
+    assert seen_count([("id1", 6.0, id1)], truth, paper_layout) is None

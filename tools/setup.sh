@@ -21,7 +21,8 @@ else
     python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros"
 fi
 packages="$ros_packages python3-numpy python3-scipy python3-yaml python3-pytest
-  python3-hypothesis python3-matplotlib flake8 libopenni2-0 libopenni2-dev cmake g++ make"
+  python3-hypothesis python3-matplotlib python3-pil flake8 libopenni2-0 libopenni2-dev cmake g++ make
+  rviz xvfb x11-apps imagemagick"
 
 missing=""
 for p in $packages; do

@@ -162,12 +162,18 @@ def resolve_layout(value: Any, base_dir, where: str) -> Layout:
         raise ConfigError(f"{where}: layout: must be a layout file name or a mapping, "
                           f"got {value!r}")
     folders = ([base_dir] if base_dir is not None else []) + [CONFIG_DIR]
+    return load_layout(find_file(value, folders, f"{where}: layout"))
+
+
+def find_file(value: str, folders, where: str, what: str = "") -> str:
+    """``value`` if absolute, else the first existing ``folder/value``; ConfigError naming
+    ``where`` and the folders looked in when there is none."""
     candidates = [value] if os.path.isabs(value) else [os.path.join(d, value) for d in folders]
     for path in candidates:
         if os.path.isfile(path):
-            return load_layout(path)
-    raise ConfigError(f"{where}: layout: no file {value!r} "
-                      f"(looked in: {[os.path.dirname(p) for p in candidates]})")
+            return path
+    raise ConfigError(f"{where}: no {what + ' ' if what else ''}file {value!r} (looked in: "
+                      f"{[os.path.dirname(os.path.abspath(p)) for p in candidates]})")
 
 
 def layout_from_dict(data: Any, source: str = "<layout>") -> Layout:

@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import numpy as np
+
 from .detections import Detection, DetectionError, FusedHuman, validate_detection
 from .fusion import Fuser
 from .layout import ConfigError, Layout
@@ -158,3 +160,28 @@ class LiveFusion:
                                   unit.rate(now, self.config.rate_window), age, unit.received,
                                   dict(unit.dropped)))
         return out
+
+
+def seen_count(unit_frames, truth, layout: Layout, match_m: float = 0.6) -> int | None:
+    """How many true people at least one unit reported: the ground-truth count of a fusion.
+
+    ``unit_frames``: (sensor, capture stamp, detections in its optical frame) per unit;
+    ``truth``: capture stamp -> {person id: (x, y) floor point in psn}. A detection, mapped
+    to psn with the calibration, reports the nearest person within ``match_m`` on the floor.
+    None when the truth of a unit's stamp is not known.
+    """
+    seen = set()
+    for sensor, stamp, detections in unit_frames:
+        people = truth.get(stamp)
+        if people is None:
+            return None
+        if not people or not detections:
+            continue
+        ids = list(people)
+        spots = np.array([people[i] for i in ids], dtype=float)
+        geo = layout.geometry(sensor)
+        points = geo.to_psn(np.array([d.position for d in detections], dtype=float))[:, :2]
+        dist = np.linalg.norm(points[:, None, :] - spots[None, :, :], axis=-1)
+        nearest = dist.argmin(axis=1)
+        seen.update(ids[k] for k, row in zip(nearest, dist) if row[k] < match_m)
+    return len(seen)

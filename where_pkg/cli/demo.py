@@ -14,7 +14,7 @@ from ..scenes import load_scene
 from ..scoring import Scorer
 from ..sim import read_truth
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 METHODS = ("where", "paper", "distance")
 
 

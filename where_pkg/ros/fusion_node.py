@@ -38,22 +38,14 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
-from where_pkg.layout import ConfigError, layout_from_dict
+from where_pkg.layout import ConfigError
 from where_pkg.live import LiveConfig, LiveFusion, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.render import TopView
+from where_pkg.ros.common import layout_from_param
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
-
-
-def load_layout_param(layout_ns: str, method=None, threshold=None):
-    """The layout on the parameter server, validated; ConfigError naming what is wrong."""
-    if not rospy.has_param(layout_ns):
-        raise ConfigError(f"no PSN layout on the parameter server at {layout_ns!r} "
-                          f"(rosparam load config/paper.yaml {layout_ns})")
-    layout = layout_from_dict(rospy.get_param(layout_ns), source=f"param {layout_ns}")
-    return layout.with_fusion(method, threshold)
 
 
 def calibration_transforms(layout, stamp) -> list[TransformStamped]:
@@ -249,7 +241,9 @@ def main(argv=None) -> int:
     rospy.init_node("where_fusion")
     try:
         params = read_params()
-        layout = load_layout_param(params["layout_ns"], params["method"], params["threshold"])
+        layout = layout_from_param(rospy.get_param(params["layout_ns"], None),
+                                   params["layout_ns"]).with_fusion(params["method"],
+                                                                    params["threshold"])
     except ConfigError as err:
         rospy.logfatal("where_fusion: %s", err)
         print(f"where_fusion: {err}", file=sys.stderr)

@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""rostest node for a running psn.launch: /where content against the simulated truth, and
+what happens when a unit dies (``_check:=content`` or ``_check:=fault``).
+
+Truth count of a /where message: the simulated people (/sim/people) that at least one unit
+reported in its latest frame (where_pkg.ros.common.TruthWatcher).
+"""
+import sys
+import threading
+import time
+import unittest
+
+import numpy as np
+import rosnode
+import rospy
+import rostest
+from diagnostic_msgs.msg import DiagnosticArray
+
+from where_pkg.layout import layout_from_dict
+from where_pkg.msg import WhereArray
+from where_pkg.ros.common import TruthWatcher
+
+MATCH_M = 0.6
+
+
+class PsnChecks(unittest.TestCase):
+    def setUp(self):
+        self.layout = layout_from_dict(rospy.get_param("/psn"))
+        self.lock = threading.Lock()
+        self.where = []         # (received time, WhereArray, truth count)
+        self.unit_levels = []   # (time, {unit: level})
+        self.truth = TruthWatcher(self.layout, MATCH_M)
+        rospy.Subscriber("/where", WhereArray, self.on_where, queue_size=200)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics)
+
+    def on_where(self, msg):
+        truth = self.truth.truth_count()
+        with self.lock:
+            self.where.append((time.monotonic(), msg, truth))
+
+    def on_diagnostics(self, msg):
+        levels = {s.hardware_id: s.level for s in msg.status if s.name.startswith(
+            "where_fusion: unit")}
+        with self.lock:
+            self.unit_levels.append((time.monotonic(), levels))
+
+    def wait_for_where(self, seconds=20.0):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and len(self.where) < 60:
+            time.sleep(0.2)
+        self.assertGreaterEqual(len(self.where), 60, "no /where after start-up")
+
+    def test_check(self):
+        getattr(self, f"check_{rospy.get_param('~check')}")()
+
+    def check_content(self):
+        self.wait_for_where()
+        with self.lock:
+            self.where.clear()
+        time.sleep(12.0)
+        with self.lock:
+            rows = [(m, t) for _, m, t in self.where if t is not None]
+        self.assertGreater(len(rows), 250, "too few /where messages in 12 s")
+        agree = np.mean([len(m.humans) == t for m, t in rows])
+        self.assertGreaterEqual(agree, 0.95, f"count right in {agree:.1%} of messages")
+        humans = [h for m, _ in rows for h in m.humans]
+        self.assertTrue(all(h.human.name and h.human.sensor for h in humans))
+        self.assertTrue(all(h.human.roi.width > 0 and h.human.roi.height > 0 for h in humans))
+        merged = [d for h in humans for d in h.merged]
+        self.assertGreater(len(merged), 0, "no removed detection was listed")
+        self.assertTrue(all(d.name and d.sensor and d.roi.width > 0 for d in merged))
+        self.assertTrue(all(d.sensor != h.human.sensor for h in humans for d in h.merged))
+
+    def check_fault(self):
+        self.wait_for_where()
+        victim = self.layout.sensor_ids[1]
+        killed = time.monotonic()
+        rosnode.kill_nodes([f"/{victim}/where_unit"])
+        time.sleep(8.0)
+        with self.lock:
+            where_after = [t for t, _, _ in self.where if t > killed]
+            levels = [(t - killed, lv.get(victim)) for t, lv in self.unit_levels if t > killed]
+        # /where keeps coming while the unit is gone (the others still publish).
+        gaps = np.diff([killed] + where_after)
+        self.assertLess(gaps.max(), 0.5, f"/where stopped for {gaps.max():.2f} s")
+        stale = [t for t, level in levels if level == 1]   # WARN: stale
+        self.assertTrue(stale, f"{victim} never reported stale: {levels}")
+        back = [t for t, level in levels if level == 0 and t > stale[0]]
+        self.assertTrue(back, f"{victim} not used again after its restart: {levels}")
+
+
+if __name__ == "__main__":
+    rospy.init_node("psn_checks")
+    rostest.rosrun("where_pkg", "psn_checks", PsnChecks, sys.argv)

@@ -1,0 +1,224 @@
+"""The unit side of the PSN on ROS without a master: world, unit observer, node parameters."""
+import dataclasses
+import os
+
+import numpy as np
+import pytest
+import rospy
+import yaml
+
+from where_pkg.layout import ConfigError, layout_from_dict
+from where_pkg.ros.convert import detections_from_msg, detections_to_msg
+from where_pkg.ros.sim_world_node import world_config
+from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.unit_node import unit_config
+from where_pkg.ros.units_launcher import launcher_config, unit_nodes
+from where_pkg.sim import Simulation, load_scenario
+from where_pkg.sim.single import (JUMP_M, UnitObserver, World, layout_differences,
+                                  load_named_scenario, people_from_detections,
+                                  resolve_scenario, true_geometry, world_detections)
+
+from conftest import CONFIG
+
+SCENARIO_DIR = os.path.join(CONFIG, "scenarios")
+WALK = os.path.join(SCENARIO_DIR, "paper_walk.yaml")
+SCENARIOS = ("paper_walk.yaml", "paper_crowd.yaml", "ring6_crowd.yaml")
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return load_scenario(WALK)
+
+
+@pytest.fixture(scope="module")
+def psn_param():
+    """config/paper.yaml as `rosparam load config/paper.yaml /psn` puts it on the server."""
+    with open(os.path.join(CONFIG, "paper.yaml"), encoding="utf-8") as handle:
+        return yaml.safe_load(handle)
+
+
+# -- the single-sensor pieces agree with the offline simulator ---------------------------------
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_true_pose_is_the_offline_simulations(name):
+    scenario = load_scenario(os.path.join(SCENARIO_DIR, name))
+    offline = Simulation(scenario).true_geometries
+    for sid in scenario.layout.sensor_ids:
+        unit = UnitObserver(scenario, sid).geometry
+        assert np.array_equal(unit.position, offline[sid].position)
+        assert np.array_equal(unit.orientation, offline[sid].orientation)
+    # ... and the error was drawn: the true pose is not the calibrated one.
+    assert not np.allclose(offline[sid].position, scenario.layout.geometry(sid).position)
+
+
+def test_true_pose_from_the_parameter_server_layout(walk, psn_param):
+    layout = layout_from_param(psn_param, "/psn", "id3")
+    assert layout_differences(walk.layout, layout) == []
+    offline = Simulation(walk).true_geometries["id3"]
+    assert np.array_equal(true_geometry(walk, "id3", layout).position, offline.position)
+
+
+def test_sensor_not_in_the_layout_is_named(walk):
+    with pytest.raises(ConfigError, match="'id9'.*id1"):
+        UnitObserver(walk, "id9")
+
+
+def test_world_replays_the_offline_people_and_loops(walk):
+    world = World(walk)
+    for frame in Simulation(walk).frames():
+        step = world.step()
+        assert step.loop == 0 and step.time == pytest.approx(frame.stamp)
+        assert step.ids == tuple(p.id for p in frame.people)
+        assert np.array_equal(step.torso, [p.torso for p in frame.people])
+        assert np.array_equal(step.floor, [p.floor for p in frame.people])
+    again = world.step()
+    first = next(iter(Simulation(walk).frames()))
+    assert (again.loop, again.frame) == (1, 0)
+    assert np.array_equal(again.torso, [p.torso for p in first.people])
+
+
+def test_world_people_round_trip_through_the_message(walk):
+    frame = World(walk).step()
+    msg = detections_to_msg("sim", "psn", rospy.Time(5), world_detections(frame))
+    assert msg.sensor == "sim" and [h.name for h in msg.humans] == ["h01", "h02", "h03"]
+    assert all(h.position.z == 0.0 and h.joint_names == ["torso", "head"] for h in msg.humans)
+    ids, torso, height = people_from_detections(detections_from_msg(msg))
+    assert ids == list(frame.ids)
+    assert np.allclose(torso, frame.torso) and np.allclose(height, frame.height)
+
+
+@pytest.mark.parametrize("change, match", [
+    (lambda d: d.__class__(d.sensor, d.name, d.position, d.roi), "need joints"),
+    (lambda d: d.__class__(d.sensor, d.name, d.position, d.roi, 1.0,
+                           ((0.0, 0.0, 2.0), (0.0, 0.0, 1.0)), ("torso", "head")), "below"),
+])
+def test_bad_world_person_is_refused_by_name(walk, change, match):
+    people = world_detections(World(walk).step())
+    with pytest.raises(ValueError, match=f"'h01'.*{match}"):
+        people_from_detections([change(people[0])] + people[1:])
+
+
+def test_unit_sees_the_people_in_its_view_with_stable_names(walk):
+    world, unit = World(walk), UnitObserver(walk, "id1")
+    names: dict[str, str] = {}
+    seen = 0
+    for _ in range(walk.n_frames):
+        frame = world.step()
+        detections, persons = unit.observe(frame.ids, frame.torso, frame.height)
+        for det, pid in zip(detections, persons):
+            where = unit.geometry.to_psn(np.asarray(det.position))
+            truth = frame.torso[frame.ids.index(pid)]
+            assert np.hypot(*(where - truth)[:2]) < 0.5
+            assert det.sensor == "id1"
+            assert names.setdefault(det.name, pid) == pid   # a name is one person's
+            seen += 1
+    assert seen > 100
+    # Names stay: with 5 % misses and track_gap 5, about one name per visit to the view.
+    assert len(names) <= 3 * len(world.ids)
+
+
+def test_unit_sees_what_the_offline_units_see():
+    """Same pose, same model (no misses): the same people seen in nearly every frame."""
+    scenario = load_scenario(os.path.join(SCENARIO_DIR, "paper_crowd.yaml"))
+    scenario = scenario.with_overrides(duration=5.0)
+    for sid in ("id1", "id4"):
+        world, unit = World(scenario), UnitObserver(scenario, sid)
+        agree = total = 0
+        for frame in Simulation(scenario).frames():
+            step = world.step()
+            _, persons = unit.observe(step.ids, step.torso, step.height)
+            offline = {p.id for p in frame.people if sid in p.seen_by}
+            ours = {p for p in persons if p is not None}
+            agree += len(offline & ours)
+            total += len(offline | ours)
+        assert total > 100 and agree / total > 0.8, (sid, agree, total)
+
+
+def test_a_person_who_jumps_gets_a_new_name(walk):
+    sure = dataclasses.replace(walk, observation=dataclasses.replace(walk.observation,
+                                                                     miss_rate=0.0))
+    unit = UnitObserver(sure, "id1")
+    torso, height = np.array([[2.5, 1.5, 1.0]]), np.array([1.75])
+    names = [d.name for _ in range(3) for d in unit.observe(["h01"], torso, height)[0]]
+    assert names == ["p01"] * 3
+    moved = torso + [0.0, -(JUMP_M + 0.1), 0.0]
+    assert [d.name for d in unit.observe(["h01"], moved, height)[0]] == ["p02"]
+    walked = moved + [0.0, JUMP_M - 0.1, 0.0]
+    assert [d.name for d in unit.observe(["h01"], walked, height)[0]] == ["p02"]
+
+
+# -- parameters ---------------------------------------------------------------------------------
+def test_unit_config_defaults():
+    config = unit_config({"sensor": "id1"}, WALK)
+    assert (config.source, config.rate, config.layout_ns, config.scenario) == (
+        "sim", 30.0, "/psn", WALK)
+    assert config.frame_id == "id1_optical_frame"
+
+
+@pytest.mark.parametrize("params, match", [
+    ({}, "~sensor: required"),
+    ({"sensor": ""}, "~sensor"),
+    ({"sensor": "id1", "source": "openni2"}, "~source: 'openni2' is not available"),
+    ({"sensor": "id1", "source": "kinect"}, "~source: unknown source 'kinect'"),
+    ({"sensor": "id1", "rate": 0}, "~rate: .*got 0"),
+    ({"sensor": "id1", "rate": "fast"}, "~rate: .*'fast'"),
+    ({"sensor": "id1", "sensr": "id1"}, r"unknown parameter\(s\) \['~sensr'\]"),
+    ({"sensor": "id1", "scenario": None}, "~scenario: source 'sim' needs"),
+])
+def test_unit_config_errors_name_the_parameter(params, match):
+    with pytest.raises(ConfigError, match=match):
+        unit_config(params)
+
+
+def test_calibration_errors_name_what_is_wrong(psn_param):
+    with pytest.raises(ConfigError, match="no calibration at '/psn'"):
+        layout_from_param(None, "/psn", "id1")
+    with pytest.raises(ConfigError, match="'id7' is not in the calibration at /psn"):
+        layout_from_param(psn_param, "/psn", "id7")
+    with pytest.raises(ConfigError, match="parameter /psn: missing key 'sensors'"):
+        layout_from_param({"frame_id": "psn"}, "/psn", "id1")
+
+
+def test_scenario_is_found_by_bare_name_and_a_missing_one_is_named():
+    assert resolve_scenario("paper_walk.yaml").samefile(WALK)
+    with pytest.raises(ConfigError, match="~scenario: no scenario file 'nope.yaml'"):
+        load_named_scenario("nope.yaml", "~scenario")
+
+
+def test_world_config():
+    scenario, rate = world_config({}, WALK)
+    assert rate == scenario.rate == 30.0
+    assert world_config({"scenario": "paper_walk.yaml", "rate": 10})[1] == 10.0
+    with pytest.raises(ConfigError, match="~rate: .*-1"):
+        world_config({"scenario": WALK, "rate": -1})
+    with pytest.raises(ConfigError, match="~scenario: not set"):
+        world_config({})
+
+
+def test_launcher_starts_one_unit_per_sensor(psn_param):
+    config = launcher_config({"rate": 15.0}, psn_param, WALK)
+    assert config.sensors == ("id1", "id2", "id3", "id4")
+    nodes = unit_nodes(config, "/")
+    assert [n.namespace for n, _ in nodes] == ["/id1/", "/id2/", "/id3/", "/id4/"]
+    node, params = nodes[2]
+    assert node.type == "where_unit" and node.name == "where_unit" and node.respawn
+    assert params == {"/id3/where_unit/sensor": "id3", "/id3/where_unit/rate": 15.0,
+                      "/id3/where_unit/source": "sim", "/id3/where_unit/layout_ns": "/psn"}
+
+
+@pytest.mark.parametrize("params, layout_value, match", [
+    ({}, None, "no calibration at '/psn'"),
+    ({"source": "openni2"}, "psn", "~source: 'openni2'"),
+    ({"respawn_delay": -1}, "psn", "~respawn_delay: .*-1"),
+    ({"scenario": "nope.yaml"}, "psn", "no scenario file 'nope.yaml'"),
+])
+def test_launcher_config_errors(psn_param, params, layout_value, match):
+    value = psn_param if layout_value == "psn" else layout_value
+    with pytest.raises(ConfigError, match=match):
+        launcher_config(params, value, WALK)
+
+
+def test_launcher_refuses_a_sensor_id_that_cannot_be_a_namespace(psn_param):
+    bad = dict(psn_param, sensors={"id-1": psn_param["sensors"]["id1"]})
+    layout_from_dict(bad)   # a valid layout ...
+    with pytest.raises(ConfigError, match="sensors.id-1: the id must be a legal ROS name"):
+        launcher_config({}, bad, WALK)   # ... that cannot be started as units

@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""rostest node: the units' detections are of people in their view, with stable names.
+
+Listens to /sim/people and every unit's ``/<id>/detector`` for ``~duration`` seconds, then
+checks each detection against the world frame it was observed in (same stamp), mapped to
+psn through the unit's true pose (drawn from the scenario seed as the units draw it).
+"""
+from __future__ import annotations
+
+import collections
+import sys
+import threading
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+
+from where_pkg.msg import DetectionArray
+from where_pkg.ros.convert import detections_from_msg
+from where_pkg.ros.common import layout_from_param
+from where_pkg.sim.single import JUMP_M, load_named_scenario, people_from_detections
+from where_pkg.sim.single import true_geometries
+
+#: A detection is of a person if the floor distance is below this (noise, surface bias and
+#: a body cut by the image border move it by at most ~0.3 m), metres.
+MATCH_M = 0.5
+#: "In view" allows the body radius and noise outside the frustum, metres.
+VIEW_MARGIN_M = 0.35
+UNIT_RATE = 30.0
+#: A detection whose two nearest people are this close in distance is not attributed, m.
+AMBIGUOUS_M = 0.2
+
+
+class UnitsContent(unittest.TestCase):
+    """What where_units' units publish while where_sim_world runs paper_walk."""
+
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("units_content_check")
+        cls.scenario = load_named_scenario(rospy.get_param("~scenario"))
+        cls.layout = layout_from_param(rospy.get_param("/psn", None), "/psn")
+        cls.truth = true_geometries(cls.scenario, cls.layout)
+        lock = threading.Lock()
+        cls.people: dict[int, tuple[list[str], np.ndarray]] = {}
+        cls.frames: dict[str, list[DetectionArray]] = collections.defaultdict(list)
+
+        def on_people(msg):
+            ids, torso, _ = people_from_detections(detections_from_msg(msg))
+            with lock:
+                cls.people[msg.header.stamp.to_nsec()] = (ids, torso)
+
+        def on_detector(msg, sid):
+            with lock:
+                cls.frames[sid].append(msg)
+
+        subs = [rospy.Subscriber("/sim/people", DetectionArray, on_people, queue_size=50)]
+        subs += [rospy.Subscriber(f"/{sid}/detector", DetectionArray, on_detector, sid,
+                                  queue_size=50) for sid in cls.layout.sensor_ids]
+        deadline = rospy.Time.now() + rospy.Duration(60.0)
+        while not cls.people and rospy.Time.now() < deadline and not rospy.is_shutdown():
+            rospy.sleep(0.1)
+        rospy.sleep(float(rospy.get_param("~duration", 5.0)))
+        for sub in subs:
+            sub.unregister()
+        with lock:
+            cls.people = dict(cls.people)
+            cls.frames = {k: list(v) for k, v in cls.frames.items()}
+
+    def observed(self, sid):
+        """(stamp ns, detections, ids, torso) for the unit's frames whose world frame we saw."""
+        out = []
+        for msg in self.frames.get(sid, []):
+            stamp = msg.header.stamp.to_nsec()
+            if stamp in self.people:
+                ids, torso = self.people[stamp]
+                out.append((stamp, detections_from_msg(msg), ids, torso))
+        return out
+
+    def loop_stamps(self):
+        """Stamps of world frames where someone jumped (the scenario restarted)."""
+        stamps = sorted(self.people)
+        out = []
+        for a, b in zip(stamps, stamps[1:]):
+            (ids_a, ta), (ids_b, tb) = self.people[a], self.people[b]
+            if ids_a == ids_b and len(ta) and np.max(np.hypot(*(tb - ta)[:, :2].T)) > JUMP_M:
+                out.append(b)
+        return out
+
+    def test_every_unit_publishes_its_frames(self):
+        self.assertGreater(len(self.people), 60, "too few /sim/people frames")
+        for sid in self.layout.sensor_ids:
+            frames = self.frames.get(sid, [])
+            self.assertGreater(len(frames), 60, f"{sid}: too few detector messages")
+            for msg in frames:
+                self.assertEqual(msg.sensor, sid)
+                self.assertEqual(msg.header.frame_id, f"{sid}_optical_frame")
+            # Stamps are capture times of world frames (a few of the first predate us).
+            known = sum(msg.header.stamp.to_nsec() in self.people for msg in frames)
+            self.assertGreater(known, 0.9 * len(frames), f"{sid}: stamps not world frames")
+
+    def test_detections_are_of_people_in_view(self):
+        checked = 0
+        for sid in self.layout.sensor_ids:
+            geo = self.truth[sid]
+            for stamp, dets, ids, torso in self.observed(sid):
+                in_view = geo.in_view(torso, VIEW_MARGIN_M, vertical=False)
+                for det in dets:
+                    where = geo.to_psn(np.asarray(det.position))
+                    dist = np.hypot(*(torso[:, :2] - where[:2]).T)
+                    nearest = int(np.argmin(dist))
+                    self.assertLess(dist[nearest], MATCH_M,
+                                    f"{sid} {det.name} at {where} is nobody (stamp {stamp})")
+                    self.assertTrue(in_view[nearest],
+                                    f"{sid} {det.name}: {ids[nearest]} is not in its view")
+                    checked += 1
+        self.assertGreater(checked, 100, "too few detections to check")
+
+    def test_names_are_stable(self):
+        track_gap = self.scenario.observation.track_gap
+        loops = self.loop_stamps()
+        for sid in self.layout.sensor_ids:
+            geo = self.truth[sid]
+            owner: dict[str, str] = {}
+            last: dict[str, tuple[str, int]] = {}
+            for stamp, dets, ids, torso in self.observed(sid):
+                for det in dets:
+                    where = geo.to_psn(np.asarray(det.position))
+                    dist = np.hypot(*(torso[:, :2] - where[:2]).T)
+                    order = np.argsort(dist)
+                    if len(order) > 1 and dist[order[1]] - dist[order[0]] < AMBIGUOUS_M:
+                        continue   # two people about as near: whose it is is unclear
+                    person = ids[int(order[0])]
+                    self.assertEqual(owner.setdefault(det.name, person), person,
+                                     f"{sid}: name {det.name} used for two people")
+                    previous = last.get(person)
+                    if previous and previous[0] != det.name and not any(
+                            previous[1] < s <= stamp for s in loops):
+                        gap = (stamp - previous[1]) * 1e-9
+                        self.assertGreater(gap, track_gap / UNIT_RATE,
+                                           f"{sid}: {person} renamed {previous[0]} -> "
+                                           f"{det.name} after only {gap:.2f} s unseen")
+                    last[person] = (det.name, stamp)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("where_pkg", "units_content", UnitsContent, sys.argv)

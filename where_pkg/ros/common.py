@@ -1,0 +1,77 @@
+"""Pieces the where_pkg nodes and ROS tools share: the layout from the parameter server,
+a fixed-rate loop, and a watcher of the simulated truth that judges /where counts."""
+from __future__ import annotations
+
+import threading
+from typing import Any, Callable
+
+from where_pkg.layout import ConfigError, Layout, layout_from_dict
+from where_pkg.live import seen_count
+
+
+def layout_from_param(value: Any, layout_ns: str, sensor: str | None = None) -> Layout:
+    """The layout read from the parameter server (``value``, None if missing) at
+    ``layout_ns``; ConfigError naming what is wrong, e.g. a sensor not in it."""
+    if value is None:
+        raise ConfigError(f"~layout_ns: no calibration at {layout_ns!r} on the parameter "
+                          f"server; load one, e.g. rosparam load config/paper.yaml {layout_ns}")
+    layout = layout_from_dict(value, source=f"parameter {layout_ns}")
+    if sensor is not None and sensor not in layout.sensors:
+        raise ConfigError(f"~sensor: {sensor!r} is not in the calibration at {layout_ns} "
+                          f"(sensors: {layout.sensor_ids})")
+    return layout
+
+
+def spin_at(rate_hz: float, step: Callable[[], None]) -> None:
+    """Call ``step`` at ``rate_hz`` until ROS shuts down."""
+    import rospy
+
+    rate = rospy.Rate(rate_hz)
+    while not rospy.is_shutdown():
+        step()
+        try:
+            rate.sleep()
+        except rospy.ROSInterruptException:
+            break
+
+
+class TruthWatcher:
+    """Follows /sim/people and every unit's ``detector`` to judge a /where count: the
+    people at least one unit reported in its latest frame (where_pkg.live.seen_count)."""
+
+    HISTORY = 300   # /sim/people frames kept, by stamp
+
+    def __init__(self, layout: Layout, match_m: float = 0.6, on_unit=None):
+        import rospy
+        from where_pkg.msg import DetectionArray
+
+        self.layout, self.match_m, self.on_unit_extra = layout, match_m, on_unit
+        self.lock = threading.Lock()
+        self.people: dict[float, dict] = {}
+        self.latest: dict[str, Any] = {}
+        rospy.Subscriber("/sim/people", DetectionArray, self.on_people, queue_size=50)
+        for sid in layout.sensor_ids:
+            rospy.Subscriber(f"/{sid}/detector", DetectionArray, self.on_unit, sid,
+                             queue_size=50)
+
+    def on_people(self, msg) -> None:
+        with self.lock:
+            self.people[round(msg.header.stamp.to_sec(), 6)] = {
+                h.name: (h.position.x, h.position.y) for h in msg.humans}
+            while len(self.people) > self.HISTORY:
+                self.people.pop(next(iter(self.people)))
+
+    def on_unit(self, msg, sid: str) -> None:
+        with self.lock:
+            self.latest[sid] = msg
+        if self.on_unit_extra is not None:
+            self.on_unit_extra(msg, sid)
+
+    def truth_count(self) -> int | None:
+        """The count /where should have now; None while the truth is not known."""
+        from where_pkg.ros.convert import detections_from_msg
+
+        with self.lock:
+            frames = [(sid, round(m.header.stamp.to_sec(), 6), detections_from_msg(m))
+                      for sid, m in self.latest.items()]
+            return seen_count(frames, self.people, self.layout, self.match_m)

@@ -1,0 +1,102 @@
+"""where_sim_world: the simulated world of a PSN, people walking, their ground truth published.
+
+The scenario's people (the simulator's ``Crowd``, seeded from the scenario) are stepped one
+frame per tick of ``~rate``, in real time. Frame k of a loop is the scenario's frame k (at
+the scenario's rate, exactly the people of the offline ``where_sim``); its header stamp is
+the ROS time at which it is published, the capture time for the units that observe it.
+When the scenario's duration is over, the world starts the scenario again (everyone jumps
+back to their start, same ids): scripted people stop at the end of their paths, so looping
+is what keeps a demo going. Units treat a person who jumps as someone new.
+
+:ROS Parameters:
+    ~scenario (str): the scenario YAML file: absolute, relative to the working directory,
+        or a name in the package's ``config/scenarios/``. Default: the global ``/sim/scenario``.
+    ~rate (float, Hz): frames per second. Default: the scenario's ``rate``.
+
+:ROS Publishers:
+    people (where_pkg/DetectionArray): the ground truth, one frame per tick. Launched as
+        ``/sim/world`` this is ``/sim/people``. ``header.frame_id`` the layout's global frame
+        (``psn``), ``header.stamp`` the frame's simulated capture time (ROS time now),
+        ``sensor`` ``sim``; one Human per person: ``name`` the person id (h01, ...),
+        ``position`` the floor point under them (z = 0), ``joints`` [torso centre, top of
+        the head] with ``joint_names`` [torso, head], psn metres; ``roi`` zero.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Mapping
+
+import rospy
+
+from where_pkg.layout import ConfigError
+from where_pkg.msg import DetectionArray
+from where_pkg.ros.common import spin_at
+from where_pkg.ros.convert import detections_to_msg
+from where_pkg.sim import Scenario
+from where_pkg.sim.single import WORLD_SENSOR, World, load_named_scenario, world_detections
+
+#: Global parameter naming the scenario when ``~scenario`` is not set (psn.launch sets it).
+SCENARIO_PARAM = "/sim/scenario"
+_KEYS = {"scenario", "rate"}
+
+
+def world_config(params: Mapping[str, Any], default_scenario: Any = None
+                 ) -> tuple[Scenario, float]:
+    """The scenario and the rate from the node's private parameters; ConfigError naming the
+    parameter and the value if one is bad."""
+    unknown = set(params) - _KEYS
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
+                          f"(known: {sorted('~' + k for k in _KEYS)})")
+    value = params.get("scenario", default_scenario)
+    if value is None:
+        raise ConfigError(f"~scenario: not set, and no {SCENARIO_PARAM} either; give a scenario "
+                          f"file")
+    scenario = load_named_scenario(value, "~scenario")
+    rate = params.get("rate", scenario.rate)
+    if (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate)
+            or rate <= 0.0):
+        raise ConfigError(f"~rate: must be a positive number of Hz, got {rate!r}")
+    return scenario, float(rate)
+
+
+class SimWorldNode:
+    """Steps the world and publishes each frame on ``people``."""
+
+    def __init__(self, world: World, frame_id: str):
+        self.world = world
+        self.frame_id = frame_id
+        self.pub = rospy.Publisher("people", DetectionArray, queue_size=5)
+
+    def publish_next(self) -> None:
+        """Step the world one frame and publish it, stamped now."""
+        frame = self.world.step()
+        if frame.frame == 0 and frame.loop:
+            rospy.loginfo("where_sim_world: loop %d starts (scenario restarted)", frame.loop)
+        self.pub.publish(detections_to_msg(WORLD_SENSOR, self.frame_id, rospy.Time.now(),
+                                           world_detections(frame)))
+
+    def spin(self) -> None:
+        """Publish at the world's rate until shut down."""
+        spin_at(self.world.rate, self.publish_next)
+
+
+def main() -> int:
+    """Run the node; 2 on a bad scenario or parameter."""
+    rospy.init_node("where_sim_world")
+    try:
+        scenario, rate = world_config(rospy.get_param("~", {}),
+                                      rospy.get_param(SCENARIO_PARAM, None))
+        world = World(scenario, rate)   # places the walkers: a room too full fails here
+    except ConfigError as err:
+        rospy.logfatal("where_sim_world: %s", err)
+        return 2
+    rospy.loginfo("where_sim_world: %s, %d people, %.1f Hz, %.1f s a loop", scenario.source,
+                  scenario.n_people, rate, world.n_frames / rate)
+    SimWorldNode(world, scenario.layout.frame_id).spin()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""where_units: starts one ``where_unit`` per sensor of the layout, stops them on shutdown.
+
+roslaunch XML cannot loop over a parameter, so a PSN of any size would otherwise need one
+``<node>`` per sensor in the launch file. This node reads the layout from the parameter
+server, checks it, and starts ``where_unit`` as ``<ns>/<id>/where_unit`` for every sensor id
+(``<ns>`` this node's namespace, ``/`` in psn.launch), through roslaunch's Python API
+(``roslaunch.scriptapi.ROSLaunch`` with ``roslaunch.core.Node``), each with ``respawn``: a
+unit that dies is started again after ``~respawn_delay``. Each unit's private parameters
+(``sensor`` and those forwarded below) are set on the parameter server before it starts.
+When this node shuts down (Ctrl-C, roslaunch or rostest ending) it stops every unit.
+
+A bad layout, source or rate stops this node at start-up (exit code 2), before any unit is
+started, so that a configuration error is reported once and not respawned for ever.
+
+:ROS Parameters:
+    ~layout_ns (str, default ``/psn``): where the layout is; its ``sensors`` give the ids.
+    ~source (str, default ``sim``), ~rate (float, Hz, default 30), ~scenario (str, optional):
+        forwarded to every unit as its ``~source``, ``~rate``, ``~scenario``
+        (see ``where_pkg.ros.unit_node``); ``~layout_ns`` is forwarded too.
+    ~respawn_delay (float, s, default 1.0): wait before restarting a unit that died.
+    ~output (str, default ``screen``): where the units' output goes, ``screen`` or ``log``.
+
+:ROS Subscribers:
+    none
+
+:ROS Publishers:
+    none (the units publish ``<id>/detector``)
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import rosgraph.names
+import roslaunch.core
+import roslaunch.scriptapi
+import rospy
+
+from where_pkg.layout import ConfigError
+from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.unit_node import SCENARIO_PARAM, unit_config
+from where_pkg.sim.single import load_named_scenario
+
+#: The node each sensor gets, and its name inside the sensor's namespace.
+PACKAGE, UNIT_TYPE, UNIT_NAME = "where_pkg", "where_unit", "where_unit"
+_FORWARDED = ("source", "rate", "layout_ns", "scenario")
+_DEFAULTS = {"layout_ns": "/psn", "source": "sim", "rate": 30.0, "respawn_delay": 1.0,
+             "output": "screen"}
+_KEYS = set(_DEFAULTS) | {"scenario"}
+
+
+@dataclass(frozen=True)
+class LauncherConfig:
+    """What to start: one unit per sensor id, with these unit parameters."""
+
+    sensors: tuple[str, ...]
+    unit_params: Mapping[str, Any]
+    respawn_delay: float = 1.0
+    output: str = "screen"
+
+
+def launcher_config(params: Mapping[str, Any], layout_value: Any,
+                    default_scenario: Any = None) -> LauncherConfig:
+    """Validate the launcher's private parameters, the layout (``layout_value`` as read
+    from ``~layout_ns``, None if missing) and, for source sim, the scenario (``~scenario``,
+    else ``default_scenario``); ConfigError naming the parameter and value."""
+    unknown = set(params) - _KEYS
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
+                          f"(known: {sorted('~' + k for k in _KEYS)})")
+    values = {**_DEFAULTS, **params}
+    unit_params = {k: values[k] for k in _FORWARDED if k in values}
+    layout = layout_from_param(layout_value, values["layout_ns"])
+    for sid in layout.sensor_ids:
+        if not rosgraph.names.is_legal_base_name(sid):
+            raise ConfigError(f"parameter {values['layout_ns']}: sensors.{sid}: the id must be "
+                              f"a legal ROS name (letters, digits, _) to name a namespace")
+        # Each unit would check this too; doing it here reports a bad value once.
+        unit = unit_config({**unit_params, "sensor": sid}, default_scenario)
+    if unit.source == "sim":
+        load_named_scenario(unit.scenario, "~scenario")
+    delay = values["respawn_delay"]
+    if (isinstance(delay, bool) or not isinstance(delay, (int, float))
+            or not math.isfinite(delay) or delay < 0.0):
+        raise ConfigError(f"~respawn_delay: must be a number of seconds >= 0, got {delay!r}")
+    output = values["output"]
+    if output not in ("screen", "log"):
+        raise ConfigError(f"~output: must be 'screen' or 'log', got {output!r}")
+    return LauncherConfig(tuple(layout.sensor_ids), unit_params, float(delay), output)
+
+
+def unit_nodes(config: LauncherConfig, namespace: str
+               ) -> list[tuple[roslaunch.core.Node, dict[str, Any]]]:
+    """The roslaunch Node of each unit, with the parameters to set for it (full names)."""
+    out = []
+    for sid in config.sensors:
+        ns = rosgraph.names.ns_join(namespace, sid)
+        node = roslaunch.core.Node(PACKAGE, UNIT_TYPE, name=UNIT_NAME, namespace=ns,
+                                   respawn=True, respawn_delay=config.respawn_delay,
+                                   output=config.output)
+        private = rosgraph.names.ns_join(ns, UNIT_NAME)
+        params = {**config.unit_params, "sensor": sid}
+        out.append((node, {rosgraph.names.ns_join(private, k): v for k, v in params.items()}))
+    return out
+
+
+def main() -> int:
+    """Start the units, wait for shutdown, stop them; 2 on a bad parameter or layout."""
+    rospy.init_node("where_units")
+    params = rospy.get_param("~", {})
+    layout_ns = params.get("layout_ns", _DEFAULTS["layout_ns"])
+    try:
+        if not isinstance(layout_ns, str) or not layout_ns:
+            raise ConfigError(f"~layout_ns: must be a parameter namespace, got {layout_ns!r}")
+        config = launcher_config(params, rospy.get_param(layout_ns, None),
+                                 rospy.get_param(SCENARIO_PARAM, None))
+    except ConfigError as err:
+        rospy.logfatal("where_units: %s", err)
+        return 2
+    launch = roslaunch.scriptapi.ROSLaunch()
+    launch.start()
+    try:
+        for node, unit_params in unit_nodes(config, rospy.get_namespace()):
+            for name, value in unit_params.items():
+                rospy.set_param(name, value)
+            launch.launch(node)
+            rospy.loginfo("where_units: started %s", rosgraph.names.ns_join(node.namespace,
+                                                                            node.name))
+        rospy.spin()
+    finally:
+        rospy.loginfo("where_units: stopping %d units", len(config.sensors))
+        launch.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
