@@ -1,0 +1,98 @@
+"""psn.launch on a simulated PSN: CPU of each node, /where rate and end-to-end latency.
+
+Starts ``roslaunch where_pkg psn.launch`` (own master on a free port) with a scenario,
+lets it settle, then for ``--seconds``: samples every node's CPU (from /proc, through the
+pid each node reports to the master) and measures, for each /where message received here,
+the time since its capture stamp.
+
+Run: tools/env.sh python3 bench/psn_cpu.py [--seconds 20] [--scenario FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import xmlrpc.client
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+
+
+def cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as handle:
+        fields = handle.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def node_pids() -> dict[str, int]:
+    import rosgraph
+    import rosnode
+
+    master = rosgraph.Master("/psn_cpu")
+    out = {}
+    for name in rosnode.get_node_names():
+        uri = rosnode.get_api_uri(master, name, skip_cache=True)
+        if uri:
+            code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/psn_cpu")
+            if code == 1:
+                out[name] = pid
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--scenario", default=os.path.join(ROOT, "config", "scenarios",
+                                                           "paper_crowd.yaml"))
+    args = parser.parse_args(argv)
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    os.environ["ROS_MASTER_URI"] = f"http://127.0.0.1:{port}"
+    launch = subprocess.Popen(["roslaunch", "-p", str(port), "where_pkg", "psn.launch",
+                               f"scenario:={args.scenario}"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        import rospy
+        from where_pkg.msg import WhereArray
+
+        time.sleep(8.0)
+        rospy.init_node("psn_cpu", disable_signals=True)
+        latency = []
+        rospy.Subscriber("/where", WhereArray,
+                         lambda m: latency.append(time.time() - m.header.stamp.to_sec()),
+                         queue_size=500, tcp_nodelay=True)
+        time.sleep(2.0)
+        pids = node_pids()
+        before = {n: cpu_seconds(p) for n, p in pids.items()}
+        latency.clear()
+        start = time.time()
+        time.sleep(args.seconds)
+        elapsed = time.time() - start
+        after = {n: cpu_seconds(p) for n, p in pids.items()}
+        ms = np.array(latency) * 1000.0
+        print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; psn.launch with "
+              f"{os.path.relpath(args.scenario, ROOT)}; {args.seconds:.0f} s")
+        print(f"/where: {len(ms) / elapsed:.1f} Hz; capture stamp to /where received: "
+              f"p50 {np.median(ms):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms\n")
+        print("| node | CPU (share of one core) |")
+        print("|---|---:|")
+        for name in sorted(pids):
+            if name not in ("/psn_cpu", "/rosout"):
+                print(f"| {name} | {100 * (after[name] - before[name]) / elapsed:.0f} % |")
+        return 0
+    finally:
+        os.killpg(launch.pid, signal.SIGINT)
+        try:
+            launch.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(launch.pid, signal.SIGKILL)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
