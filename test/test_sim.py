@@ -332,7 +332,9 @@ def test_names_survive_short_gaps_only(name):
 def test_calibration_error_displaces_fused_positions():
     people = standing((2.5, 0.3))
     exact = scenario(people=people, **EXACT)
-    fused = Fuser(exact.layout).fuse(next(Simulation(exact).frames()).detections)
+    # distance keeps detections' own positions; where would add its own estimate.
+    fused = Fuser(exact.layout.with_fusion("distance")).fuse(
+        next(Simulation(exact).frames()).detections)
     truth = next(Simulation(exact).frames()).people[0].torso
     assert fused[0].position == pytest.approx(truth, abs=1e-9)
 
@@ -340,7 +342,7 @@ def test_calibration_error_displaces_fused_positions():
                    **EXACT)
     sim = Simulation(off)
     frame = next(sim.frames())
-    fused = Fuser(off.layout).fuse(frame.detections)
+    fused = Fuser(off.layout.with_fusion("distance")).fuse(frame.detections)
     torso = np.array(frame.people[0].torso)
     expected = off.layout.geometry("s1").to_psn(sim.true_geometries["s1"].to_optical(torso))
     assert fused[0].position == pytest.approx(expected, abs=1e-9)

@@ -7,9 +7,10 @@ import numpy as np
 
 from ..detections import Detection, DetectionBatch, FusedHuman, to_batch
 from ..layout import Layout
+from .common import FusionResult
 from .registry import RULES, RuleSpec, parse_rule_options
 
-__all__ = ["Fuser", "RULES", "RuleSpec", "build_rule", "humans_from_owners"]
+__all__ = ["Fuser", "FusionResult", "RULES", "RuleSpec", "build_rule", "humans_from_owners"]
 
 
 def build_rule(layout: Layout):
@@ -20,14 +21,17 @@ def build_rule(layout: Layout):
     return RULES[name].factory(layout, options)
 
 
-def humans_from_owners(batch: DetectionBatch, owner: np.ndarray) -> list[FusedHuman]:
-    """One FusedHuman per kept detection (owner[i] == i), biggest ROI first."""
+def humans_from_owners(batch: DetectionBatch, owner: np.ndarray,
+                       position: np.ndarray | None = None) -> list[FusedHuman]:
+    """One FusedHuman per kept detection (owner[i] == i), biggest ROI first; its position
+    from ``position`` (the rule's estimate) or else the kept detection's own."""
+    position = batch.position if position is None else position
     order = batch.order.tolist()
     merged: dict[int, list[Detection]] = {}
     for i in order:
         if owner[i] != i:
             merged.setdefault(int(owner[i]), []).append(batch.detections[i])
-    return [FusedHuman(batch.detections[i], tuple(float(v) for v in batch.position[i]),
+    return [FusedHuman(batch.detections[i], tuple(float(v) for v in position[i]),
                        tuple(merged.get(i, ())))
             for i in order if owner[i] == i]
 
@@ -43,7 +47,8 @@ class Fuser:
     def fuse(self, detections: Sequence[Detection]) -> list[FusedHuman]:
         """Fuse one frame; raises DetectionError naming a bad detection."""
         batch = to_batch(detections, self.layout)
-        return humans_from_owners(batch, self.rule.fuse(batch))
+        result = self.rule.fuse(batch)
+        return humans_from_owners(batch, result.owner, result.position)
 
     def reset(self) -> None:
         self.rule.reset()

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from dataclasses import dataclass
 import math
 from typing import Any, Mapping
 
@@ -13,6 +14,17 @@ from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
 
 from ..layout import ConfigError
+
+
+@dataclass(frozen=True)
+class FusionResult:
+    """What a rule decides for a frame: the owner of each detection (the index of the kept
+    detection it belongs to; owner[i] == i when i is kept) and, optionally, the rule's
+    position estimate (N, 3, psn) of each kept detection's person (None: its own position).
+    """
+
+    owner: np.ndarray
+    position: np.ndarray | None = None
 
 
 def sorted_by_rank(indices: np.ndarray, rank: np.ndarray) -> np.ndarray:

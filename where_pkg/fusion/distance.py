@@ -7,7 +7,8 @@ import numpy as np
 
 from ..detections import DetectionBatch
 from ..layout import Layout
-from .common import close_pairs, component_labels, options_from_mapping, owners_from_labels
+from .common import (FusionResult, close_pairs, component_labels, options_from_mapping,
+                     owners_from_labels)
 from .registry import RuleSpec, register
 
 
@@ -23,13 +24,13 @@ class DistanceRule:
     def __init__(self, layout: Layout, options: DistanceOptions | None = None):
         self.threshold = layout.fusion.distance_threshold
 
-    def fuse(self, batch: DetectionBatch) -> np.ndarray:
+    def fuse(self, batch: DetectionBatch) -> FusionResult:
         if len(batch) == 0:
-            return np.zeros(0, dtype=np.intp)
+            return FusionResult(np.zeros(0, dtype=np.intp))
         # close_pairs keeps pairs with distance <= r; the paper's test is strict (< Td).
         i, j, _ = close_pairs(batch.position, np.nextafter(self.threshold, 0.0))
         labels = component_labels(len(batch), i, j)
-        return owners_from_labels(labels, batch.order)
+        return FusionResult(owners_from_labels(labels, batch.order))
 
     def reset(self) -> None:
         """Stateless."""

@@ -14,7 +14,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..detections import DetectionBatch
 from ..layout import PARALLEL, Layout
-from .common import close_pairs, options_from_mapping
+from .common import FusionResult, close_pairs, options_from_mapping
 from .registry import RuleSpec, register
 
 
@@ -64,11 +64,11 @@ class PaperRule:
         self.parallel_pairs = [(a, b) for a, b in zip(*np.nonzero(np.triu(
             self.parallel & (apart <= reach[:, None] + reach[None, :]), 1)))]
 
-    def fuse(self, batch: DetectionBatch) -> np.ndarray:
+    def fuse(self, batch: DetectionBatch) -> FusionResult:
         n = len(batch)
         owner = np.arange(n)
         if n == 0:
-            return owner
+            return FusionResult(owner)
         order = batch.order
         sensor = batch.sensor.tolist()
         by_sensor: dict[int, list[int]] = {}
@@ -105,7 +105,7 @@ class PaperRule:
             for j in members:
                 grouped[j] = True
                 owner[j] = i
-        return owner
+        return FusionResult(owner)
 
     def reset(self) -> None:
         """Stateless."""

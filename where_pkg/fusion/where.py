@@ -22,8 +22,8 @@ from scipy.optimize import linear_sum_assignment
 
 from ..detections import DetectionBatch
 from ..layout import Layout
-from .common import (close_pairs, component_labels, options_from_mapping, owners_from_labels,
-                     require, sorted_by_rank)
+from .common import (FusionResult, close_pairs, component_labels, options_from_mapping,
+                     owners_from_labels, require, sorted_by_rank)
 from .registry import RuleSpec, register
 
 
@@ -279,11 +279,11 @@ class WhereRule:
         return could, could & (z >= near) & (z <= far) & (x <= edge)
 
     # -- fusion -----------------------------------------------------------------------------
-    def fuse(self, batch: DetectionBatch) -> np.ndarray:
+    def fuse(self, batch: DetectionBatch) -> FusionResult:
         n = len(batch)
         if n == 0:
             self.memory.update([], [], {})
-            return np.zeros(0, dtype=np.intp)
+            return FusionResult(np.zeros(0, dtype=np.intp))
         rank = batch.rank
         sensor = batch.sensor
         # The person's centre: the detection pushed back along the ray by the near-surface
@@ -335,7 +335,12 @@ class WhereRule:
                 labels[chunk] = local + fresh
                 fresh += int(local.max()) + 1
         self.memory.update(keys, _multi_member_groups(labels), remembered)
-        return owners_from_labels(labels, batch.order)
+        owner = owners_from_labels(labels, batch.order)
+        # The person's position: the mean of the group's centred, corrected detections.
+        count = np.bincount(owner, minlength=n)
+        estimate = np.stack([np.bincount(owner, position[:, k], minlength=n) for k in range(3)],
+                            axis=1) / np.maximum(count, 1)[:, None]
+        return FusionResult(owner, estimate)
 
     def _learn_offsets(self, i, j, sensor, raw_xy, crowd) -> None:
         """Feed the offset estimator the pairs that are surely one person.
