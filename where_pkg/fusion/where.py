@@ -61,7 +61,7 @@ class WhereOptions:
     self_calibration: bool = True  # learn each sensor's systematic offset from the stream
     calibration_gate: float = 0.999  # loose gate of the lone pairs it learns from
     calibration_window: int = 300  # frames the offset estimates average over
-    calibration_min_pairs: int = 30  # pairs of a sensor pair before its offset is used
+    calibration_min_pairs: int = 30  # pairs a sensor took part in before it is corrected
 
     def validate(self, where: str) -> None:
         for key in ("depth_noise", "position_noise", "surface_offset", "surface_sigma",
@@ -87,54 +87,83 @@ class WhereOptions:
 
 
 class OffsetEstimator:
-    """Each sensor's systematic floor-plane offset, learned from the stream.
+    """Each sensor's systematic floor-plane error, learned from the stream: a small turn
+    about the sensor and a shift.
 
     Calibration error is not noise: a sensor that is 15 cm or 1.5 degrees off is off in
-    every frame. Pairs of detections of two sensors that are surely one person (see
-    WhereRule._learn_offsets) have a mean residual that estimates the two sensors'
-    relative offset. Per-sensor corrections are then the least-
-    squares solution of c_a - c_b = r_ab over all sensor pairs with enough evidence, pulled
-    towards zero where a sensor has none (so the psn frame stays where it was calibrated).
+    every frame, and a yaw error moves what it sees by more the farther it is. Pairs of
+    detections of two sensors that are surely one person (see WhereRule._learn_offsets)
+    should coincide once corrected: p_a + c_a + t_a J (p_a - s_a) = p_b + c_b + t_b J (p_b -
+    s_b), with c a shift, t a small turn, J the 90-degree rotation and s the sensor's
+    position. These equations are accumulated (least squares, fading over ``window``
+    frames) and solved every RESOLVE_EVERY frames, every shift and turn pulled towards zero
+    so that what no pair constrains stays as calibrated.
     """
 
-    RESOLVE_EVERY = 30   # frames between least-squares solutions
-    PRIOR_WEIGHT = 5.0   # pull of each correction towards 0, in pairs' worth
+    RESOLVE_EVERY = 30    # frames between solutions
+    PRIOR_WEIGHT = 5.0    # pull of each correction towards 0, in pairs' worth
+    LEVER_M = 3.0         # a turn is weighed in the prior as the shift it makes this far out
 
-    def __init__(self, n_sensors: int, window: int, min_pairs: int):
-        self.n_sensors, self.window, self.min_pairs = n_sensors, window, min_pairs
-        # Per sensor pair (a < b): running mean of p_a - p_b, and how many pairs made it.
-        self.residual: dict[tuple[int, int], list[float]] = {}
-        self.count: dict[tuple[int, int], int] = {}
-        self.correction = np.zeros((n_sensors, 2))
-        self.frames = 0
+    def __init__(self, sensor_xy: np.ndarray, window: int, min_pairs: int):
+        n = len(sensor_xy)
+        self.sensor_xy, self.min_pairs = sensor_xy, min_pairs
+        self.fade = 1.0 - 1.0 / window
+        self.normal = np.zeros((3 * n, 3 * n))
+        self.rhs = np.zeros(3 * n)
+        self.pairs = np.zeros(n)          # pairs each sensor took part in
+        self.shift = np.zeros((n, 2))
+        self.turn = np.zeros(n)
+        self.frames = self.folded = 0
+        self.pending: list[tuple] = []
 
-    def add(self, a: list[int], b: list[int], residual: list[list[float]]) -> None:
-        """Fold in residuals p_a - p_b of unambiguous pairs (sensor a < sensor b)."""
-        for key, (rx, ry) in zip(zip(a, b), residual):
-            count = self.count.get(key, 0) + 1
-            self.count[key] = count
-            mean = self.residual.setdefault(key, [rx, ry])
-            rate = 1.0 / min(count, self.window)
-            mean[0] += rate * (rx - mean[0])
-            mean[1] += rate * (ry - mean[1])
+    def correct(self, xy: np.ndarray, sensor: np.ndarray) -> np.ndarray:
+        """Floor points (N, 2) of detections of ``sensor`` (N,) with the corrections."""
+        d = xy - self.sensor_xy[sensor]
+        turn = self.turn[sensor]
+        return xy + self.shift[sensor] + np.stack([-turn * d[:, 1], turn * d[:, 0]], axis=1)
+
+    def add(self, a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray) -> None:
+        """Keep the pairs (sensor a[k] saw pa[k], sensor b[k] saw pb[k]) of one frame; they
+        are folded in at the next solution (so a frame costs next to nothing)."""
+        if len(a):
+            self.pending.append((self.frames, a, b, pa, pb))
         self.frames += 1
         if self.frames % self.RESOLVE_EVERY == 0:
+            self._fold()
             self._solve()
 
+    def _fold(self) -> None:
+        """Fade the accumulated equations by the frames gone by, add the pending pairs."""
+        self.normal *= self.fade ** (self.frames - self.folded)
+        self.rhs *= self.fade ** (self.frames - self.folded)
+        self.folded = self.frames
+        if not self.pending:
+            return
+        frame, a, b, pa, pb = (np.concatenate(v) for v in zip(*[
+            (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
+        self.pending.clear()
+        weight = self.fade ** (self.frames - frame)
+        da, db = pa - self.sensor_xy[a], pb - self.sensor_xy[b]
+        rows = np.zeros((len(a), 2, 6))    # unknowns: c_a (x, y), t_a, c_b (x, y), t_b
+        rows[:, 0, 0], rows[:, 0, 2], rows[:, 0, 3], rows[:, 0, 5] = 1, -da[:, 1], -1, db[:, 1]
+        rows[:, 1, 1], rows[:, 1, 2], rows[:, 1, 4], rows[:, 1, 5] = 1, da[:, 0], -1, -db[:, 0]
+        rows *= np.sqrt(weight)[:, None, None]
+        target = (pb - pa) * np.sqrt(weight)[:, None]
+        index = np.concatenate([3 * a[:, None] + np.arange(3), 3 * b[:, None] + np.arange(3)],
+                               axis=1)
+        np.add.at(self.normal, (index[:, :, None], index[:, None, :]),
+                  np.einsum("kri,krj->kij", rows, rows))
+        np.add.at(self.rhs, index, np.einsum("kri,kr->ki", rows, target))
+        np.add.at(self.pairs, np.concatenate([a, b]), 1)
+
     def _solve(self) -> None:
-        normal = np.eye(self.n_sensors) * self.PRIOR_WEIGHT
-        rhs = np.zeros((self.n_sensors, 2))
-        for (a, b), count in self.count.items():
-            if count < self.min_pairs:
-                continue
-            w, r = min(count, self.window), np.array(self.residual[(a, b)])
-            normal[a, a] += w
-            normal[b, b] += w
-            normal[a, b] -= w
-            normal[b, a] -= w
-            rhs[a] += w * r
-            rhs[b] -= w * r
-        self.correction = np.linalg.solve(normal, rhs)
+        n = len(self.sensor_xy)
+        prior = np.tile([self.PRIOR_WEIGHT, self.PRIOR_WEIGHT,
+                         self.PRIOR_WEIGHT * self.LEVER_M ** 2], n)
+        solution = np.linalg.solve(self.normal + np.diag(prior), self.rhs).reshape(n, 3)
+        trusted = (self.pairs >= self.min_pairs)[:, None]
+        self.shift = np.where(trusted, solution[:, :2], 0.0)
+        self.turn = np.where(trusted[:, 0], solution[:, 2], 0.0)
 
 
 class AssociationMemory:
@@ -229,7 +258,7 @@ class WhereRule:
         """Forget the stream: association memory and learned offsets."""
         o = self.options
         self.memory = AssociationMemory(o.memory_frames)
-        self.offsets = OffsetEstimator(len(self.layout.sensor_ids), o.calibration_window,
+        self.offsets = OffsetEstimator(self.sensor_xy, o.calibration_window,
                                        o.calibration_min_pairs)
 
     # -- per-detection error model and visibility -------------------------------------------
@@ -294,7 +323,7 @@ class WhereRule:
         position[:, :2] += ray * (self.options.surface_offset / np.sqrt(r2))[:, None]
         if self.options.self_calibration:
             centred = position[:, :2].copy()
-            position[:, :2] -= self.offsets.correction[sensor]
+            position[:, :2] = self.offsets.correct(position[:, :2], sensor)
         xy = position[:, :2]
         cov = self.covariances(batch, ray, r2)
         keys = [(d.sensor, d.name) for d in batch.detections]
@@ -355,10 +384,7 @@ class WhereRule:
         # only candidate.
         isolated = (crowd[i] == 1) & (crowd[j] == 1)
         i, j = i[isolated], j[isolated]
-        flip = sensor[i] > sensor[j]
-        first, second = np.where(flip, j, i), np.where(flip, i, j)
-        self.offsets.add(sensor[first].tolist(), sensor[second].tolist(),
-                         (raw_xy[first] - raw_xy[second]).tolist())
+        self.offsets.add(sensor[i], sensor[j], raw_xy[i], raw_xy[j])
 
     def _remembered_bonus(self, remembered, i, j) -> np.ndarray:
         """Cost credit of each candidate pair (i < j) from the association memory."""
