@@ -90,11 +90,6 @@ class SensorGeometry:
         z = p[..., 2]
         return np.stack([self.fx * p[..., 0] / z + self.cx, self.fy * p[..., 1] / z + self.cy], -1)
 
-    def view_angles(self, points_optical: np.ndarray) -> np.ndarray:
-        """Horizontal and vertical angle (radians) of each point off the optical axis."""
-        p = np.asarray(points_optical, dtype=float)
-        return np.stack([np.arctan2(p[..., 0], p[..., 2]), np.arctan2(p[..., 1], p[..., 2])], -1)
-
     def in_view(self, points_psn: np.ndarray, margin_m=0.0, vertical: bool = True) -> np.ndarray:
         """Whether psn points lie in the view frustum (angles and depth range).
 

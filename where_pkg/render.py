@@ -27,6 +27,12 @@ _DIGITS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7),
            "9": (7, 5, 7, 1, 7)}
 
 
+def view_wedge(geo) -> list[np.ndarray]:
+    """The two far corners (psn) of a sensor's horizontal view at its maximum depth."""
+    far, tan = geo.depth_range[1], geo.tan_half_fov[0]
+    return [geo.to_psn(np.array([side * tan * far, 0.0, far])) for side in (-1.0, 1.0)]
+
+
 class TopView:
     """Maps psn floor points to pixels for one layout and draws frames of fused humans."""
 
@@ -35,19 +41,13 @@ class TopView:
         corners = []
         for geo in layout.geometries:
             corners.append(geo.position[:2])
-            corners += [p[:2] for p in self._wedge(geo)]
+            corners += [p[:2] for p in view_wedge(geo)]
         corners = np.array(corners)
         self.low = corners.min(axis=0) - margin_m
         span = corners.max(axis=0) + margin_m - self.low
         self.scale = width / span[0]
         self.size = (int(np.ceil(span[1] * self.scale)), width)   # rows, columns
         self.base = self._background()
-
-    @staticmethod
-    def _wedge(geo):
-        """The far corners of a sensor's horizontal view at its maximum depth, in psn."""
-        far, tan = geo.depth_range[1], geo.tan_half_fov[0]
-        return [geo.to_psn(np.array([side * tan * far, 0.0, far])) for side in (-1.0, 1.0)]
 
     def pixel(self, xy) -> tuple[int, int]:
         """(row, column) of a psn floor point; psn x to the right, y up the image."""
@@ -65,7 +65,7 @@ class TopView:
             self._line(image, (self.low[0], y), (self.low[0] + self.size[1] / self.scale, y),
                        GRID)
         for geo in self.layout.geometries:
-            left, right = self._wedge(geo)
+            left, right = view_wedge(geo)
             for end in (left, right):
                 self._line(image, geo.position[:2], end[:2], VIEW)
             self._line(image, left[:2], right[:2], VIEW)

@@ -334,9 +334,7 @@ class WhereRule:
         other = sensor[all_i] != sensor[all_j]
         i, j = all_i[other], all_j[other]
         bonus = self._remembered_bonus(remembered, i, j)
-        dx, dy = (xy[i] - xy[j]).T
-        sxx, sxy, syy = cov[:, i] + cov[:, j]
-        d2 = (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / (sxx * syy - sxy * sxy)
+        d2 = _mahalanobis2(*(xy[i] - xy[j]).T, *(cov[:, i] + cov[:, j]))
         within = d2 - bonus < self.gate
         learn = d2 < self.loose_gate if self.options.self_calibration else within
         candidate = within | learn
@@ -463,8 +461,10 @@ class WhereRule:
                 if feasible.any():
                     g_cov = _inverse2(g_info[:count])
                     g_mean = np.einsum("gij,gj->gi", g_cov, g_vec[:count])
-                    d2 = (_mahalanobis2(pts[rows][:, None, :] - g_mean[None],
-                                        cov[rows][:, None] + g_cov[None])
+                    delta = pts[rows][:, None, :] - g_mean[None]
+                    total = cov[rows][:, None] + g_cov[None]
+                    d2 = (_mahalanobis2(delta[..., 0], delta[..., 1], total[..., 0, 0],
+                                        total[..., 0, 1], total[..., 1, 1])
                           - g_bonus[:count, rows].T)
                     feasible &= d2 < self.gate
                     # A tiny cost by canonical rank makes ties (identical detections) break
@@ -521,12 +521,10 @@ def _inverse2(cov: np.ndarray) -> np.ndarray:
     return out
 
 
-def _mahalanobis2(delta: np.ndarray, cov: np.ndarray) -> np.ndarray:
-    """delta^T cov^-1 delta for (..., 2) and (..., 2, 2), by the closed-form 2x2 inverse."""
-    a, b, c, d = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 0], cov[..., 1, 1]
-    det = a * d - b * c
-    x, y = delta[..., 0], delta[..., 1]
-    return (d * x * x - (b + c) * x * y + a * y * y) / det
+def _mahalanobis2(dx, dy, sxx, sxy, syy) -> np.ndarray:
+    """(dx, dy) Sigma^-1 (dx, dy)^T for symmetric Sigma = [[sxx, sxy], [sxy, syy]], by the
+    closed-form 2x2 inverse (arrays of any matching shape)."""
+    return (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / (sxx * syy - sxy * sxy)
 
 
 register(RuleSpec("where", WhereRule,

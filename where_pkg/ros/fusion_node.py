@@ -41,7 +41,7 @@ from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.layout import ConfigError
 from where_pkg.live import LiveConfig, LiveFusion, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
-from where_pkg.render import TopView
+from where_pkg.render import TopView, view_wedge
 from where_pkg.ros.common import layout_from_param
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
 
@@ -167,7 +167,7 @@ class FusionNode:
             view.pose.orientation.w = 1.0
             view.scale.x = 0.02
             view.color.b, view.color.g, view.color.a = 1.0, 0.5, 0.8
-            left, right = TopView._wedge(geo)
+            left, right = view_wedge(geo)
             origin = geo.position
             for a, b in ((origin, left), (origin, right), (left, right)):
                 view.points += [Point(x=a[0], y=a[1], z=0.01), Point(x=b[0], y=b[1], z=0.01)]
