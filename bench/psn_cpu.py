@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -21,12 +20,9 @@ import xmlrpc.client
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+sys.path.insert(0, ROOT)
 
-
-def cpu_seconds(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as handle:
-        fields = handle.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
 
 def node_pids() -> dict[str, int]:
@@ -50,9 +46,7 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario", default=os.path.join(ROOT, "config", "scenarios",
                                                            "paper_crowd.yaml"))
     args = parser.parse_args(argv)
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
+    port = free_port()
     os.environ["ROS_MASTER_URI"] = f"http://127.0.0.1:{port}"
     launch = subprocess.Popen(["roslaunch", "-p", str(port), "where_pkg", "psn.launch",
                                f"scenario:={args.scenario}"], stdout=subprocess.DEVNULL,

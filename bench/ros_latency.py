@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -29,21 +28,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from fusion_speed import hall_layout, spaced_points, synthetic_detections  # noqa: E402
 from where_pkg.layout import load_layout  # noqa: E402
+from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
 RATE_HZ = 30.0
 NODE_ARGS = os.environ.get("WHERE_FUSION_ARGS", "_image_rate:=10").split()
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def cpu_seconds(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as handle:
-        fields = handle.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def layout_for(units: int):

@@ -2,20 +2,19 @@
 (a real roscore, started and stopped by the fixture)."""
 import os
 import shutil
-import socket
 import subprocess
 import time
 
 import pytest
+
+from where_pkg.ros.common import free_port
 
 pytestmark = pytest.mark.skipif(shutil.which("roscore") is None, reason="ROS not installed")
 
 
 @pytest.fixture(scope="module")
 def master():
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
+    port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
     core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)

@@ -1,7 +1,10 @@
 """Pieces the where_pkg nodes and ROS tools share: the layout from the parameter server,
-a fixed-rate loop, and a watcher of the simulated truth that judges /where counts."""
+a fixed-rate loop, a free port and a process's CPU time (for tools that start their own
+master), and a watcher of the simulated truth that judges /where counts."""
 from __future__ import annotations
 
+import os
+import socket
 import threading
 from typing import Any, Callable
 
@@ -20,6 +23,20 @@ def layout_from_param(value: Any, layout_ns: str, sensor: str | None = None) -> 
         raise ConfigError(f"~sensor: {sensor!r} is not in the calibration at {layout_ns} "
                           f"(sensors: {layout.sensor_ids})")
     return layout
+
+
+def free_port() -> int:
+    """A free TCP port on loopback, for a master of one's own."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds a process has used so far (from /proc)."""
+    with open(f"/proc/{pid}/stat") as handle:
+        fields = handle.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def spin_at(rate_hz: float, step: Callable[[], None]) -> None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -39,12 +38,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", default=os.path.join(ROOT, "out", "demo"),
                         help="folder for the snapshot (default: out/demo)")
     return parser
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 class Monitor:
@@ -110,6 +103,8 @@ class Monitor:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    from where_pkg.ros.common import free_port
+
     port = free_port()
     os.environ["ROS_MASTER_URI"] = f"http://127.0.0.1:{port}"
     launch = subprocess.Popen(
