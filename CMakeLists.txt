@@ -24,6 +24,7 @@ catkin_install_python(PROGRAMS
   scripts/where_sim_world
   scripts/where_unit
   scripts/where_units
+  scripts/where_record_oni
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
