@@ -11,10 +11,12 @@ from where_pkg.layout import ConfigError, layout_from_dict
 from where_pkg.ros.convert import detections_from_msg, detections_to_msg
 from where_pkg.ros.sim_world_node import world_config
 from where_pkg.ros.common import layout_from_param
-from where_pkg.ros.unit_node import unit_config
+from where_pkg.ros.unit_node import openni_target, unit_config
 from where_pkg.ros.units_launcher import launcher_config, unit_nodes
 from where_pkg.sim import Simulation, load_scenario
-from where_pkg.sim.single import (JUMP_M, UnitObserver, World, layout_differences,
+from where_pkg.sim.body import JOINT_NAMES
+from where_pkg.sim.single import (JUMP_M, UnitObserver, World, bodies_from_detections,
+                                  layout_differences,
                                   load_named_scenario, people_from_detections,
                                   resolve_scenario, true_geometry, world_detections)
 
@@ -80,10 +82,12 @@ def test_world_people_round_trip_through_the_message(walk):
     frame = World(walk).step()
     msg = detections_to_msg("sim", "psn", rospy.Time(5), world_detections(frame))
     assert msg.sensor == "sim" and [h.name for h in msg.humans] == ["h01", "h02", "h03"]
-    assert all(h.position.z == 0.0 and h.joint_names == ["torso", "head"] for h in msg.humans)
+    assert all(h.position.z == 0.0 and h.joint_names == list(JOINT_NAMES) for h in msg.humans)
     ids, torso, height = people_from_detections(detections_from_msg(msg))
     assert ids == list(frame.ids)
     assert np.allclose(torso, frame.torso) and np.allclose(height, frame.height)
+    bodies = bodies_from_detections(detections_from_msg(msg))
+    assert np.allclose([b.joints for b in bodies], frame.joints)
 
 
 @pytest.mark.parametrize("change, match", [
@@ -151,13 +155,44 @@ def test_unit_config_defaults():
     config = unit_config({"sensor": "id1"}, WALK)
     assert (config.source, config.rate, config.layout_ns, config.scenario) == (
         "sim", 30.0, "/psn", WALK)
+    assert (config.sim_mode, config.depth_size, config.publish_depth) == (
+        "depth", (320, 240), False)
     assert config.frame_id == "id1_optical_frame"
+    recording = unit_config({"sensor": "id1", "source": "openni2", "oni": "a.oni"})
+    assert recording.rate is None and recording.loop is False    # the file's own rate
+
+
+def test_openni_target_from_parameters_or_the_layout(psn_param, tmp_path):
+    recording = tmp_path / "id2.oni"
+    recording.write_bytes(b"NI10")
+    param = {**psn_param, "sensors": {**psn_param["sensors"]}}
+    param["sensors"]["id2"] = {**param["sensors"]["id2"], "oni": "id2.oni", "rate": 15}
+    param["sensors"]["id3"] = {**param["sensors"]["id3"], "device": "Dummy"}
+    layout = layout_from_param(param, "/psn")
+    openni = {"source": "openni2", "oni_dir": str(tmp_path)}
+    assert openni_target(unit_config({**openni, "sensor": "id2"}), layout) == (
+        "oni", str(recording), 15.0)
+    assert openni_target(unit_config({**openni, "sensor": "id3"}), layout) == (
+        "device", "Dummy", None)
+    assert openni_target(unit_config({**openni, "sensor": "id1"}), layout) == (
+        "device", None, None)
+    given = unit_config({**openni, "sensor": "id3", "oni": str(recording), "rate": 5})
+    assert openni_target(given, layout) == ("oni", str(recording), 5.0)
+    with pytest.raises(ConfigError, match="~oni: no recording file 'gone.oni'"):
+        openni_target(unit_config({**openni, "sensor": "id1", "oni": "gone.oni"}), layout)
 
 
 @pytest.mark.parametrize("params, match", [
     ({}, "~sensor: required"),
     ({"sensor": ""}, "~sensor"),
-    ({"sensor": "id1", "source": "openni2"}, "~source: 'openni2' is not available"),
+    ({"sensor": "id1", "sim_mode": "pixels"}, "~sim_mode: unknown mode 'pixels'"),
+    ({"sensor": "id1", "scenario": "s.yaml", "depth_size": [320]}, r"~depth_size: .*\[320\]"),
+    ({"sensor": "id1", "scenario": "s.yaml", "loop": "yes"}, "~loop: must be true or false, "
+                                                             "got 'yes'"),
+    ({"sensor": "id1", "source": "openni2", "device": "", "rate": 30},
+     "~rate: a device delivers"),
+    ({"sensor": "id1", "source": "openni2", "device": "x", "oni": "y.oni"}, "give one"),
+    ({"sensor": "id1", "scenario": "s.yaml", "detector": 3}, "~detector: must be a mapping"),
     ({"sensor": "id1", "source": "kinect"}, "~source: unknown source 'kinect'"),
     ({"sensor": "id1", "rate": 0}, "~rate: .*got 0"),
     ({"sensor": "id1", "rate": "fast"}, "~rate: .*'fast'"),
@@ -207,7 +242,7 @@ def test_launcher_starts_one_unit_per_sensor(psn_param):
 
 @pytest.mark.parametrize("params, layout_value, match", [
     ({}, None, "no calibration at '/psn'"),
-    ({"source": "openni2"}, "psn", "~source: 'openni2'"),
+    ({"source": "kinect"}, "psn", "~source: unknown source 'kinect'"),
     ({"respawn_delay": -1}, "psn", "~respawn_delay: .*-1"),
     ({"scenario": "nope.yaml"}, "psn", "no scenario file 'nope.yaml'"),
 ])

@@ -18,8 +18,10 @@ is what keeps a demo going. Units treat a person who jumps as someone new.
         ``/sim/world`` this is ``/sim/people``. ``header.frame_id`` the layout's global frame
         (``psn``), ``header.stamp`` the frame's simulated capture time (ROS time now),
         ``sensor`` ``sim``; one Human per person: ``name`` the person id (h01, ...),
-        ``position`` the floor point under them (z = 0), ``joints`` [torso centre, top of
-        the head] with ``joint_names`` [torso, head], psn metres; ``roi`` zero.
+        ``position`` the floor point under them (z = 0), ``joints`` every joint of
+        ``where_pkg.sim.body.JOINT_NAMES`` (head = top of the head, torso = torso centre,
+        hands, elbows, knees, feet ...), psn metres, with ``joint_names`` those names (units
+        render the articulated bodies from them); ``roi`` zero.
 """
 from __future__ import annotations
 

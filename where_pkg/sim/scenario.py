@@ -7,7 +7,17 @@ Keys (all but ``layout`` and ``people`` optional)::
     people: 8                   # random walkers; or a list of scripted people; or
                                 # {walkers: 8, scripted: [...]}
     #   scripted person: {at: [x, y]} standing, or {path: [[t, x, y], ...]};
-    #   optional radius, height (metres)
+    #   optional radius, height (metres), heading (degrees faced before the first move;
+    #   default: along the path, or towards the room's centre), gestures: a list of
+    #   {arm: left|right, t: [start, end]} (that arm raised, 0.5 s up and down ramps)
+    furniture:                  # walkers keep out of it; the depth renderer draws it
+      - {kind: chair, at: [x, y], yaw: 0}       # yaw degrees (default 0); a chair is fixed:
+                                                # seat 0.45 x 0.45 at 0.45 m, back to 0.9 m
+      - {kind: table, at: [x, y], size: [1.2, 0.8, 0.75]}   # width, depth, height (default)
+      - {kind: box, at: [x, y], size: [0.4, 0.4, 0.4]}      # (default size)
+    walls: {x: [-0.5, 5.5], y: [-3, 3], height: 2.8}  # room walls and ceiling, for depth;
+                                # default: around the room and every sensor, plus 0.5 m,
+                                # 2.8 m high (any key left out keeps its default)
     min_spacing: 0.45           # metres, centre to centre on the floor
     speed: [0.5, 1.4]           # walkers, m/s (a number: all the same)
     pause: [0.0, 2.0]           # walkers, seconds at each waypoint
@@ -40,7 +50,8 @@ import numpy as np
 
 from ..layout import ConfigError, Layout, read_yaml, resolve_layout
 from .observe import CalibrationNoise, ObservationModel
-from .people import BodyModel, MotionModel, Room, ScriptedPerson
+from .people import (FURNITURE_SIZES, BodyModel, Furniture, Gesture, MotionModel, Room,
+                     ScriptedPerson, Walls)
 
 #: Torso height at which the default room is the union of the sensors' views, metres.
 DEFAULT_ROOM_HEIGHT = 1.0
@@ -48,16 +59,23 @@ DEFAULT_ROOM_HEIGHT = 1.0
 DEFAULT_ROOM_STEP = 0.05
 #: Most of the inset room walkers' spacing discs may cover (random placement jams near 0.55).
 MAX_PLACEMENT_COVERAGE = 0.45
+#: Default walls: this far around the room and every sensor, metres, and this high.
+WALL_MARGIN, WALL_HEIGHT = 0.5, 2.8
 
 _OBSERVATION_KEYS = {f.name for f in dataclasses.fields(ObservationModel)}
 _KEYS = ({"layout", "room", "people", "min_spacing", "speed", "pause", "body",
-          "calibration_error", "duration", "rate", "seed", "description"}
+          "calibration_error", "duration", "rate", "seed", "description", "furniture", "walls"}
          | _OBSERVATION_KEYS)
+_SCRIPTED_KEYS = {"at", "path", "radius", "height", "heading", "gestures"}
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: everything a simulation run needs."""
+    """A validated scenario: everything a simulation run needs.
+
+    The furniture is part of the ``room`` (walkers avoid it); ``walls`` of None are the
+    default ones (:func:`default_walls`).
+    """
 
     layout: Layout
     room: Room
@@ -72,6 +90,16 @@ class Scenario:
     seed: int = 0
     description: str = ""
     source: str = "<scenario>"
+    walls: Walls | None = None
+
+    def __post_init__(self):
+        if self.walls is None:
+            object.__setattr__(self, "walls", default_walls(self.layout, self.room))
+
+    @property
+    def furniture(self) -> tuple[Furniture, ...]:
+        """The room's furniture."""
+        return self.room.furniture
 
     @property
     def n_frames(self) -> int:
@@ -123,6 +151,9 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
                                  "min_spacing", source))
     room = (_room(data["room"], source) if "room" in data
             else room_from_views(layout, DEFAULT_ROOM_HEIGHT))
+    furniture, walls = (data.get(k) for k in ("furniture", "walls"))
+    room = Room(room.x, room.y, _furniture([] if furniture is None else furniture, source))
+    walls = _walls({} if walls is None else walls, layout, room, source)
     walkers, scripted = _people(data["people"], source)
     _check_room_fits(room, walkers, body, motion, source)
     description = data.get("description", "")
@@ -135,7 +166,17 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
         duration=_positive(data.get("duration", Scenario.duration), "duration", source),
         rate=_positive(data.get("rate", Scenario.rate), "rate", source),
         seed=_whole(data.get("seed", Scenario.seed), "seed", source, minimum=0),
-        description=description, source=source)
+        description=description, source=source, walls=walls)
+
+
+def default_walls(layout: Layout, room: Room) -> Walls:
+    """Walls :data:`WALL_MARGIN` around the room and every sensor, :data:`WALL_HEIGHT` high
+    (higher if a sensor is mounted above that)."""
+    xy = np.vstack([layout.stacked_position[:, :2], [[room.x[0], room.y[0]],
+                                                     [room.x[1], room.y[1]]]])
+    lo, hi = xy.min(axis=0) - WALL_MARGIN, xy.max(axis=0) + WALL_MARGIN
+    top = max(WALL_HEIGHT, float(layout.stacked_position[:, 2].max()) + WALL_MARGIN)
+    return Walls((float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1])), top)
 
 
 def room_from_views(layout: Layout, height: float) -> Room:
@@ -198,9 +239,9 @@ def _people(value: Any, source: str) -> tuple[int, tuple[ScriptedPerson, ...]]:
 
 def _scripted(item: Any, key: str, source: str) -> ScriptedPerson:
     if (not isinstance(item, Mapping) or len({"at", "path"} & set(item)) != 1
-            or set(item) - {"at", "path", "radius", "height"}):
+            or set(item) - _SCRIPTED_KEYS):
         raise ConfigError(f"{source}: {key}: need {{at: [x, y]}} or {{path: [[t, x, y], ...]}}"
-                          f", optionally radius and height, got {item!r}")
+                          f", optionally radius, height, heading and gestures, got {item!r}")
     if "at" in item:
         x, y = _numbers(item["at"], 2, f"{key}.at", source)
         path: tuple[tuple[float, float, float], ...] = ((0.0, x, y),)
@@ -215,7 +256,66 @@ def _scripted(item: Any, key: str, source: str) -> ScriptedPerson:
             raise ConfigError(f"{source}: {key}.path: times must increase, got {times}")
     size = {k: _positive(item[k], f"{key}.{k}", source) for k in ("radius", "height")
             if k in item}
-    return ScriptedPerson(path, **size)
+    heading = _number(item["heading"], f"{key}.heading", source) if "heading" in item else None
+    raw = item.get("gestures", [])
+    _check(isinstance(raw, list), f"{key}.gestures", raw, source,
+           "need a list of {arm: left|right, t: [start, end]}")
+    gestures = tuple(_gesture(g, f"{key}.gestures[{i}]", source) for i, g in enumerate(raw))
+    return ScriptedPerson(path, heading=heading, gestures=gestures, **size)
+
+
+def _gesture(item: Any, key: str, source: str) -> Gesture:
+    _check(isinstance(item, Mapping) and set(item) == {"arm", "t"}, key, item, source,
+           "need {arm: left|right, t: [start, end]}")
+    _check(item["arm"] in ("left", "right"), f"{key}.arm", item["arm"], source,
+           "must be left or right")
+    start, end = _span(item["t"], f"{key}.t", source, strict=True)
+    return Gesture(item["arm"], start, end)
+
+
+def _furniture(value: Any, source: str) -> tuple[Furniture, ...]:
+    _check(isinstance(value, list), "furniture", value, source,
+           "need a list of {kind: chair|table|box, at: [x, y], yaw: deg, size: [w, d, h]}")
+    pieces = []
+    for i, item in enumerate(value):
+        key = f"furniture[{i}]"
+        _check(isinstance(item, Mapping) and {"kind", "at"} <= set(item)
+               and not set(item) - {"kind", "at", "yaw", "size"}, key, item, source,
+               "need {kind: chair|table|box, at: [x, y]}, optionally yaw (degrees) and size")
+        kind = item["kind"]
+        _check(kind in FURNITURE_SIZES, f"{key}.kind", kind, source,
+               f"must be one of {sorted(FURNITURE_SIZES)}")
+        at = _numbers(item["at"], 2, f"{key}.at", source)
+        yaw = _number(item.get("yaw", 0.0), f"{key}.yaw", source)
+        size = FURNITURE_SIZES[kind]
+        if "size" in item:
+            _check(kind != "chair", f"{key}.size", item["size"], source,
+                   "a chair has a fixed size; leave it out")
+            size = _numbers(item["size"], 3, f"{key}.size", source)
+            for v in size:
+                _check(v > 0.0, f"{key}.size", item["size"], source, "must all be > 0")
+        pieces.append(Furniture(kind, (at[0], at[1]), yaw, tuple(size)))
+    return tuple(pieces)
+
+
+def _walls(value: Any, layout: Layout, room: Room, source: str) -> Walls:
+    _check(isinstance(value, Mapping) and not set(value) - {"x", "y", "height"}, "walls",
+           value, source, "need {x: [min, max], y: [min, max], height: h} metres")
+    default = default_walls(layout, room)
+    walls = Walls(_span(value["x"], "walls.x", source, strict=True) if "x" in value
+                  else default.x,
+                  _span(value["y"], "walls.y", source, strict=True) if "y" in value
+                  else default.y,
+                  _positive(value["height"], "walls.height", source) if "height" in value
+                  else default.height)
+    for sid, point in zip(layout.sensor_ids, layout.stacked_position.tolist()):
+        _check(walls.x[0] < point[0] < walls.x[1] and walls.y[0] < point[1] < walls.y[1]
+               and 0.0 < point[2] < walls.height, "walls", value, source,
+               f"must enclose every sensor; {sid} at {point} is outside")
+    _check(walls.x[0] <= room.x[0] and room.x[1] <= walls.x[1] and walls.y[0] <= room.y[0]
+           and room.y[1] <= walls.y[1], "walls", value, source,
+           f"must enclose the room {room.to_dict()}")
+    return walls
 
 
 def _calibration(value: Any, source: str) -> CalibrationNoise:

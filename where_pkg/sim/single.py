@@ -10,7 +10,7 @@ these classes give them the same draws from the scenario seed, so that
 
 The units' noise and misses come from per-unit children of the simulation's detection
 stream, so they are reproducible but not the offline run's (that one draws for all units
-at once).
+at once). A unit rendering depth draws its noise from :func:`depth_rng`, a stream of its own.
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ import numpy as np
 from ..detections import Detection
 from ..geometry import SensorGeometry
 from ..layout import CONFIG_DIR, ConfigError, Layout, find_file
+from .body import JOINT_NAMES, BodyPose
 from .observe import Namer, Observer
 from .people import Crowd
 from .scenario import Scenario, load_scenario
@@ -32,6 +33,9 @@ from .scenario import Scenario, load_scenario
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
 #: Index of each stream in ``SeedSequence(seed).spawn(4)``, as ``Simulation`` uses them.
 CALIBRATION_STREAM, WALK_STREAM, DETECT_STREAM, GHOST_STREAM = range(4)
+#: Stream key of the depth renderers' noise: SeedSequence(seed, spawn_key=(DEPTH_STREAM,
+#: unit index)), next to the four above without changing them.
+DEPTH_STREAM = 4
 #: A person whose floor point moves farther than this between two observed frames is taken
 #: as someone new (the world restarted its loop): units give them a new track name.
 JUMP_M = 0.5
@@ -77,6 +81,19 @@ def true_geometry(scenario: Scenario, sensor: str, layout: Layout | None = None
     return true_geometries(scenario, layout)[sensor]
 
 
+def depth_rng(scenario: Scenario, sensor: str, layout: Layout | None = None
+              ) -> np.random.Generator:
+    """The random stream of one unit's simulated depth noise (its index in ``layout``,
+    default the scenario's); ConfigError if the sensor is not in the layout."""
+    layout = layout or scenario.layout
+    if sensor not in layout.sensors:
+        raise ConfigError(f"sensor: {sensor!r} is not in the calibration {layout.source} "
+                          f"(known: {layout.sensor_ids})")
+    index = layout.sensor_ids.index(sensor)
+    return np.random.default_rng(np.random.SeedSequence(scenario.seed,
+                                                        spawn_key=(DEPTH_STREAM, index)))
+
+
 def layout_differences(a: Layout, b: Layout) -> list[str]:
     """How two layouts' sensors differ (ids, calibrated poses, sensor models); empty if not."""
     out = []
@@ -98,6 +115,7 @@ class WorldFrame:
     ids: tuple[str, ...]     # h01, h02, ... as in the truth files
     torso: np.ndarray        # (n, 3) torso centres
     height: np.ndarray       # (n,) body heights (top of the head)
+    joints: np.ndarray       # (n, 16, 3) every joint, JOINT_NAMES order
 
     @property
     def floor(self) -> np.ndarray:
@@ -143,10 +161,11 @@ class World:
         if self.frame:
             self.crowd.step(t, 1.0 / self.rate)
         return WorldFrame(self.frame, self.loop, t, self.ids, self.crowd.torso().copy(),
-                          self.crowd.height.copy())
+                          self.crowd.height.copy(), self.crowd.joints())
 
 
-#: Joint names of a world person: the torso centre and the top of the head, psn metres.
+#: Joints a world person must have for the detection-level units: the torso centre and the
+#: top of the head, psn metres (the message carries all of :data:`JOINT_NAMES`).
 WORLD_JOINTS = ("torso", "head")
 #: The sensor name of the world's ground truth.
 WORLD_SENSOR = "sim"
@@ -154,12 +173,29 @@ WORLD_SENSOR = "sim"
 
 def world_detections(frame: WorldFrame) -> list[Detection]:
     """The world's people as detections of sensor ``sim`` (the /sim/people message): name =
-    person id, position = floor point, joints = torso centre and top of the head (psn)."""
+    person id, position = floor point, joints = every joint in :data:`JOINT_NAMES` order
+    (psn)."""
     out = []
-    for pid, (x, y, z), h in zip(frame.ids, frame.torso.tolist(), frame.height.tolist()):
+    for pid, (x, y, _), joints in zip(frame.ids, frame.torso.tolist(), frame.joints.tolist()):
         out.append(Detection(WORLD_SENSOR, pid, (x, y, 0.0), (0.0, 0.0, 0.0, 0.0), 1.0,
-                             ((x, y, z), (x, y, h)), WORLD_JOINTS))
+                             tuple(map(tuple, joints)), JOINT_NAMES))
     return out
+
+
+def bodies_from_detections(people: Sequence[Detection]) -> list[BodyPose]:
+    """The articulated bodies of the world's people (the /sim/people message), for the depth
+    renderer; ValueError naming the person for a record without all of :data:`JOINT_NAMES`
+    or whose joints cannot be a body."""
+    joints = []
+    for det in people:
+        named = dict(zip(det.joint_names, det.joints))
+        missing = [n for n in JOINT_NAMES if n not in named]
+        if len(det.joints) != len(det.joint_names) or missing:
+            raise ValueError(f"person {det.name!r}: need joints {list(JOINT_NAMES)}; missing "
+                             f"{missing} (got names {list(det.joint_names)} for "
+                             f"{len(det.joints)} joints)")
+        joints.append([named[n] for n in JOINT_NAMES])
+    return BodyPose.many(np.asarray(joints, dtype=float), [d.name for d in people])
 
 
 def people_from_detections(people: Sequence[Detection]
