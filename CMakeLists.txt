@@ -28,7 +28,7 @@ catkin_install_python(PROGRAMS
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY config
+install(DIRECTORY config launch
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 
@@ -38,4 +38,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/test_psn_faults.test)
   add_rostest(test/test_psn.test)
   add_rostest(test/test_units.test)
+  # test_oni_psn.test needs recordings made first (oni_dir:=...); tools/test.sh makes them.
 endif()

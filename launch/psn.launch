@@ -1,20 +1,35 @@
 <launch>
   <!-- The whole PSN: calibration on the parameter server, the units (one per sensor of the
-       layout, started by where_units), the WHERE fusion node, and optionally rviz. With
-       source:=sim the simulated world (where_sim_world) walks the scenario's people and
-       the units observe them; the world loops the scenario when its duration ends.
+       layout, started by where_units), the WHERE fusion node, and optionally rviz.
 
-       roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim]
-                                      [method:=where|paper|distance] [rviz:=true]      -->
+       source:=sim      the simulated world (where_sim_world) walks the scenario's people; it
+                        loops the scenario when its duration ends. sim_mode:=depth (default):
+                        each unit renders its simulated Kinect depth image and runs the depth
+                        human detector; sim_mode:=detections: the light detection-level model.
+       source:=openni2  each unit opens its sensor's `device` (URI) or `oni` (recording) entry
+                        of the config; relative .oni names are looked up in oni_dir first.
+
+       roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim|openni2]
+                 [sim_mode:=depth|detections] [oni_dir:=DIR] [loop:=true]
+                 [publish_depth:=true] [method:=where|paper|distance] [rviz:=true]      -->
   <arg name="config" default="$(find where_pkg)/config/paper.yaml"/>
   <arg name="scenario" default="$(find where_pkg)/config/scenarios/paper_walk.yaml"/>
   <arg name="source" default="sim"/>
+  <arg name="sim_mode" default="depth"/>
+  <arg name="depth_size" default="[320, 240]"/>
+  <arg name="oni_dir" default=""/>
+  <arg name="loop" default="false"/>
+  <arg name="publish_depth" default="false"/>
   <arg name="method" default="where"/>
   <arg name="rviz" default="false"/>
 
   <!-- The calibration (layout YAML), read by the units and the fusion node. -->
   <rosparam command="load" file="$(arg config)" ns="psn"/>
-  <param name="/sim/scenario" value="$(arg scenario)"/>
+  <param name="/sim/scenario" value="$(arg scenario)" if="$(eval arg('source') == 'sim')"/>
+  <!-- The depth human detector reports each person's torso centre, not the near surface the
+       WHERE rule otherwise allows for (docs/method.md, "the person's centre"). -->
+  <param name="/psn/fusion/where/surface_offset" value="0.0"
+         if="$(eval arg('source') == 'openni2' or arg('sim_mode') == 'depth')"/>
 
   <!-- Ground truth on /sim/people. -->
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
@@ -24,6 +39,12 @@
   <node pkg="where_pkg" type="where_units" name="where_units" output="screen">
     <param name="source" value="$(arg source)"/>
     <param name="layout_ns" value="/psn"/>
+    <param name="publish_depth" value="$(arg publish_depth)"/>
+    <param name="sim_mode" value="$(arg sim_mode)" if="$(eval arg('source') == 'sim')"/>
+    <rosparam param="depth_size" subst_value="true"
+              if="$(eval arg('source') == 'sim')">$(arg depth_size)</rosparam>
+    <param name="oni_dir" value="$(arg oni_dir)" if="$(eval arg('source') == 'openni2')"/>
+    <param name="loop" value="$(arg loop)" if="$(eval arg('source') == 'openni2')"/>
   </node>
 
   <node pkg="where_pkg" type="where_fusion" name="where_fusion" output="screen">

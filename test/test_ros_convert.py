@@ -1,8 +1,12 @@
 """Message round-trips, core <-> msg, without a master."""
+import numpy as np
+import pytest
 import rospy
 
+from where_pkg.depth.camera import Intrinsics
 from where_pkg.detections import Detection, FusedHuman
-from where_pkg.ros.convert import (detections_from_msg, detections_to_msg, human_from_msg,
+from where_pkg.ros.convert import (camera_info_to_msg, depth_from_image_msg, depth_to_image_msg,
+                                   detections_from_msg, detections_to_msg, human_from_msg,
                                    human_to_msg, where_to_msg)
 
 DET = Detection("id1", "p03", (0.25, -0.5, 2.75), (120.0, 40.0, 60.0, 200.0), 0.75,
@@ -34,3 +38,26 @@ def test_where_array_keeps_provenance_as_received():
 def test_negative_roi_is_clipped_not_wrapped():
     det = Detection("id1", "p01", (0.0, 0.0, 1.0), (-3.0, 5.0, 10.0, 10.0))
     assert human_to_msg(det).roi.x_offset == 0
+
+
+def test_depth_image_round_trip():
+    depth = np.random.default_rng(3).integers(0, 65536, (240, 320)).astype(np.uint16)
+    msg = depth_to_image_msg(depth, rospy.Time(4), "id2_optical_frame")
+    assert (msg.encoding, msg.width, msg.height, msg.step, msg.is_bigendian) == (
+        "16UC1", 320, 240, 640, 0)
+    assert msg.header.frame_id == "id2_optical_frame"
+    assert np.array_equal(depth_from_image_msg(msg), depth)
+    msg.encoding = "32FC1"
+    with pytest.raises(ValueError, match="encoding '32FC1'"):
+        depth_from_image_msg(msg)
+
+
+def test_camera_info_projects_as_the_intrinsics_do():
+    """A point lands on the same pixel through CameraInfo's K (ROS: pixel centres at whole
+    coordinates) as through Intrinsics (pixel i's centre at i + 0.5)."""
+    intrinsics = Intrinsics.from_fov((57.0, 43.0), (320, 240))
+    k = np.array(camera_info_to_msg(intrinsics, rospy.Time(1), "f").K).reshape(3, 3)
+    point = np.array([0.3, -0.2, 2.5])
+    u_ros, v_ros, w = k @ point
+    u, v = intrinsics.project(point)
+    assert (u_ros / w, v_ros / w) == pytest.approx((u - 0.5, v - 0.5))

@@ -30,6 +30,10 @@ VIEW_MARGIN_M = 0.35
 UNIT_RATE = 30.0
 #: A detection whose two nearest people are this close in distance is not attributed, m.
 AMBIGUOUS_M = 0.2
+#: Two torsos closer than this are bodies in contact (walkers keep 0.45 m apart), metres ...
+CONTACT_M = 0.4
+#: ... and a name swap up to this long after a contact is excused, seconds.
+CONTACT_WINDOW_S = 1.0
 
 
 class UnitsContent(unittest.TestCase):
@@ -117,30 +121,74 @@ class UnitsContent(unittest.TestCase):
         self.assertGreater(checked, 100, "too few detections to check")
 
     def test_names_are_stable(self):
-        track_gap = self.scenario.observation.track_gap
+        """Within one loop of the world a name stays one person's, and a person keeps their
+        name unless unseen for longer than ``~track_gap_s``.
+
+        Excused: a swap between two people whose bodies touched (torsos closer than
+        ``CONTACT_M``) within ``CONTACT_WINDOW_S`` before it. Simulated people may walk
+        into each other (a scripted path ignores walkers); no unit can tell who is who
+        after two bodies have been one.
+        """
+        gap_s = float(rospy.get_param("~track_gap_s",
+                                      self.scenario.observation.track_gap / UNIT_RATE))
         loops = self.loop_stamps()
         for sid in self.layout.sensor_ids:
             geo = self.truth[sid]
-            owner: dict[str, str] = {}
-            last: dict[str, tuple[str, int]] = {}
+            segments: list[list[tuple[int, str, str]]] = [[]]   # (stamp, name, person)
+            previous_stamp = None
+            judged = 0
             for stamp, dets, ids, torso in self.observed(sid):
+                if previous_stamp is not None and any(previous_stamp < s <= stamp
+                                                      for s in loops):
+                    # The world restarted: everyone jumped back to their start. A depth
+                    # unit sees people vanish and others appear where they stood and may
+                    # carry a name across; names are judged within one loop.
+                    segments.append([])
+                previous_stamp = stamp
                 for det in dets:
                     where = geo.to_psn(np.asarray(det.position))
                     dist = np.hypot(*(torso[:, :2] - where[:2]).T)
                     order = np.argsort(dist)
                     if len(order) > 1 and dist[order[1]] - dist[order[0]] < AMBIGUOUS_M:
                         continue   # two people about as near: whose it is is unclear
-                    person = ids[int(order[0])]
-                    self.assertEqual(owner.setdefault(det.name, person), person,
-                                     f"{sid}: name {det.name} used for two people")
-                    previous = last.get(person)
-                    if previous and previous[0] != det.name and not any(
-                            previous[1] < s <= stamp for s in loops):
-                        gap = (stamp - previous[1]) * 1e-9
-                        self.assertGreater(gap, track_gap / UNIT_RATE,
-                                           f"{sid}: {person} renamed {previous[0]} -> "
-                                           f"{det.name} after only {gap:.2f} s unseen")
-                    last[person] = (det.name, stamp)
+                    segments[-1].append((stamp, det.name, ids[int(order[0])]))
+                    judged += 1
+            self.assertGreater(judged, 30, f"{sid}: too few detections to judge names")
+            problems = [p for seg in segments for p in self.name_problems(seg, gap_s)]
+            self.assertEqual(problems, [], f"{sid}: {len(problems)} name changes in {judged} "
+                                           f"detections")
+
+    def touched(self, person, others, since, until):
+        """Whether ``person`` was within CONTACT_M of one of ``others`` (None: anyone) in a
+        world frame stamped in [since, until] (ns)."""
+        for stamp, (ids, torso) in self.people.items():
+            if since <= stamp <= until and person in ids:
+                me = torso[ids.index(person), :2]
+                for pid, point in zip(ids, torso):
+                    if pid != person and (others is None or pid in others) \
+                            and np.hypot(*(point[:2] - me)) < CONTACT_M:
+                        return True
+        return False
+
+    def name_problems(self, segment, gap_s):
+        """Name changes in one loop's (stamp, name, person) detections: a name passing from
+        one person to another, or a person renamed after less than ``gap_s`` unseen; those
+        after bodies touched are excused."""
+        window = int(CONTACT_WINDOW_S * 1e9)
+        problems, owner, last = [], {}, {}
+        for stamp, name, person in segment:
+            before = owner.get(name)
+            if before and before[0] != person and not self.touched(
+                    person, {before[0]}, before[1] - window, stamp):
+                problems.append(f"name {name} passed from {before[0]} to {person}")
+            owner[name] = (person, stamp)
+            previous = last.get(person)
+            if previous and previous[0] != name and (stamp - previous[1]) * 1e-9 <= gap_s \
+                    and not self.touched(person, None, previous[1] - window, stamp):
+                problems.append(f"{person} renamed {previous[0]} -> {name} after only "
+                                f"{(stamp - previous[1]) * 1e-9:.2f} s unseen")
+            last[person] = (name, stamp)
+        return problems
 
 
 if __name__ == "__main__":

@@ -10,11 +10,19 @@ source tools/env.sh
 set -u
 failed=()
 total=0
+# Recordings the openni2 rostest plays through libOpenNI2, made here by where_record_oni.
+oni_psn=.ws/fixtures/oni_psn
+echo "== where_record_oni: $oni_psn"
+rm -rf "$oni_psn"
+where_record_oni --scenario test/scenarios/oni_psn.yaml -o "$oni_psn" > .ws/record_oni.log 2>&1 \
+  || { tail -20 .ws/record_oni.log; failed+=("where_record_oni"); }
 for test_file in test/*.test; do
   name=$(basename "$test_file")
   total=$((total + 1))
+  args=()
+  [ "$name" = test_oni_psn.test ] && args=("oni_dir:=$root/$oni_psn")
   echo "== rostest $name"
-  if ! rostest where_pkg "$name" > ".ws/rostest-${name%.test}.log" 2>&1; then
+  if ! rostest where_pkg "$name" "${args[@]}" > ".ws/rostest-${name%.test}.log" 2>&1; then
     failed+=("$name")
     tail -40 ".ws/rostest-${name%.test}.log"
   fi

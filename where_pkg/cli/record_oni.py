@@ -172,8 +172,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if (args.input is None) == (args.scenario is None):
         parser.error("give INPUT (frames to write) or --scenario FILE (a scene to record), "
                      "one of them")
-    if args.scenario is not None:
-        return record_scenario_main(args, parser)
+    try:
+        if args.scenario is not None:
+            return record_scenario_main(args, parser)
+        return record_frames_main(args)
+    except OSError as err:
+        print(f"where_record_oni: {err.filename or args.output}: {err.strerror}",
+              file=sys.stderr)
+        return 2
+
+
+def record_frames_main(args: argparse.Namespace) -> int:
+    """INPUT: write the frames of a .npy file or a folder of PNG files to OUT."""
     started = time.monotonic()
     try:
         total, frames = input_frames(args.input)
@@ -184,10 +194,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except ValueError as err:   # no frames, or a frame the writer refused: say which input
         print(f"where_record_oni: {args.input}: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:
-        print(f"where_record_oni: {err.filename or args.output}: {err.strerror}",
-              file=sys.stderr)
         return 2
     if not args.quiet:
         size = os.path.getsize(args.output)
@@ -221,10 +227,6 @@ def record_scenario_main(args: argparse.Namespace, parser: argparse.ArgumentPars
         files = record_scenario(scenario, args.output, (width, height), progress)
     except ConfigError as err:
         print(f"where_record_oni: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:
-        print(f"where_record_oni: {err.filename or args.output}: {err.strerror}",
-              file=sys.stderr)
         return 2
     if not args.quiet:
         print(f"where_record_oni: {scenario.n_frames} frames of {len(files) - 2} sensors "

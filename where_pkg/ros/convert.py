@@ -6,9 +6,11 @@ from __future__ import annotations
 
 from typing import Mapping, Sequence
 
+import numpy as np
 from geometry_msgs.msg import Point
-from sensor_msgs.msg import RegionOfInterest
+from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 
+from where_pkg.depth.camera import Intrinsics
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.msg import DetectionArray, FusedHuman as FusedHumanMsg, Human, WhereArray
 
@@ -68,3 +70,47 @@ def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str
         out.humans.append(FusedHumanMsg(human=human_to_msg(human.kept, human.position),
                                         merged=merged))
     return out
+
+
+#: sensor_msgs/Image encoding of a depth image in millimetres (REP 118's alternative to 32FC1).
+DEPTH_ENCODING = "16UC1"
+
+
+def depth_to_image_msg(depth_mm: np.ndarray, stamp, frame_id: str) -> Image:
+    """A uint16 depth frame (millimetres, 0 = no reading) as a ``16UC1`` Image."""
+    depth = np.ascontiguousarray(depth_mm, dtype="<u2")
+    height, width = depth.shape
+    msg = Image(height=height, width=width, encoding=DEPTH_ENCODING, is_bigendian=0,
+                step=2 * width, data=depth.tobytes())
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def depth_from_image_msg(msg: Image) -> np.ndarray:
+    """The (height, width) uint16 millimetres of a ``16UC1`` Image; ValueError if it is
+    another encoding or its size does not match its data."""
+    if msg.encoding != DEPTH_ENCODING:
+        raise ValueError(f"depth image: encoding {msg.encoding!r}, expected {DEPTH_ENCODING!r}")
+    if msg.step != 2 * msg.width or len(msg.data) != msg.step * msg.height:
+        raise ValueError(f"depth image: {len(msg.data)} bytes for {msg.width}x{msg.height} "
+                         f"with step {msg.step}")
+    dtype = ">u2" if msg.is_bigendian else "<u2"
+    return np.frombuffer(msg.data, dtype).reshape(msg.height, msg.width).astype(np.uint16)
+
+
+def camera_info_to_msg(intrinsics: Intrinsics, stamp, frame_id: str) -> CameraInfo:
+    """The pinhole model of a depth image (no distortion) as CameraInfo.
+
+    ROS (as OpenCV) puts pixel centres at whole coordinates; Intrinsics puts pixel i's centre
+    at i + 0.5, so the principal point moves by half a pixel.
+    """
+    i = intrinsics
+    cx, cy = i.cx - 0.5, i.cy - 0.5
+    msg = CameraInfo(height=i.height, width=i.width, distortion_model="plumb_bob",
+                     D=[0.0] * 5, K=[i.fx, 0.0, cx, 0.0, i.fy, cy, 0.0, 0.0, 1.0],
+                     R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                     P=[i.fx, 0.0, cx, 0.0, 0.0, i.fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0])
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg

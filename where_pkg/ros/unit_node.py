@@ -1,66 +1,105 @@
-"""where_unit: one PSN unit, detecting people and publishing them on ``detector``.
+"""where_unit: one PSN unit, finding people and publishing them on ``detector``.
 
 Run one per sensor, in the sensor's namespace (``/id1/where_unit`` publishes
 ``/id1/detector``); ``where_units`` starts one per sensor of the layout.
 
-Source ``sim``: the unit watches the simulated world (``/sim/people``) through its *true*
-pose, the calibrated pose perturbed by the scenario's calibration error exactly as the
-offline simulator draws it from the scenario seed, with the scenario's detector model
-(visibility, occlusion by nearer people, noise, misses, false positives, track names p01,
-p02, ... kept while the person stays in view). Everyone's body radius is the scenario body
-model's mean (the world does not publish radii). A person who jumps more than 0.5 m between
-two observed frames (the world restarted its loop) is someone new and gets a new name.
+Sources (``~source``):
+
+- ``sim``, ``~sim_mode:=depth`` (default): the unit renders the depth image a Kinect v1 would
+  see of the simulated world (``/sim/people``: everyone's joints) from its *true* pose (the
+  calibrated pose perturbed by the scenario's calibration error exactly as the offline
+  simulator draws it from the scenario seed), in the scenario's room and furniture, and runs
+  the depth human detector on it. Before the first frame it learns the background from
+  ``~background_frames`` renderings of the empty room (the room before anyone came in).
+- ``sim``, ``~sim_mode:=detections``: the light detection-level simulator: the unit observes
+  the world's torso points with the scenario's detector model (visibility, occlusion, noise,
+  misses, false positives), no images.
+- ``openni2``: a real sensor through libOpenNI2 (``~device``: a URI, empty for the first one
+  found) or a recording (``~oni``: a ``.oni`` file, played frame by frame at ``~rate``,
+  ``~loop`` to start it again at its end). When neither parameter is set the unit takes its
+  sensor's ``device`` or ``oni`` entry from the calibration. No device, a bad URI, a missing
+  or corrupt file: the unit exits with code 2 and says which (respawning is the launch
+  file's business).
 
 :ROS Parameters:
     ~sensor (str, required): the unit's id in the calibration.
-    ~source (str, default ``sim``): where detections come from; only ``sim`` exists yet.
-    ~rate (float, Hz, default 30): frames per second published on ``detector``.
+    ~source (str, default ``sim``): ``sim`` or ``openni2``.
+    ~sim_mode (str, default ``depth``): source sim: ``depth`` or ``detections``.
+    ~rate (float, Hz): frames per second. Default 30 for sim; the recording's frame rate for
+        ``~oni``; a device publishes every frame it delivers (``~rate`` not allowed).
     ~layout_ns (str, default ``/psn``): where the layout (calibration) is on the parameter
         server, e.g. ``rosparam load config/paper.yaml /psn``.
-    ~scenario (str, source sim): the scenario file (detector model, error model, seed);
-        default: the global ``/sim/scenario``. Resolved as by ``where_sim_world``.
+    ~scenario (str, source sim): the scenario file (people, room, furniture, error model,
+        seed); default: the global ``/sim/scenario``. Resolved as by ``where_sim_world``.
+    ~depth_size (list [w, h], source sim depth, default [320, 240]): the resolution the unit
+        captures at (the Kinect v1's 320x240 depth mode: four units, their renderer and
+        detector fit on a 2-core machine at 30 Hz; 640x480 also works, for fewer units).
+    ~background_frames (int, source sim depth, default 30): empty-room frames learned first.
+    ~device (str, source openni2): the device URI; "" = the first device found.
+    ~oni (str, source openni2): a ``.oni`` recording; relative names are looked up in
+        ``~oni_dir``, then the working directory, then the package's ``config/``.
+    ~oni_dir (str, default ""): where relative ``~oni`` names are looked up first.
+    ~loop (bool, default false): ``~oni``: start again at the end of the recording;
+        otherwise the unit reports the end once and publishes nothing more.
+    ~publish_depth (bool, default false): also publish the depth frames (for viewing and
+        rosbag).
+    ~detector (dict, default {}): depth detector settings
+        (``where_pkg.depth.detector.detector_config``).
 
 :ROS Subscribers:
     /sim/people (where_pkg/DetectionArray): source sim: the world's ground truth.
 
 :ROS Publishers:
-    detector (where_pkg/DetectionArray): at ``~rate``, what the unit sees in the latest
-        world frame: ``header.stamp`` that frame's stamp (capture time), ``header.frame_id``
-        ``<sensor>_optical_frame``, ``sensor`` the unit's id, positions in the optical
-        frame (metres), ROIs in the unit's image (pixels); an empty array when nobody is
-        seen. Nothing is published before the first world frame, nor while the latest one
-        is more than 1 s old (the world is gone: the unit has nothing to report).
+    detector (where_pkg/DetectionArray): one message per frame: ``header.stamp`` the
+        frame's capture time (sim: the world frame's stamp; openni2: when it was read),
+        ``header.frame_id`` ``<sensor>_optical_frame``, ``sensor`` the unit's id, positions
+        (torso centre) in the optical frame (metres), ROIs in the calibration's image
+        (``image_size``, pixels, scaled from the capture resolution); an empty array when
+        nobody is seen. Source sim publishes nothing before the first world frame nor while
+        the latest one is more than 1 s old (the world is gone).
+    depth/image_raw (sensor_msgs/Image, ``16UC1``, millimetres, 0 = no reading) and
+        depth/camera_info (sensor_msgs/CameraInfo): with ``~publish_depth``.
 """
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
-from dataclasses import dataclass
-from typing import Any, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
-import numpy as np
 import rospy
+from sensor_msgs.msg import CameraInfo, Image
 
-from where_pkg.layout import ConfigError, Layout
+from where_pkg.depth.camera import Intrinsics
+from where_pkg.depth.detector import DetectorConfig, detector_config
+from where_pkg.depth.unit import DepthUnit, SimDepthCamera
+from where_pkg.layout import CONFIG_DIR, ConfigError, Layout, find_file
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import layout_from_param, spin_at
-from where_pkg.ros.convert import detections_from_msg, detections_to_msg
+from where_pkg.ros.convert import (camera_info_to_msg, depth_to_image_msg,
+                                   detections_from_msg, detections_to_msg)
 from where_pkg.sim.single import UnitObserver, layout_differences, load_named_scenario
-from where_pkg.sim.single import people_from_detections
+from where_pkg.sim.single import bodies_from_detections, people_from_detections
 
-#: Sources a unit can take its detections from.
-SOURCES = ("sim",)
-#: Sources planned but not built yet (a clearer message than "unknown").
-PLANNED_SOURCES = ("openni2",)
+#: Sources a unit can take its frames from.
+SOURCES = ("sim", "openni2")
+#: How source sim makes its detections.
+SIM_MODES = ("depth", "detections")
 #: The world's ground-truth topic (absolute: one world for all units' namespaces).
 PEOPLE_TOPIC = "/sim/people"
 #: Global parameter naming the scenario when ``~scenario`` is not set.
 SCENARIO_PARAM = "/sim/scenario"
 #: A world frame older than this is not observed any more, seconds.
 STALE_S = 1.0
-_DEFAULTS = {"source": "sim", "rate": 30.0, "layout_ns": "/psn"}
-_KEYS = {"sensor", "scenario"} | set(_DEFAULTS)
+#: Source sim's default rate, Hz.
+SIM_RATE = 30.0
+#: Source sim depth's default capture resolution: the Kinect v1's QVGA depth mode.
+SIM_DEPTH_SIZE = (320, 240)
+_DEFAULTS = {"source": "sim", "sim_mode": "depth", "layout_ns": "/psn", "background_frames": 30,
+             "oni_dir": "", "loop": False, "publish_depth": False, "detector": {}}
+_KEYS = {"sensor", "scenario", "rate", "depth_size", "device", "oni"} | set(_DEFAULTS)
 
 
 @dataclass(frozen=True)
@@ -69,14 +108,40 @@ class UnitConfig:
 
     sensor: str
     source: str = "sim"
-    rate: float = 30.0
+    rate: float | None = SIM_RATE      # None: the source's own (recording, device)
     layout_ns: str = "/psn"
     scenario: str | None = None
+    sim_mode: str = "depth"
+    depth_size: tuple[int, int] = SIM_DEPTH_SIZE
+    background_frames: int = 30
+    device: str | None = None
+    oni: str | None = None
+    oni_dir: str = ""
+    loop: bool = False
+    publish_depth: bool = False
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
 
     @property
     def frame_id(self) -> str:
         """The unit's optical frame: ``<sensor>_optical_frame``."""
         return f"{self.sensor}_optical_frame"
+
+
+def _flag(values: Mapping[str, Any], key: str) -> bool:
+    value = values[key]
+    if not isinstance(value, bool):
+        raise ConfigError(f"~{key}: must be true or false, got {value!r}")
+    return value
+
+
+def _text(values: Mapping[str, Any], key: str, empty_ok: bool = False) -> str | None:
+    value = values.get(key)
+    if value is None:
+        return None
+    if not isinstance(value, str) or (not value and not empty_ok):
+        raise ConfigError(f"~{key}: must be {'text' if empty_ok else 'a non-empty name'}, "
+                          f"got {value!r}")
+    return value
 
 
 def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> UnitConfig:
@@ -95,13 +160,14 @@ def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> Unit
     if not isinstance(sensor, str) or not sensor.strip():
         raise ConfigError(f"~sensor: must be a sensor id, got {sensor!r}")
     source = values["source"]
-    if source in PLANNED_SOURCES:
-        raise ConfigError(f"~source: {source!r} is not available yet (available: {list(SOURCES)})")
     if source not in SOURCES:
         raise ConfigError(f"~source: unknown source {source!r} (available: {list(SOURCES)})")
-    rate = values["rate"]
-    if (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate)
-            or rate <= 0.0):
+    sim_mode = values["sim_mode"]
+    if sim_mode not in SIM_MODES:
+        raise ConfigError(f"~sim_mode: unknown mode {sim_mode!r} (available: {list(SIM_MODES)})")
+    rate = values.get("rate", SIM_RATE if source == "sim" else None)
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float))
+                             or not math.isfinite(rate) or rate <= 0.0):
         raise ConfigError(f"~rate: must be a positive number of Hz, got {rate!r}")
     layout_ns = values["layout_ns"]
     if not isinstance(layout_ns, str) or not layout_ns:
@@ -112,82 +178,241 @@ def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> Unit
                           f"{SCENARIO_PARAM}")
     if scenario is not None and (not isinstance(scenario, str) or not scenario):
         raise ConfigError(f"~scenario: must be a scenario file name, got {scenario!r}")
-    return UnitConfig(sensor, source, float(rate), layout_ns, scenario)
+    size = values.get("depth_size", SIM_DEPTH_SIZE)
+    if (not isinstance(size, (list, tuple)) or len(size) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
+        raise ConfigError(f"~depth_size: must be [width, height] in pixels, got {size!r}")
+    frames = values["background_frames"]
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 0:
+        raise ConfigError(f"~background_frames: must be a whole number >= 0, got {frames!r}")
+    device, oni = _text(values, "device", empty_ok=True), _text(values, "oni")
+    if device is not None and oni is not None:
+        raise ConfigError(f"~device {device!r} and ~oni {oni!r}: give one, not both")
+    if source == "openni2" and device is not None and "rate" in params:
+        raise ConfigError(f"~rate: a device delivers frames at its own rate; ~rate {rate!r} "
+                          f"is for ~oni recordings")
+    settings = values["detector"]
+    if not isinstance(settings, Mapping):
+        raise ConfigError(f"~detector: must be a mapping of detector settings, got "
+                          f"{settings!r}")
+    try:
+        detector = detector_config(settings)
+    except ConfigError as err:
+        raise ConfigError(f"~detector: {err}") from None
+    return UnitConfig(sensor, source, None if rate is None else float(rate), layout_ns,
+                      scenario, sim_mode, (int(size[0]), int(size[1])), frames, device, oni,
+                      _text(values, "oni_dir", empty_ok=True) or "", _flag(values, "loop"),
+                      _flag(values, "publish_depth"), detector)
 
 
-def sim_observer(config: UnitConfig, layout: Layout) -> tuple[UnitObserver, list[str]]:
-    """The unit's observer of the simulated world, and how the scenario's layout differs
-    from the calibration (then the true poses are not the offline simulator's)."""
-    scenario = load_named_scenario(config.scenario, "~scenario")
-    return (UnitObserver(scenario, config.sensor, layout),
-            layout_differences(scenario.layout, layout))
+def openni_target(config: UnitConfig, layout: Layout) -> tuple[str, str | None, float | None]:
+    """What an openni2 unit opens: ("device", uri or None, None) or ("oni", path, rate),
+    from its parameters, else its sensor's ``device`` / ``oni`` / ``rate`` in the layout;
+    ConfigError naming the value if a file is missing or an entry is bad."""
+    extra = layout.sensors[config.sensor].extra
+    where = f"{config.layout_ns}/sensors/{config.sensor}"
+    device, oni, rate = config.device, config.oni, config.rate
+    if device is None and oni is None:
+        device, oni = extra.get("device"), extra.get("oni")
+        for key, value in (("device", device), ("oni", oni)):
+            if value is not None and not isinstance(value, str):
+                raise ConfigError(f"{where}/{key}: must be text, got {value!r}")
+        if device is not None and oni is not None:
+            raise ConfigError(f"{where}: device {device!r} and oni {oni!r}: give one")
+        if rate is None and oni is not None and "rate" in extra:
+            rate = extra["rate"]
+            if (isinstance(rate, bool) or not isinstance(rate, (int, float))
+                    or not math.isfinite(rate) or rate <= 0.0):
+                raise ConfigError(f"{where}/rate: must be a positive number of Hz, got {rate!r}")
+    if oni is None:
+        return "device", device or None, None
+    folders = [config.oni_dir] if config.oni_dir else []
+    path = find_file(oni, folders + ["", CONFIG_DIR], "~oni", "recording")
+    return "oni", os.path.abspath(path), None if rate is None else float(rate)
 
 
-class SimUnitNode:
-    """A unit of source ``sim``: keeps the latest world frame, observes it at its rate."""
+class UnitNode:
+    """Publishes a unit's detections (and, if asked, its depth frames) frame by frame.
 
-    def __init__(self, config: UnitConfig, observer: UnitObserver):
+    ``grab`` returns the next (stamp, frame) or None when there is none this time;
+    ``detect(frame, stamp seconds)`` turns the frame into detections: a depth image, or for
+    source sim detections the world's people, observed without an image.
+    """
+
+    def __init__(self, config: UnitConfig, grab: Callable[[], tuple[Any, Any] | None],
+                 detect: Callable[[Any, float], list], intrinsics: Intrinsics | None = None):
         self.config = config
-        self.observer = observer
-        self._lock = threading.Lock()
-        self._latest: tuple[Any, list[str], np.ndarray, np.ndarray] | None = None
-        self.dropped = 0
+        self.grab = grab
+        self.detect = detect
+        self.intrinsics = intrinsics
+        self.bad_frames = 0
         self.pub = rospy.Publisher("detector", DetectionArray, queue_size=5)
+        self.image_pub = self.info_pub = None
+        if config.publish_depth and intrinsics is not None:
+            self.image_pub = rospy.Publisher("depth/image_raw", Image, queue_size=2)
+            self.info_pub = rospy.Publisher("depth/camera_info", CameraInfo, queue_size=2)
+
+    def tick(self) -> None:
+        """Grab a frame, publish what the unit sees in it."""
+        got = self.grab()
+        if got is None:
+            return
+        stamp, frame = got
+        if self.image_pub is not None:
+            self.image_pub.publish(depth_to_image_msg(frame, stamp, self.config.frame_id))
+            self.info_pub.publish(camera_info_to_msg(self.intrinsics, stamp,
+                                                     self.config.frame_id))
+        try:
+            detections = self.detect(frame, stamp.to_sec())
+        except ValueError as err:
+            self.bad_frames += 1
+            rospy.logwarn_throttle(5.0, "where_unit %s: dropped a bad frame (%d so far): %s",
+                                   self.config.sensor, self.bad_frames, err)
+            return
+        self.pub.publish(detections_to_msg(self.config.sensor, self.config.frame_id, stamp,
+                                           detections))
+
+
+class WorldFollower:
+    """Source sim: keeps the latest /sim/people frame, hands it out while it is fresh."""
+
+    def __init__(self, sensor: str, convert: Callable[[list], Any]):
+        self.sensor = sensor
+        self.convert = convert
+        self._lock = threading.Lock()
+        self._latest: tuple[Any, Any] | None = None
+        self.dropped = 0
         self.sub = rospy.Subscriber(PEOPLE_TOPIC, DetectionArray, self._on_people, queue_size=2)
 
     def _on_people(self, msg: DetectionArray) -> None:
         try:
-            ids, torso, height = people_from_detections(detections_from_msg(msg))
+            people = self.convert(detections_from_msg(msg))
         except ValueError as err:
             self.dropped += 1
             rospy.logwarn_throttle(5.0, "where_unit %s: dropped a %s message (%d so far): %s",
-                                   self.config.sensor, PEOPLE_TOPIC, self.dropped, err)
+                                   self.sensor, PEOPLE_TOPIC, self.dropped, err)
             return
         with self._lock:
-            self._latest = (msg.header.stamp, ids, torso, height)
+            self._latest = (msg.header.stamp, people)
 
-    def tick(self) -> None:
-        """Observe the latest world frame and publish what the unit sees."""
+    def latest(self) -> tuple[Any, Any] | None:
+        """(stamp, people) of the latest world frame, None before one or when it is stale."""
         with self._lock:
             latest = self._latest
         if latest is None:
-            rospy.loginfo_throttle(5.0, "where_unit %s: waiting for %s", self.config.sensor,
+            rospy.loginfo_throttle(5.0, "where_unit %s: waiting for %s", self.sensor,
                                    PEOPLE_TOPIC)
-            return
-        stamp, ids, torso, height = latest
-        age = (rospy.Time.now() - stamp).to_sec()
+            return None
+        age = (rospy.Time.now() - latest[0]).to_sec()
         if age > STALE_S:
             rospy.logwarn_throttle(5.0, "where_unit %s: latest %s frame is %.1f s old; not "
-                                   "publishing", self.config.sensor, PEOPLE_TOPIC, age)
-            return
-        detections, _ = self.observer.observe(ids, torso, height)
-        self.pub.publish(detections_to_msg(self.config.sensor, self.config.frame_id, stamp,
-                                           detections))
+                                   "publishing", self.sensor, PEOPLE_TOPIC, age)
+            return None
+        return latest
 
-    def spin(self) -> None:
-        """Tick at the configured rate until shut down."""
-        spin_at(self.config.rate, self.tick)
+
+def sim_detections_unit(config: UnitConfig, layout: Layout) -> UnitNode:
+    """Source sim, mode detections: the light observer of the world's torso points."""
+    observer = UnitObserver(load_named_scenario(config.scenario, "~scenario"), config.sensor,
+                            layout)
+    world = WorldFollower(config.sensor, people_from_detections)
+
+    def grab():
+        latest = world.latest()
+        return None if latest is None else (latest[0], latest[1])
+
+    def detect(people, _stamp):
+        return observer.observe(*people)[0]
+
+    return UnitNode(config, grab, detect)
+
+
+def sim_depth_unit(config: UnitConfig, layout: Layout) -> UnitNode:
+    """Source sim, mode depth: render the world from the true pose, detect people in it."""
+    scenario = load_named_scenario(config.scenario, "~scenario")
+    camera = SimDepthCamera(scenario, config.sensor, layout, config.depth_size)
+    unit = DepthUnit(config.sensor, layout.geometry(config.sensor), camera.intrinsics,
+                     config.detector)
+    if config.background_frames:
+        unit.learn_background([camera.render([]) for _ in range(config.background_frames)])
+    world = WorldFollower(config.sensor, bodies_from_detections)
+
+    def grab():
+        latest = world.latest()
+        return None if latest is None else (latest[0], camera.render(latest[1]))
+
+    return UnitNode(config, grab, unit.process, camera.intrinsics)
+
+
+def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | None]:
+    """Source openni2: a device or a recording through libOpenNI2, and the rate to tick at
+    (None: as fast as the device delivers)."""
+    from where_pkg.openni_source import open_device, open_oni
+
+    kind, target, rate = openni_target(config, layout)
+    source = open_oni(target, loop=config.loop) if kind == "oni" else open_device(target)
+    rospy.on_shutdown(source.close)
+    unit = DepthUnit(config.sensor, layout.geometry(config.sensor), source.intrinsics,
+                     config.detector)
+    ended = []
+
+    def grab():
+        frame = source.read()
+        if frame is None:
+            if not ended:
+                ended.append(True)
+                rospy.loginfo("where_unit %s: end of recording %s (~loop false); nothing more "
+                              "to publish", config.sensor, source.uri)
+            return None
+        return rospy.Time.now(), frame.depth
+
+    rospy.loginfo("where_unit %s: %s %s, %dx%d at %.1f fps", config.sensor, kind,
+                  source.uri, source.intrinsics.width, source.intrinsics.height, source.fps)
+    node = UnitNode(config, grab, unit.process, source.intrinsics)
+    if kind == "device":
+        return node, None
+    return node, rate or source.fps
+
+
+def build_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | None]:
+    """The unit node for the configured source and the rate it ticks at."""
+    if config.source == "openni2":
+        return openni_unit(config, layout)
+    if config.sim_mode == "detections":
+        return sim_detections_unit(config, layout), config.rate
+    return sim_depth_unit(config, layout), config.rate
 
 
 def main() -> int:
-    """Run the node; 2 on a bad parameter or calibration."""
+    """Run the node; 2 on a bad parameter, calibration, device or recording."""
+    from where_pkg.openni_source import OpenNIError
+
     rospy.init_node("where_unit")
     try:
         config = unit_config(rospy.get_param("~", {}), rospy.get_param(SCENARIO_PARAM, None))
         layout = layout_from_param(rospy.get_param(config.layout_ns, None), config.layout_ns,
                                    config.sensor)
-        observer, differences = sim_observer(config, layout)
-    except ConfigError as err:
+        if config.source == "sim":
+            differences = layout_differences(
+                load_named_scenario(config.scenario, "~scenario").layout, layout)
+            if differences:
+                rospy.logwarn("where_unit %s: the scenario's layout differs from the "
+                              "calibration at %s (%s); true poses are drawn from the "
+                              "calibration", config.sensor, config.layout_ns,
+                              "; ".join(differences))
+        node, rate = build_unit(config, layout)
+    except (ConfigError, OpenNIError) as err:
         rospy.logfatal("where_unit %s: %s", rospy.get_name(), err)
         return 2
-    if differences:
-        rospy.logwarn("where_unit %s: the scenario's layout differs from the calibration at %s "
-                      "(%s); true poses are drawn from the calibration", config.sensor,
-                      config.layout_ns, "; ".join(differences))
-    rospy.loginfo("where_unit %s: source %s, %.1f Hz, scenario %s, publishing %s",
-                  config.sensor, config.source, config.rate, config.scenario,
+    rospy.loginfo("where_unit %s: source %s%s, %s, publishing %s", config.sensor, config.source,
+                  f" ({config.sim_mode})" if config.source == "sim" else "",
+                  "device-paced" if rate is None else f"{rate:.1f} Hz",
                   rospy.resolve_name("detector"))
-    SimUnitNode(config, observer).spin()
+    if rate is None:
+        while not rospy.is_shutdown():
+            node.tick()
+    else:
+        spin_at(rate, node.tick)
     return 0
 
 

@@ -14,9 +14,11 @@ started, so that a configuration error is reported once and not respawned for ev
 
 :ROS Parameters:
     ~layout_ns (str, default ``/psn``): where the layout is; its ``sensors`` give the ids.
-    ~source (str, default ``sim``), ~rate (float, Hz, default 30), ~scenario (str, optional):
-        forwarded to every unit as its ``~source``, ``~rate``, ``~scenario``
-        (see ``where_pkg.ros.unit_node``); ``~layout_ns`` is forwarded too.
+    ~source (str, default ``sim``), ~sim_mode, ~rate, ~scenario, ~depth_size,
+        ~background_frames, ~oni_dir, ~loop, ~publish_depth, ~detector: when set, forwarded
+        to every unit as its parameter of the same name (see ``where_pkg.ros.unit_node``);
+        ``~layout_ns`` is forwarded too. Each openni2 unit takes its ``device`` or ``oni``
+        from its sensor's entry in the layout.
     ~respawn_delay (float, s, default 1.0): wait before restarting a unit that died.
     ~output (str, default ``screen``): where the units' output goes, ``screen`` or ``log``.
 
@@ -40,15 +42,16 @@ import rospy
 
 from where_pkg.layout import ConfigError
 from where_pkg.ros.common import layout_from_param
-from where_pkg.ros.unit_node import SCENARIO_PARAM, unit_config
+from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario
 
 #: The node each sensor gets, and its name inside the sensor's namespace.
 PACKAGE, UNIT_TYPE, UNIT_NAME = "where_pkg", "where_unit", "where_unit"
-_FORWARDED = ("source", "rate", "layout_ns", "scenario")
-_DEFAULTS = {"layout_ns": "/psn", "source": "sim", "rate": 30.0, "respawn_delay": 1.0,
-             "output": "screen"}
-_KEYS = set(_DEFAULTS) | {"scenario"}
+#: Unit parameters this node passes on to every unit when they are set here.
+_FORWARDED = ("source", "sim_mode", "rate", "layout_ns", "scenario", "depth_size",
+              "background_frames", "oni_dir", "loop", "publish_depth", "detector")
+_DEFAULTS = {"layout_ns": "/psn", "source": "sim", "respawn_delay": 1.0, "output": "screen"}
+_KEYS = set(_DEFAULTS) | set(_FORWARDED)
 
 
 @dataclass(frozen=True)
@@ -79,6 +82,8 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
                               f"a legal ROS name (letters, digits, _) to name a namespace")
         # Each unit would check this too; doing it here reports a bad value once.
         unit = unit_config({**unit_params, "sensor": sid}, default_scenario)
+        if unit.source == "openni2":
+            openni_target(unit, layout)    # a missing recording is named once, here
     if unit.source == "sim":
         load_named_scenario(unit.scenario, "~scenario")
     delay = values["respawn_delay"]

@@ -1,0 +1,58 @@
+#!/usr/bin/env python3
+"""rostest node: /where of four openni2 units playing recordings of one simulated scene.
+
+The recordings (made by ``where_record_oni --scenario``) come with the scene's ground
+truth (``truth.jsonl``: who is in each frame and which units can see them). The units play
+their files independently (no common clock), so /where is judged against a count that does
+not change during the scene: the test first checks the scene keeps the same number of people
+in view of at least one unit all along, then that /where holds that many in at least
+``~min_fraction`` of its messages, after ``~warmup`` seconds for the units' background models.
+"""
+import os
+import sys
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+
+from where_pkg.msg import WhereArray
+from where_pkg.sim.records import read_truth
+
+
+class OniPsn(unittest.TestCase):
+    def test_where_count_equals_the_recorded_truth(self):
+        truth_file = os.path.join(rospy.get_param("~oni_dir"), "truth.jsonl")
+        with open(truth_file, encoding="utf-8") as stream:
+            counts = {len(frame.seen()) for frame in read_truth(stream, truth_file)}
+        self.assertEqual(len(counts), 1, f"the recorded scene's count changes: {counts}")
+        expected = counts.pop()
+        self.assertGreater(expected, 0)
+        lock, counts_seen = threading.Lock(), []
+        judging = threading.Event()
+
+        def on_where(msg):
+            if judging.is_set():
+                with lock:
+                    counts_seen.append(len(msg.humans))
+
+        rospy.Subscriber("/where", WhereArray, on_where, queue_size=100)
+        time.sleep(rospy.get_param("~warmup", 5.0))
+        judging.set()
+        time.sleep(rospy.get_param("~duration", 8.0))
+        judging.clear()
+        with lock:
+            got = list(counts_seen)
+        self.assertGreater(len(got), 30, "hardly any /where messages")
+        right = sum(c == expected for c in got) / len(got)
+        histogram = {c: got.count(c) for c in sorted(set(got))}
+        print(f"oni_psn_check: {len(got)} /where messages, {right:.1%} with the {expected} "
+              f"people of the recording; counts {histogram}")
+        self.assertGreaterEqual(right, rospy.get_param("~min_fraction", 0.95),
+                                f"counts {histogram}, expected {expected}")
+
+
+if __name__ == "__main__":
+    rospy.init_node("oni_psn_check")
+    rostest.rosrun("where_pkg", "oni_psn_check", OniPsn, sys.argv)

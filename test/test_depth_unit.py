@@ -1,0 +1,71 @@
+"""A unit's depth pipeline: simulated camera -> (optionally .oni through libOpenNI2) ->
+detector, with ROIs in the calibration's image."""
+import os
+
+import numpy as np
+import pytest
+
+from where_pkg.depth.recording import record_scenario
+from where_pkg.depth.unit import DepthUnit, SimDepthCamera
+from where_pkg.openni_source import open_oni
+from where_pkg.sim.body import BodyPose
+from where_pkg.sim.records import read_truth
+from where_pkg.sim.single import World, load_named_scenario
+
+from conftest import CONFIG
+
+WALK = os.path.join(CONFIG, "scenarios", "paper_walk.yaml")
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return load_named_scenario(WALK).with_overrides(duration=2.0)
+
+
+def frames_of(scenario, camera):
+    world = World(scenario)
+    for _ in range(scenario.n_frames):
+        frame = world.step()
+        yield camera.render([BodyPose.from_joints(j) for j in frame.joints])
+
+
+def test_played_back_recording_gives_the_same_detections(walk, tmp_path):
+    """The .oni round trip through the real libOpenNI2 changes nothing the detector sees."""
+    files = record_scenario(walk, str(tmp_path), (320, 240))
+    assert [os.path.basename(f) for f in files] == ["id1.oni", "id2.oni", "id3.oni", "id4.oni",
+                                                    "truth.jsonl", "layout.yaml"]
+    camera = SimDepthCamera(walk, "id3", walk.layout, (320, 240))
+    direct_unit = DepthUnit("id3", walk.layout.geometry("id3"), camera.intrinsics)
+    direct = [direct_unit.process(f, k / 30) for k, f in enumerate(frames_of(walk, camera))]
+    with open_oni(str(tmp_path / "id3.oni")) as source:
+        assert source.intrinsics.size == (320, 240)
+        played_unit = DepthUnit("id3", walk.layout.geometry("id3"), source.intrinsics)
+        played = []
+        while (frame := source.read()) is not None:
+            played.append(played_unit.process(frame.depth, frame.timestamp))
+    assert len(played) == len(direct) == walk.n_frames
+    assert sum(len(d) for d in direct) > walk.n_frames // 2   # there were people to find
+    for k, (a, b) in enumerate(zip(direct, played)):
+        assert [(d.name, d.roi) for d in a] == [(d.name, d.roi) for d in b], f"frame {k}"
+        assert np.allclose([d.position for d in a], [d.position for d in b], atol=1e-4)
+    with open(files[4], encoding="utf-8") as stream:
+        truth = list(read_truth(stream, files[4]))
+    assert len(truth) == walk.n_frames and all(p.seen_by for t in truth for p in t.seen())
+
+
+def test_rois_are_in_the_calibrations_image(walk):
+    """Captured at 320x240, reported in the layout's 640x480: the same person's ROI at both
+    resolutions agrees to a few calibration pixels."""
+    boxes = {}
+    for size in ((320, 240), (640, 480)):
+        camera = SimDepthCamera(walk, "id1", walk.layout, size)
+        unit = DepthUnit("id1", walk.layout.geometry("id1"), camera.intrinsics)
+        unit.learn_background([camera.render([]) for _ in range(5)])
+        frames = list(frames_of(walk, camera))
+        found = [unit.process(f, k / 30) for k, f in enumerate(frames)][-1]
+        assert found, f"nobody found at {size}"
+        boxes[size] = sorted(d.roi for d in found)
+    small, large = boxes[(320, 240)], boxes[(640, 480)]
+    assert len(small) == len(large)
+    assert np.allclose(small, large, atol=12.0)
+    assert all(x + w <= 640 and y + h <= 480 for x, y, w, h in small)

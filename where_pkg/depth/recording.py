@@ -1,0 +1,92 @@
+"""Recordings of a simulated scene: what every sensor's Kinect sees, as .oni files, with the
+ground truth and a calibration that plays them back.
+
+``record_scenario`` steps the scenario's world once and renders every sensor from its true
+pose, so the recordings are of one scene, frame by frame. Written into a folder:
+
+- ``<sensor>.oni`` for each sensor: the depth frames (libOpenNI2 plays them);
+- ``truth.jsonl``: per frame, everyone present and which sensors see them (at least
+  ``MIN_VISIBLE`` of their unoccluded image and their torso within the sensor's range);
+- ``layout.yaml``: the scenario's calibration with each sensor's ``oni: <sensor>.oni``, for
+  ``psn.launch source:=openni2 config:=<folder>/layout.yaml oni_dir:=<folder>``.
+"""
+from __future__ import annotations
+
+import os
+from typing import Callable, Sequence
+
+import numpy as np
+import yaml
+
+from ..oni import OniWriter
+from ..sim.body import BodyPose
+from ..sim.records import TruthFrame, TruthPerson, write_truth
+from ..sim.scenario import Scenario
+from ..sim.single import World
+from .unit import SimDepthCamera
+
+#: A person counts as seen by a sensor when at least this fraction of their unoccluded
+#: image is visible (the rest hidden by nearer people or furniture, or outside the image).
+MIN_VISIBLE = 0.4
+
+
+def seen_by(cameras: Sequence[tuple[str, SimDepthCamera]], bodies: Sequence[BodyPose],
+            ) -> list[tuple[str, ...]]:
+    """For each body, the sensors that see it (see :data:`MIN_VISIBLE`)."""
+    out: list[list[str]] = [[] for _ in bodies]
+    for sensor, camera in cameras:
+        renderer, geometry = camera.renderer, camera.geometry
+        _, label = renderer.ideal(bodies)
+        visible = np.bincount(label[label >= 0].ravel(), minlength=len(bodies))
+        for i, body in enumerate(bodies):
+            depth = geometry.to_optical(body.joint("torso"))[2]
+            if not geometry.depth_range[0] <= depth <= geometry.depth_range[1]:
+                continue
+            alone = int(np.count_nonzero(renderer.ideal([body])[1] == 0))
+            if alone and visible[i] >= MIN_VISIBLE * alone:
+                out[i].append(sensor)
+    return [tuple(s) for s in out]
+
+
+def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None = None,
+                    progress: Callable[[int, int], None] | None = None) -> list[str]:
+    """Record one pass of ``scenario`` (its duration at its rate) into ``folder`` (created);
+    the files written. ``size`` is the capture resolution (default: each sensor's
+    calibrated image); ``progress(done, total)`` is called now and then."""
+    os.makedirs(folder, exist_ok=True)
+    layout = scenario.layout
+    cameras = [(sid, SimDepthCamera(scenario, sid, layout, size)) for sid in layout.sensor_ids]
+    paths = {sid: os.path.join(folder, f"{sid}.oni") for sid in layout.sensor_ids}
+    writers = [OniWriter(paths[sid], cam.intrinsics.width, cam.intrinsics.height,
+                         fps=scenario.rate, fov_deg=tuple(cam.intrinsics.fov))
+               for sid, cam in cameras]
+    world, truth = World(scenario), []
+    try:
+        for k in range(scenario.n_frames):
+            frame = world.step()
+            bodies = [BodyPose.from_joints(j) for j in frame.joints]
+            for writer, (_, camera) in zip(writers, cameras):
+                writer.write(camera.render(bodies), int(round(frame.time * 1e6)))
+            truth.append(TruthFrame(frame.time, tuple(
+                TruthPerson(pid, (float(x), float(y), 0.0), tuple(float(v) for v in torso),
+                            sensors)
+                for pid, (x, y, _), torso, sensors in zip(
+                    frame.ids, frame.torso, frame.torso, seen_by(cameras, bodies)))))
+            if progress is not None and (k % 30 == 29 or k + 1 == scenario.n_frames):
+                progress(k + 1, scenario.n_frames)
+    finally:
+        for writer in writers:
+            writer.close()
+    truth_path = os.path.join(folder, "truth.jsonl")
+    with open(truth_path, "w", encoding="utf-8") as stream:
+        write_truth(truth, stream)
+    calibration = layout.to_dict()
+    for sid in layout.sensor_ids:
+        calibration["sensors"][sid]["oni"] = f"{sid}.oni"
+        calibration["sensors"][sid]["rate"] = float(scenario.rate)
+    layout_path = os.path.join(folder, "layout.yaml")
+    with open(layout_path, "w", encoding="utf-8") as stream:
+        stream.write(f"# The calibration of {scenario.source}, each sensor playing its "
+                     f"recording (where_record_oni).\n")
+        yaml.safe_dump(calibration, stream, sort_keys=False)
+    return [paths[sid] for sid in layout.sensor_ids] + [truth_path, layout_path]
