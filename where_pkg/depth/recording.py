@@ -6,7 +6,7 @@ pose, so the recordings are of one scene, frame by frame. Written into a folder:
 
 - ``<sensor>.oni`` for each sensor: the depth frames (libOpenNI2 plays them);
 - ``truth.jsonl``: per frame, everyone present and which sensors see them (at least
-  ``MIN_VISIBLE`` of their unoccluded image and their torso within the sensor's range);
+  ``MIN_VISIBLE`` of their whole image visible, their torso within the sensor's range);
 - ``layout.yaml``: the scenario's calibration with each sensor's ``oni: <sensor>.oni``, for
   ``psn.launch source:=openni2 config:=<folder>/layout.yaml oni_dir:=<folder>``.
 """
@@ -23,29 +23,49 @@ from ..sim.body import BodyPose
 from ..sim.records import TruthFrame, TruthPerson, write_truth
 from ..sim.scenario import Scenario
 from ..sim.single import World
+from .camera import Intrinsics
+from .render import DepthRenderer, StaticScene
 from .unit import SimDepthCamera
 
-#: A person counts as seen by a sensor when at least this fraction of their unoccluded
-#: image is visible (the rest hidden by nearer people or furniture, or outside the image).
+#: A person counts as seen by a sensor when at least this fraction of their whole image is
+#: visible (the rest hidden by nearer people or furniture, or outside the image).
 MIN_VISIBLE = 0.4
 
 
-def seen_by(cameras: Sequence[tuple[str, SimDepthCamera]], bodies: Sequence[BodyPose],
-            ) -> list[tuple[str, ...]]:
-    """For each body, the sensors that see it (see :data:`MIN_VISIBLE`)."""
-    out: list[list[str]] = [[] for _ in bodies]
-    for sensor, camera in cameras:
-        renderer, geometry = camera.renderer, camera.geometry
-        _, label = renderer.ideal(bodies)
-        visible = np.bincount(label[label >= 0].ravel(), minlength=len(bodies))
-        for i, body in enumerate(bodies):
-            depth = geometry.to_optical(body.joint("torso"))[2]
-            if not geometry.depth_range[0] <= depth <= geometry.depth_range[1]:
-                continue
-            alone = int(np.count_nonzero(renderer.ideal([body])[1] == 0))
-            if alone and visible[i] >= MIN_VISIBLE * alone:
-                out[i].append(sensor)
-    return [tuple(s) for s in out]
+class VisibilityJudge:
+    """Who each sensor sees: at least :data:`MIN_VISIBLE` of a person's whole image (as if
+    nobody else were there and the image had no border) is visible in the real one, and
+    their torso is within the sensor's range.
+
+    The whole image is counted on a canvas three times the image's width and height around
+    it (same focal lengths), so that someone cut by the border counts as partly seen.
+    """
+
+    def __init__(self, scenario: Scenario, cameras: Sequence[tuple[str, SimDepthCamera]]):
+        self.cameras = list(cameras)
+        scene = StaticScene.from_scenario(scenario)
+        self.canvases = []
+        for _, camera in self.cameras:
+            i = camera.intrinsics
+            wide = Intrinsics(3 * i.width, 3 * i.height, i.fx, i.fy, i.cx + i.width,
+                              i.cy + i.height)
+            self.canvases.append(DepthRenderer(camera.geometry, wide, scene))
+
+    def seen_by(self, bodies: Sequence[BodyPose]) -> list[tuple[str, ...]]:
+        """For each body, the sensors that see it."""
+        out: list[list[str]] = [[] for _ in bodies]
+        for (sensor, camera), canvas in zip(self.cameras, self.canvases):
+            geometry = camera.geometry
+            _, label = camera.renderer.ideal(bodies)
+            visible = np.bincount(label[label >= 0].ravel(), minlength=len(bodies))
+            for i, body in enumerate(bodies):
+                depth = geometry.to_optical(body.joint("torso"))[2]
+                if not geometry.depth_range[0] <= depth <= geometry.depth_range[1]:
+                    continue
+                whole = int(np.count_nonzero(canvas.ideal([body])[1] == 0))
+                if whole and visible[i] >= MIN_VISIBLE * whole:
+                    out[i].append(sensor)
+        return [tuple(s) for s in out]
 
 
 def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None = None,
@@ -60,6 +80,7 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
     writers = [OniWriter(paths[sid], cam.intrinsics.width, cam.intrinsics.height,
                          fps=scenario.rate, fov_deg=tuple(cam.intrinsics.fov))
                for sid, cam in cameras]
+    judge = VisibilityJudge(scenario, cameras)
     world, truth = World(scenario), []
     try:
         for k in range(scenario.n_frames):
@@ -71,7 +92,7 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
                 TruthPerson(pid, (float(x), float(y), 0.0), tuple(float(v) for v in torso),
                             sensors)
                 for pid, (x, y, _), torso, sensors in zip(
-                    frame.ids, frame.torso, frame.torso, seen_by(cameras, bodies)))))
+                    frame.ids, frame.torso, frame.torso, judge.seen_by(bodies)))))
             if progress is not None and (k % 30 == 29 or k + 1 == scenario.n_frames):
                 progress(k + 1, scenario.n_frames)
     finally:
