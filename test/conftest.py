@@ -1,6 +1,8 @@
-"""Shared fixtures: the repository's layouts and the paper-figure scenes."""
+"""Shared fixtures: the repository's layouts, the paper-figure scenes, a ROS master."""
 import glob
 import os
+import subprocess
+import time
 
 import pytest
 
@@ -16,3 +18,23 @@ METHODS = ("paper", "where", "distance")
 @pytest.fixture
 def paper_layout():
     return load_layout(os.path.join(CONFIG, "paper.yaml"))
+
+
+@pytest.fixture(scope="module")
+def master():
+    """A roscore of the test module's own on a free port; the environment to reach it."""
+    from where_pkg.ros.common import free_port
+
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 20
+        while subprocess.run(["rosparam", "list"], env=env, capture_output=True).returncode:
+            assert time.monotonic() < deadline, "roscore did not start"
+            time.sleep(0.3)
+        yield env
+    finally:
+        core.terminate()
+        core.wait(timeout=20)

@@ -1,32 +1,11 @@
 """where_fusion refuses to start on a missing or bad calibration, naming what is wrong
 (a real roscore, started and stopped by the fixture)."""
-import os
 import shutil
 import subprocess
-import time
 
 import pytest
 
-from where_pkg.ros.common import free_port
-
 pytestmark = pytest.mark.skipif(shutil.which("roscore") is None, reason="ROS not installed")
-
-
-@pytest.fixture(scope="module")
-def master():
-    port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
-    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 20
-        while subprocess.run(["rosparam", "list"], env=env, capture_output=True).returncode:
-            assert time.monotonic() < deadline, "roscore did not start"
-            time.sleep(0.3)
-        yield env
-    finally:
-        core.terminate()
-        core.wait(timeout=20)
 
 
 def fusion(env, *args):
