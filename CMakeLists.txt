@@ -10,6 +10,7 @@ add_message_files(FILES
   DetectionArray.msg
   FusedHuman.msg
   WhereArray.msg
+  Gesture.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
 

@@ -61,3 +61,15 @@ def test_camera_info_projects_as_the_intrinsics_do():
     u_ros, v_ros, w = k @ point
     u, v = intrinsics.project(point)
     assert (u_ros / w, v_ros / w) == pytest.approx((u - 0.5, v - 0.5))
+
+
+def test_where_array_carries_global_name_velocity_and_psn_joints():
+    named = FusedHuman(DET, (2.0, 1.0, 1.1), (), joints=((2.0, 1.1, 1.7),), name="w07",
+                       velocity=(0.5, -0.25, 0.0))
+    unjointed = FusedHuman(DET, (3.0, 1.0, 1.1))      # joints not put in psn: none sent
+    msg = where_to_msg([named, unjointed], rospy.Time(3), "where")
+    first, second = msg.humans
+    assert first.name == "w07" and (first.velocity.x, first.velocity.y) == (0.5, -0.25)
+    assert [(j.x, j.y, j.z) for j in first.human.joints] == [(2.0, 1.1, 1.7)]
+    assert first.human.joint_names == ["head"]
+    assert second.name == "" and second.human.joints == [] and second.human.joint_names == []

@@ -52,6 +52,11 @@ class FusedHuman:
     kept: Detection
     position: tuple[float, float, float]
     merged: tuple[Detection, ...] = ()
+    #: The kept detection's joints in psn (its ``joint_names``); empty when it has none.
+    joints: tuple[tuple[float, float, float], ...] = ()
+    #: The global tracker's name for the person ("" until confirmed) and velocity, psn m/s.
+    name: str = ""
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass

@@ -22,9 +22,11 @@ def build_rule(layout: Layout):
 
 
 def humans_from_owners(batch: DetectionBatch, owner: np.ndarray,
-                       position: np.ndarray | None = None) -> list[FusedHuman]:
+                       position: np.ndarray | None = None,
+                       layout: Layout | None = None) -> list[FusedHuman]:
     """One FusedHuman per kept detection (owner[i] == i), biggest ROI first; its position
-    from ``position`` (the rule's estimate) or else the kept detection's own."""
+    from ``position`` (the rule's estimate) or else the kept detection's own; with the
+    ``layout``, the kept detection's joints in psn."""
     position = batch.position if position is None else position
     order = batch.order.tolist()
     merged: dict[int, list[Detection]] = {}
@@ -32,8 +34,15 @@ def humans_from_owners(batch: DetectionBatch, owner: np.ndarray,
         if owner[i] != i:
             merged.setdefault(int(owner[i]), []).append(batch.detections[i])
     return [FusedHuman(batch.detections[i], tuple(float(v) for v in position[i]),
-                       tuple(merged.get(i, ())))
+                       tuple(merged.get(i, ())), _psn_joints(batch.detections[i], layout))
             for i in order if owner[i] == i]
+
+
+def _psn_joints(det: Detection, layout: Layout | None) -> tuple:
+    if layout is None or not det.joints:
+        return ()
+    points = layout.geometry(det.sensor).to_psn(np.asarray(det.joints, dtype=float))
+    return tuple(tuple(float(v) for v in p) for p in points)
 
 
 class Fuser:
@@ -48,7 +57,7 @@ class Fuser:
         """Fuse one frame; raises DetectionError naming a bad detection."""
         batch = to_batch(detections, self.layout)
         result = self.rule.fuse(batch)
-        return humans_from_owners(batch, result.owner, result.position)
+        return humans_from_owners(batch, result.owner, result.position, self.layout)
 
     def reset(self) -> None:
         self.rule.reset()

@@ -4,10 +4,11 @@ No master is needed: these are pure functions over message objects.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Mapping, Sequence
 
 import numpy as np
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, Vector3
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 
 from where_pkg.depth.camera import Intrinsics
@@ -26,12 +27,14 @@ def roi_to_msg(roi: Sequence[float]) -> RegionOfInterest:
     return RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h)
 
 
-def human_to_msg(det: Detection, position=None) -> Human:
-    """A detection as a Human; ``position`` overrides its own (e.g. the psn one on /where)."""
+def human_to_msg(det: Detection, position=None, joints=None) -> Human:
+    """A detection as a Human; ``position`` and ``joints`` override its own (e.g. the psn
+    ones on /where)."""
     return Human(name=det.name, sensor=det.sensor,
                  position=_point(det.position if position is None else position),
                  roi=roi_to_msg(det.roi), confidence=float(det.confidence),
-                 joints=[_point(j) for j in det.joints], joint_names=list(det.joint_names))
+                 joints=[_point(j) for j in (det.joints if joints is None else joints)],
+                 joint_names=list(det.joint_names))
 
 
 def human_from_msg(msg: Human, sensor: str | None = None) -> Detection:
@@ -59,15 +62,22 @@ def detections_from_msg(msg: DetectionArray) -> list[Detection]:
 
 def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str = "psn",
                  received: Mapping[tuple[str, str], Human] | None = None) -> WhereArray:
-    """The fused set as /where: each kept detection with its psn position, and the merged
-    detections as they were received (``received`` by (sensor, name), when known)."""
+    """The fused set as /where: each person's global name and velocity, the kept detection
+    with its psn position and joints, and the merged detections as they were received
+    (``received`` by (sensor, name), when known)."""
     received = received or {}
     out = WhereArray(method=method)
     out.header.stamp = stamp
     out.header.frame_id = frame_id
     for human in humans:
         merged = [received.get((d.sensor, d.name)) or human_to_msg(d) for d in human.merged]
-        out.humans.append(FusedHumanMsg(human=human_to_msg(human.kept, human.position),
+        kept = human.kept
+        if kept.joints and not human.joints:     # none in psn: none rather than optical ones
+            kept = replace(kept, joints=(), joint_names=())
+        vx, vy, vz = (float(v) for v in human.velocity)
+        out.humans.append(FusedHumanMsg(name=human.name, velocity=Vector3(x=vx, y=vy, z=vz),
+                                        human=human_to_msg(kept, human.position,
+                                                           human.joints or None),
                                         merged=merged))
     return out
 
