@@ -150,3 +150,118 @@ def test_crossings_keep_their_names(kind):
         kept += (names_a[0] == names_a[-1] and names_b[0] == names_b[-1]
                  and names_a[0] != names_b[0])
     assert kept / trials >= 0.95
+
+
+# -- body height and occlusion ---------------------------------------------------------------
+def test_new_settings_are_validated():
+    for raw, words in [({"detect_prob": 1.0}, ["tracker.detect_prob", "1.0"]),
+                       ({"detect_prob_hidden": 0}, ["tracker.detect_prob_hidden", "0"]),
+                       ({"new_density": 0}, ["tracker.new_density", "0"]),
+                       ({"height_sigma": -0.1}, ["tracker.height_sigma", "-0.1"]),
+                       ({"height_outliers": 1.5}, ["tracker.height_outliers", "1.5"]),
+                       ({"height_memory": 0}, ["tracker.height_memory", "0"]),
+                       ({"max_gap_clear": -1}, ["tracker.max_gap_clear", "-1"])]:
+        with pytest.raises(ConfigError) as err:
+            tracker_config(raw)
+        for word in words:
+            assert word in str(err.value)
+
+
+def test_bad_heights_and_hidden_flags_are_refused():
+    tracker = Tracker()
+    with pytest.raises(ValueError, match="heights"):
+        tracker.update([[0.0, 1.0]], heights=[1.7, 1.8])
+    with pytest.raises(ValueError, match="heights"):
+        tracker.update([[0.0, 1.0]], heights=[-1.7])
+    tracker.update([[0.0, 1.0]], heights=[1.7])
+    with pytest.raises(ValueError, match="hidden"):
+        tracker.update([[0.0, 1.0]], hidden=lambda p: np.zeros(len(p) + 1, dtype=bool))
+
+
+def meet_after_a_gap(tracker: Tracker, heights: tuple[float, float] | None,
+                     rng: np.random.Generator) -> list[str]:
+    """Two people standing 0.6 m apart (A 1.60 m tall at x = 0, B 1.95 m at x = 0.6) are
+    seen for a second, unseen for 10 frames, then seen again where position alone would
+    swap them: B's reading nearer A's old place and A's nearer B's. Names of (B, A) then."""
+    tall = (1.60, 1.95)
+    for _ in range(30):
+        points = np.array([[0.0, 2.0], [0.6, 2.0]]) + rng.normal(0.0, 0.02, (2, 2))
+        h = None if heights is None else np.array(tall) + rng.normal(0.0, 0.015, 2)
+        first = tracker.update(points, heights=h)
+    for _ in range(10):
+        tracker.update(np.zeros((0, 2)))
+    h = None if heights is None else [tall[1], tall[0]]
+    names = tracker.update([[0.26, 2.0], [0.34, 2.0]], heights=h)
+    assert first == ["p01", "p02"]
+    return names
+
+
+def test_body_height_keeps_names_where_position_alone_swaps_them():
+    rng = np.random.default_rng(3)
+    # Position alone: the reading at 0.26 is A's (p01): B's name goes to A.
+    assert meet_after_a_gap(Tracker(), None, rng) == ["p01", "p02"]
+    # With the measured heights, the tall reading is B's (p02) although farther.
+    assert meet_after_a_gap(Tracker(), (1.60, 1.95), rng) == ["p02", "p01"]
+    # Heights unused (height_sigma 0): as position alone.
+    assert meet_after_a_gap(Tracker(TrackerConfig(height_sigma=0.0)), (1.60, 1.95),
+                            rng) == ["p01", "p02"]
+
+
+def test_height_estimate_shrugs_off_wrong_readings():
+    rng = np.random.default_rng(4)
+    tracker = Tracker()
+    path = walk([0.0, 2.0], [1.0, 0.0], 60)
+    for f, p in enumerate(path):
+        # The first reading and every 7th are wrong (the head hidden: the shoulders, 0.3 m
+        # lower); others are 1.80 m give or take; some frames measure nothing.
+        wrong = f == 0 or f % 7 == 0
+        h = 1.5 if wrong else 1.80 + rng.normal(0.0, 0.015)
+        names = tracker.update(p[None], heights=[np.nan if f % 5 == 4 else h])
+        assert names == ["p01"]             # a wrong height does not break the track
+    assert tracker.height_of("p01") == pytest.approx(1.80, abs=0.02)
+    assert tracker.tracks[0].height == tracker.height_of("p01")
+    assert tracker.height_of("p99") is None
+
+
+def test_a_track_in_clear_view_goes_sooner_than_a_hidden_one():
+    cfg = TrackerConfig(max_gap=15, max_gap_clear=5)
+    path = walk([0.0, 2.0], [1.0, 0.0], 30)
+    for hidden, kept in [(True, 15), (False, 5)]:
+        tracker = Tracker(cfg)
+        for p in path:
+            tracker.update(p[None], hidden=lambda q: np.zeros(len(q), dtype=bool))
+        gone = None
+        for k in range(1, 20):
+            tracker.update(np.zeros((0, 2)), hidden=lambda q: np.full(len(q), hidden))
+            if not tracker.tracks:
+                gone = k
+                break
+        assert gone == kept + 1
+    # Without the view known, a track coasts max_gap frames, as before.
+    tracker = Tracker(cfg)
+    tracker.update([[0.0, 2.0]])
+    for _ in range(15):
+        tracker.update(np.zeros((0, 2)))
+    assert len(tracker.coasting()) == 1
+
+
+def test_a_hidden_track_coasts_rather_than_take_the_detection_in_front():
+    """B, tracked, walks behind A; only A is seen while B is hidden: A keeps A's name and
+    B's track coasts, and it takes back B's own reading when B comes out."""
+    rng = np.random.default_rng(5)
+    a = walk([-1.0, 2.0], [1.0, 0.0], 60)
+    b = walk([1.0, 2.5], [-1.0, 0.0], 60)
+    tracker = Tracker()
+    for f in range(60):
+        covered = abs(a[f, 0] - b[f, 0]) < 0.2
+        points = [a[f]] if covered else [a[f], b[f]]
+        points = np.array(points) + rng.normal(0.0, 0.02, (len(points), 2))
+
+        def hidden(q):
+            # Behind A's detection: about A's bearing, farther than A.
+            return (np.abs(np.arctan2(q[:, 0], q[:, 1]) - np.arctan2(*points[0])) < 0.1) \
+                & (np.hypot(*q.T) > np.hypot(*points[0]) + 0.25)
+        names = tracker.update(points, hidden=hidden)
+        assert names[0] == "p01"
+        if not covered:
+            assert names[1] == "p02"

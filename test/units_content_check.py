@@ -122,7 +122,11 @@ class UnitsContent(unittest.TestCase):
 
     def test_names_are_stable(self):
         """Within one loop of the world a name stays one person's, and a person keeps their
-        name unless unseen for longer than ``~track_gap_s``.
+        name unless unseen for longer than ``~track_gap_s``: at most ``~max_name_changes``
+        exceptions per unit in the window (0: the light model, whose names follow the truth;
+        the depth units' tracker is judged by the seeded crossing tests of
+        test_depth_detector.py, here it gets one: a person re-found after a partial view at
+        the image border may come back under a new name).
 
         Excused: a swap between two people whose bodies touched (torsos closer than
         ``CONTACT_M``) within ``CONTACT_WINDOW_S`` before it. Simulated people may walk
@@ -131,6 +135,7 @@ class UnitsContent(unittest.TestCase):
         """
         gap_s = float(rospy.get_param("~track_gap_s",
                                       self.scenario.observation.track_gap / UNIT_RATE))
+        allowed = int(rospy.get_param("~max_name_changes", 0))
         loops = self.loop_stamps()
         for sid in self.layout.sensor_ids:
             geo = self.truth[sid]
@@ -155,8 +160,8 @@ class UnitsContent(unittest.TestCase):
                     judged += 1
             self.assertGreater(judged, 30, f"{sid}: too few detections to judge names")
             problems = [p for seg in segments for p in self.name_problems(seg, gap_s)]
-            self.assertEqual(problems, [], f"{sid}: {len(problems)} name changes in {judged} "
-                                           f"detections")
+            self.assertLessEqual(len(problems), allowed, f"{sid}: {len(problems)} name "
+                                 f"changes in {judged} detections: {problems}")
 
     def touched(self, person, others, since, until):
         """Whether ``person`` was within CONTACT_M of one of ``others`` (None: anyone) in a

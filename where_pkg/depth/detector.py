@@ -13,7 +13,8 @@ The method is that of OpenPTrack's ground-based people detector, on depth alone:
 4. each piece is kept as a person if its top is at a person's height, its width a body's
    and it shows enough surface for its distance; its torso centre, ROI, head and raised
    hands are estimated from its points;
-5. :class:`~where_pkg.depth.tracking.Tracker` names the people across frames.
+5. :class:`~where_pkg.depth.tracking.Tracker` names the people across frames, from their floor
+   positions, measured body heights and which of them stands behind whom.
 
 Frames (working grid): the detector works on every ``step``-th pixel; ``lat``/``along`` are
 floor-plane coordinates across and along the ray from the sensor to a person.
@@ -24,7 +25,7 @@ import logging
 import math
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Sequence
+from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 from scipy import ndimage
@@ -50,8 +51,10 @@ HEAD_RADIUS = 0.10
 HAND_SPAN = 0.08
 #: Fewest points of a torso band that still give its centre (else the whole piece does).
 MIN_BAND_POINTS = 10
-#: Weight of a new frame in a track's remembered body height.
-HEIGHT_MEMORY = 0.1
+#: A track is hidden behind a detection if its predicted centre lies in the detection's
+#: bearing span and farther than the detection's centre by more than this (m): about a body's
+#: front-to-back depth, so that a person is not taken as hidden behind their own detection.
+HIDDEN_BEHIND = 0.25
 #: Points farther than this (m) across the ray from the body axis are no torso (arms out).
 CORE_HALF_WIDTH = 0.35
 #: Least working-grid points of a hand (fewer: noise at the body's edge).
@@ -356,6 +359,7 @@ class _Person:
     joint_names: list[str]
     box: tuple[int, int, int, int]         # working-grid rows r0:r1, columns c0:c1
     height: float | None                   # body height seen; None: head out of the image
+    span: tuple[float, float]              # bearings (rad, atan2(across, along)) covered
 
 
 class HumanDetector:
@@ -405,8 +409,6 @@ class HumanDetector:
         self.floor = self.calibrated_floor
         self._set_floor(self.floor)
         self.tracker = Tracker(config.tracker)
-        #: Body height of each track, from the frames that showed their head.
-        self._heights: dict[str, float] = {}
         #: Frames detected so far.
         self.frames = 0
 
@@ -490,29 +492,26 @@ class HumanDetector:
             self.refine_floor()
         classes = bg.classify(z)
         people = self._find_people(z, bg.foreground(classes))
-        names = self.tracker.update(np.array([p.ground for p in people]).reshape(-1, 2),
-                                    stamp, payloads=[p.box for p in people])
-        self._remember_heights(people, names)
+        ground = np.array([p.ground for p in people]).reshape(-1, 2)
+        heights = [np.nan if p.height is None else p.height for p in people]
+        names = self.tracker.update(ground, stamp, payloads=[p.box for p in people],
+                                    heights=heights, hidden=_behind(people, ground))
+        self._place_torsos(people, names)
         bg.update(z, classes, self._protected(people))
         self.frames += 1
         return [Detection(self.sensor, name, tuple(float(v) for v in p.position), p.roi,
                           p.confidence, tuple(p.joints), tuple(p.joint_names))
                 for name, p in zip(names, people)]
 
-    def _remember_heights(self, people: Sequence[_Person], names: Sequence[str]) -> None:
-        """Keep each track's body height while their head is in view; where it is not (too
-        near the sensor), put the torso centre at the height remembered for the track."""
-        alpha = HEIGHT_MEMORY
+    def _place_torsos(self, people: Sequence[_Person], names: Sequence[str]) -> None:
+        """Where a person's head is out of view (too near the sensor), put the torso centre
+        at the body height the tracker remembers for their track."""
         for person, name in zip(people, names):
-            known = self._heights.get(name)
-            if person.height is not None:
-                self._heights[name] = (person.height if known is None
-                                       else known + alpha * (person.height - known))
-            elif known is not None:
-                person.position = self.floor.point(person.ground[0], person.ground[1],
-                                                   self.config.torso_ratio * known)
-        alive = set(self.tracker.names)
-        self._heights = {k: v for k, v in self._heights.items() if k in alive}
+            if person.height is None:
+                known = self.tracker.height_of(name)
+                if known is not None:
+                    person.position = self.floor.point(person.ground[0], person.ground[1],
+                                                       self.config.torso_ratio * known)
 
     def _protected(self, people: Sequence[_Person]) -> np.ndarray:
         """Working pixels where people are (this frame's, and tracks coasting on)."""
@@ -629,6 +628,11 @@ class HumanDetector:
                       np.maximum(rmax + 1, np.minimum(np.ceil(v_feet / self.step),
                                                       self.shape[0])), rmax + 1)
         s, intr = self.step, self.intrinsics
+        # The bearings each person covers: lat is r sin(bearing - bearing of the piece).
+        bearing = np.arctan2(ux, uy)
+        reach = np.maximum(along_c, 1e-6)
+        span_lo = bearing + np.arcsin(np.clip(lo / reach, -1.0, 1.0))
+        span_hi = bearing + np.arcsin(np.clip(hi / reach, -1.0, 1.0))
         people = []
         for k in np.flatnonzero(ok).tolist():
             box = (int(rmin[k]), int(r1[k]), int(cmin[k]), int(cmax[k]) + 1)
@@ -646,7 +650,8 @@ class HumanDetector:
             people.append(_Person(np.array([ca[k], cb[k]]), torso[k],
                                   (float(x0), float(y0), float(x1 - x0), float(y1 - y0)),
                                   min(1.0, float(area[k]) / cfg.full_area), joints, names, box,
-                                  None if head_cut[k] else float(head_top[k])))
+                                  None if head_cut[k] else float(head_top[k]),
+                                  (float(span_lo[k]), float(span_hi[k]))))
         return people
 
     def _points(self, across: np.ndarray, along: np.ndarray, height: np.ndarray) -> np.ndarray:
@@ -683,6 +688,24 @@ class HumanDetector:
                 ("right_hand" if right else "left_hand",
                  (float(lat[hand].mean()), float(along[hand].mean()), float(p.h[hand].mean()))))
         return out
+
+
+def _behind(people: Sequence[_Person], ground: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The tracker's ``hidden`` test for a frame: a floor position (across, along) is hidden
+    if it lies within the bearings some person covers, more than :data:`HIDDEN_BEHIND`
+    farther from the sensor than them (bearings taken from the point under the sensor)."""
+    spans = np.array([p.span for p in people]).reshape(-1, 2)
+    distance = np.hypot(ground[:, 0], ground[:, 1])
+
+    def hidden(points: np.ndarray) -> np.ndarray:
+        b = np.arctan2(points[:, 0], points[:, 1])[:, None]
+        r = np.hypot(points[:, 0], points[:, 1])[:, None]
+        # Bearing differences wrapped to (-pi, pi]: a span may straddle the +-pi cut.
+        lo = np.angle(np.exp(1j * (b - spans[None, :, 0])))
+        hi = np.angle(np.exp(1j * (spans[None, :, 1] - b)))
+        return ((lo >= 0) & (hi >= 0) & (r > distance[None, :] + HIDDEN_BEHIND)).any(axis=1)
+
+    return hidden
 
 
 class _Pieces(NamedTuple):

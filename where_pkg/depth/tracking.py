@@ -76,8 +76,9 @@ class TrackerConfig:
     new_density : how likely a detection is someone the tracker does not know (a newcomer,
         a false detection), per square metre of floor: together with ``detect_prob`` it
         sets how far from a prediction a detection is rather someone new (for a fresh track
-        in clear view, about 0.3 m with the defaults; a coasting track, less sure of where
-        it is, reaches farther, up to its ``gate``).
+        in clear view, about 0.33 m with the defaults; a coasting track, less sure of where
+        it is, reaches farther, up to its ``gate``). 1e-4: a newcomer every 10 s or so in a
+        view of 30 square metres at 30 frames/s.
     height_sigma : one-sigma spread of one person's measured body height from frame to frame
         (gait, head turns, depth noise), metres; 0: body heights are not used.
     height_spread : one-sigma spread of body heights among people, metres: a measured height
@@ -99,7 +100,7 @@ class TrackerConfig:
     max_gap_clear: int = 5
     detect_prob: float = 0.95
     detect_prob_hidden: float = 0.2
-    new_density: float = 0.01
+    new_density: float = 1e-4
     height_sigma: float = 0.02
     height_spread: float = 0.1
     height_outliers: float = 0.05
