@@ -1,7 +1,7 @@
 """A top view of the PSN in the style of the paper's figures, as an RGB numpy image.
 
-Each sensor's field of view is drawn as a wedge; kept humans are green boxes with their
-number, the redundant detections they replaced are yellow boxes. numpy only.
+Each sensor's field of view is drawn as a wedge; kept humans are green boxes with the number
+of their global name, the redundant detections they replaced are yellow boxes. numpy only.
 """
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from .detections import FusedHuman
+from .global_tracking import name_number
 from .layout import Layout
 
 BACKGROUND = (30, 30, 30)
@@ -73,16 +74,21 @@ class TopView:
         return image
 
     def draw(self, humans: Sequence[FusedHuman]) -> np.ndarray:
-        """The view with these humans: numbered in the order given."""
+        """The view with these humans, each numbered with their global name's number (w07:
+        7), so one person keeps one number from frame to frame; unnamed ones (a track not
+        confirmed yet) get no number."""
         image = self.base.copy()
         for human in humans:
             for det in human.merged:
                 psn = self.layout.geometry(det.sensor).to_psn(np.array(det.position))
                 self._box(image, psn[:2], BOX_M, MERGED)
-        for number, human in enumerate(humans, start=1):
+        for human in humans:
             self._box(image, human.position[:2], BOX_M, KEPT)
-            row, col = self.pixel(human.position[:2])
-            self._text(image, str(number), row - int(BOX_M * self.scale / 2) - 18, col - 4, KEPT)
+            number = name_number(human.name)
+            if number is not None:
+                row, col = self.pixel(human.position[:2])
+                self._text(image, str(number), row - int(BOX_M * self.scale / 2) - 18, col - 4,
+                           KEPT)
         return image
 
     def _line(self, image, a, b, colour) -> None:

@@ -12,13 +12,20 @@
     ``~image_rate`` (float, 10): most Hz of ``/where/image`` (0: never).
     ``~markers_rate`` (float, 10): most Hz of ``/where/markers``.
     ``~image_width`` (int, 640): pixels of the top view.
+    ``~tracking`` (dict, {}): settings of the global tracker that names each fused human
+    (where_pkg.global_tracking.GlobalTrackerConfig: ``gate`` m, ``gate_growth`` m/s,
+    ``birth_frames``, ``death_s`` s, ``accel`` m/s per sqrt(s) (process noise), ``noise`` m
+    (measurement noise), ``max_speed``, ``detect_prob``, ``new_density``, ``unit_swap``,
+    ``merge_error``); validated at start (a bad key or value: exit 2 naming it).
 :ROS Subscribers:
     each unit's ``detector`` (where_pkg/DetectionArray).
 :ROS Publishers:
-    ``where`` (where_pkg/WhereArray; fused each time new frames arrived),
-    ``where/markers`` (visualization_msgs/MarkerArray:
-    people with names, each sensor's view), ``where/image`` (sensor_msgs/Image, rgb8 top
-    view: kept humans green and numbered, redundant ones yellow), ``/diagnostics``
+    ``where`` (where_pkg/WhereArray; fused each time new frames arrived, each human with
+    its global name w01, w02, ... ("" until its track is confirmed) and velocity),
+    ``where/markers`` (visualization_msgs/MarkerArray: people, their global names, the kept
+    unit detection, each named person's trail over the last 3 s, each sensor's view),
+    ``where/image`` (sensor_msgs/Image, rgb8 top view: kept humans green with the number of
+    their global name, redundant ones yellow), ``/diagnostics``
     (diagnostic_msgs/DiagnosticArray, per unit: rate, age, received, dropped by reason,
     fusion latency), and the calibration on tf (static: psn -> <id>_link ->
     <id>_optical_frame).
@@ -38,6 +45,8 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
+from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
+                                       global_tracker_config, name_number)
 from where_pkg.layout import ConfigError
 from where_pkg.live import LiveConfig, LiveFusion, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
@@ -46,6 +55,7 @@ from where_pkg.ros.common import layout_from_param
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
+TRAIL_S = 3.0          # seconds of each named person's positions drawn as a trail
 
 
 def calibration_transforms(layout, stamp) -> list[TransformStamped]:
@@ -72,6 +82,8 @@ class FusionNode:
     def __init__(self, layout, live_config: LiveConfig, params: dict):
         self.layout = layout
         self.live = LiveFusion(layout, live_config)
+        self.tracker = GlobalTracker(params.get("tracking", GlobalTrackerConfig()))
+        self.trails = Trails(TRAIL_S)
         self.method = layout.fusion.method
         self.latencies: list[float] = []
         self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
@@ -128,6 +140,10 @@ class FusionNode:
                 received = {}
                 for sid in used:
                     received.update(self.received.get(sid, {}))
+            # The tracker and trails belong to this thread: no lock held while naming.
+            stamp = now if stamp is None else stamp
+            humans = self.tracker.update(stamp, humans)
+            self.trails.update(stamp, humans, self.tracker.active_names)
             out = where_to_msg(humans, rospy.Time.from_sec(stamp), self.method,
                                self.layout.frame_id, received)
             self.where_pub.publish(out)
@@ -146,6 +162,9 @@ class FusionNode:
         markers.markers.append(clear)
         for k, human in enumerate(humans):
             x, y, _ = human.position
+            # A named person keeps one marker id (their number) from frame to frame.
+            number = name_number(human.name)
+            k = 1000 + k if number is None else number
             body = Marker(ns="people", id=k, type=Marker.CYLINDER, action=Marker.ADD)
             body.header.frame_id, body.header.stamp = self.layout.frame_id, stamp
             body.pose.position.x, body.pose.position.y, body.pose.position.z = x, y, 0.85
@@ -158,8 +177,19 @@ class FusionNode:
             label.pose.orientation.w = 1.0
             label.scale.z = 0.25
             label.color.r = label.color.g = label.color.b = label.color.a = 1.0
-            label.text = f"{k + 1}: {human.kept.sensor}/{human.kept.name}"
+            label.text = f"{human.name or '?'}: {human.kept.sensor}/{human.kept.name}"
             markers.markers += [body, label]
+        for name in self.trails.points:
+            number, points = name_number(name), self.trails[name]
+            if number is None or len(points) < 2:
+                continue
+            trail = Marker(ns="trails", id=number, type=Marker.LINE_STRIP, action=Marker.ADD)
+            trail.header.frame_id, trail.header.stamp = self.layout.frame_id, stamp
+            trail.pose.orientation.w = 1.0
+            trail.scale.x = 0.04
+            trail.color.g, trail.color.b, trail.color.a = 0.8, 0.3, 0.9
+            trail.points = [Point(x=px, y=py, z=0.02) for px, py in points]
+            markers.markers.append(trail)
         for k, sid in enumerate(self.layout.sensor_ids):
             geo = self.layout.geometry(sid)
             view = Marker(ns="views", id=k, type=Marker.LINE_LIST, action=Marker.ADD)
@@ -224,7 +254,8 @@ def read_params() -> dict:
            "detector_topic": params.get("detector_topic", "/{sensor}/detector"),
            "image_rate": params.get("image_rate", 10.0),
            "markers_rate": params.get("markers_rate", 10.0),
-           "image_width": params.get("image_width", 640)}
+           "image_width": params.get("image_width", 640),
+           "tracking": global_tracker_config(params.get("tracking"), "~tracking")}
     if "{sensor}" not in str(out["detector_topic"]):
         raise ConfigError(f"~detector_topic: must contain {{sensor}}, got "
                           f"{out['detector_topic']!r}")

@@ -1,0 +1,336 @@
+"""Global names on /where: the tracker after the fusion rule, its config, the ID metrics."""
+import math
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+from where_pkg.detections import Detection, FusedHuman
+from where_pkg.fusion import Fuser
+from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
+                                       global_tracker_config, name_number)
+from where_pkg.idmetrics import id_metrics
+from where_pkg.layout import ConfigError
+from where_pkg.render import KEPT, TopView
+from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
+
+SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenarios")
+#: A unit entering someone's view counts as a crossing unless it saw them this recently, s.
+REENTRY_S = 0.5
+
+
+def human(x, y, *keys):
+    """A fused human at floor (x, y) standing for detections ``keys`` ((sensor, name)...)."""
+    keys = keys or (("id1", "p01"),)
+    dets = [Detection(s, n, (0.0, 0.0, 2.0), (0, 0, 10, 10)) for s, n in keys]
+    return FusedHuman(dets[0], (float(x), float(y), 1.0), tuple(dets[1:]))
+
+
+# -- config --------------------------------------------------------------------------------
+@pytest.mark.parametrize("key, value", [("gate", 0), ("birth_frames", 0), ("birth_frames", 1.5),
+                                        ("death_s", -1.0), ("noise", "big"), ("accel", 0.0),
+                                        ("unit_swap", 1.0), ("detect_prob", 0.0),
+                                        ("merge_error", 1.5)])
+def test_bad_settings_name_the_key_and_value(key, value):
+    with pytest.raises(ConfigError, match=rf"tracking\.{key}.*{value!r}"[:40]):
+        global_tracker_config({key: value})
+
+
+def test_unknown_setting_and_non_mapping_are_refused():
+    with pytest.raises(ConfigError, match="unknown option.*'gait'"):
+        global_tracker_config({"gait": 1})
+    with pytest.raises(ConfigError, match="mapping"):
+        global_tracker_config([1, 2])
+
+
+def test_settings_are_read():
+    cfg = global_tracker_config({"birth_frames": 5, "death_s": 2, "gate": 1.2})
+    assert (cfg.birth_frames, cfg.death_s, cfg.gate) == (5, 2.0, 1.2)
+    assert global_tracker_config(None) == GlobalTrackerConfig()
+
+
+# -- unit cases ----------------------------------------------------------------------------
+def test_name_given_after_birth_frames_hits():
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=4))
+    names = [tracker.update(k / 30, [human(2.0, 0.0)])[0].name for k in range(6)]
+    assert names == ["", "", "", "w01", "w01", "w01"]
+
+
+def test_tentative_track_missed_once_is_dropped():
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3))
+    tracker.update(0.0, [human(2.0, 0.0)])
+    tracker.update(1 / 30, [human(2.0, 0.0)])
+    tracker.update(2 / 30, [])
+    assert tracker.tracks == []
+    assert [tracker.update((3 + k) / 30, [human(2.0, 0.0)])[0].name for k in range(3)] == \
+        ["", "", "w01"]
+
+
+def test_track_ends_after_death_s_unseen_and_names_are_never_reused():
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=1, death_s=1.0))
+    assert tracker.update(0.0, [human(2.0, 0.0)])[0].name == "w01"
+    assert tracker.update(0.9, [human(2.0, 0.0)])[0].name == "w01"     # 0.9 s unseen: kept
+    assert tracker.active_names == {"w01"}
+    tracker.update(1.5, [])
+    assert tracker.active_names == {"w01"}
+    tracker.update(2.0, [])                                             # 1.1 s: ended
+    assert tracker.active_names == set()
+    assert tracker.update(2.1, [human(2.0, 0.0)])[0].name == "w02"
+
+
+def test_two_people_keep_their_names_and_the_same_order():
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=1))
+    first = tracker.update(0.0, [human(1.0, 0.0), human(3.0, 0.0, ("id2", "p01"))])
+    later = tracker.update(0.1, [human(3.0, 0.05, ("id2", "p01")), human(1.05, 0.0)])
+    assert [h.name for h in first] == ["w01", "w02"]
+    assert [h.name for h in later] == ["w02", "w01"]
+    assert [h.position for h in later] == [(3.0, 0.05, 1.0), (1.05, 0.0, 1.0)]
+
+
+def test_velocity_estimate_of_a_steady_walk():
+    tracker = GlobalTracker()
+    rng = np.random.default_rng(0)
+    velocities = []
+    for k in range(90):
+        t = k / 30
+        out = tracker.update(t, [human(1.0 + 1.2 * t + rng.normal(0, 0.03),
+                                       -0.6 * t + rng.normal(0, 0.03))])
+        velocities.append(out[0].velocity)
+    vx, vy, vz = np.mean(velocities[-30:], axis=0)          # the last second: no bias
+    assert abs(vx - 1.2) < 0.1 and abs(vy + 0.6) < 0.1 and vz == 0.0
+    assert np.all(np.abs(np.array(velocities[-30:])[:, :2] - (1.2, -0.6)) < 0.4)
+
+
+def test_irregular_repeated_and_backward_stamps():
+    """Fused on every unit message: stamps 2-30 ms apart, some repeated, some slightly back.
+    The walk's velocity still comes out right and the name holds."""
+    tracker = GlobalTracker()
+    rng = np.random.default_rng(1)
+    t, names = 0.0, set()
+    for k in range(300):
+        step = rng.choice([0.0, -0.004, rng.uniform(0.002, 0.03)], p=[0.1, 0.05, 0.85])
+        t += step
+        out = tracker.update(t, [human(1.0 + 0.8 * t + rng.normal(0, 0.02), 0.5)])
+        names.add(out[0].name)
+    assert names == {"", "w01"}
+    assert abs(out[0].velocity[0] - 0.8) < 0.1 and abs(out[0].velocity[1]) < 0.1
+    assert len(tracker.tracks) == 1
+    with pytest.raises(ValueError, match="stamp"):
+        tracker.update(float("nan"), [])
+
+
+@pytest.mark.parametrize("kept, hop", [(True, 0.17), (False, 0.16)])
+def test_shared_unit_name_keeps_names_when_positions_hop(kept, hop):
+    """Two people 0.3 m apart; their fused positions hop towards each other, past the
+    middle (the kept detection now from another unit, with its calibration error, or the
+    rule's estimate moved). By position alone the names would swap; the unit names they
+    still carry (as the kept detection's, or a merged one's: weaker evidence) keep them."""
+    def run(config):
+        tracker = GlobalTracker(config)
+        a, b = ("id1", "p03"), ("id2", "p01")
+        for k in range(30):
+            out = tracker.update(k / 30, [human(2.0, 0.15, a), human(2.0, -0.15, b)])
+        before = [h.name for h in out]
+        keys_a = (a, ("id3", "p02")) if kept else (("id3", "p02"), a)
+        keys_b = (b, ("id4", "p07")) if kept else (("id4", "p07"), b)
+        after = tracker.update(1.0, [human(2.0, 0.15 - hop, *keys_a),
+                                     human(2.0, hop - 0.15, *keys_b)])
+        return before, [h.name for h in after]
+
+    before, after = run(GlobalTrackerConfig())
+    assert after == before
+    before, after = run(GlobalTrackerConfig(unit_swap=0.49, merge_error=0.01))  # names unused
+    assert after == before[::-1]
+
+
+def test_trails_span_and_forget_ended_names():
+    trails = Trails(span_s=1.0)
+    for k in range(30):
+        trails.update(k * 0.1, [replace_name(human(k * 0.1, 0.0), "w01")], {"w01"})
+    assert 10 <= len(trails["w01"]) <= 11 and trails["w01"][-1] == (pytest.approx(2.9), 0.0)
+    assert trails.update(3.0, [], set()) == ["w01"] and trails["w01"] == []
+
+
+def replace_name(h, name):
+    return FusedHuman(h.kept, h.position, h.merged, h.joints, name)
+
+
+def test_top_view_numbers_people_by_global_name(paper_layout):
+    view = TopView(paper_layout, width=400)
+    h = human(2.5, 1.5)
+    unnamed = view.draw([h])
+    named = view.draw([replace_name(h, "w07")])
+    other = view.draw([replace_name(h, "w01")])
+    assert name_number("w07") == 7 and name_number("") is None
+    green = [np.all(im == KEPT, axis=-1).sum() for im in (unnamed, named, other)]
+    assert green[0] < green[1] and green[0] < green[2] and green[1] != green[2]
+
+
+# -- id metrics ----------------------------------------------------------------------------
+def test_id_metrics_perfect_run():
+    m = id_metrics([["a", "b"]] * 3, [["w1", "w2"]] * 3, [[("a", "w1"), ("b", "w2")]] * 3)
+    assert (m.idtp, m.idfp, m.idfn, m.switches, m.idf1) == (6, 0, 0, 0, 1.0)
+
+
+def test_id_metrics_one_switch_halfway():
+    # a is w1 for 4 frames then w3 for 4 frames: the best mapping keeps 4 of 8.
+    truth = [["a"]] * 8
+    names = [["w1"]] * 4 + [["w3"]] * 4
+    matches = [[("a", "w1")]] * 4 + [[("a", "w3")]] * 4
+    m = id_metrics(truth, names, matches)
+    assert (m.idtp, m.idfp, m.idfn, m.switches) == (4, 4, 4, 1)
+    assert m.idf1 == pytest.approx(0.5)
+
+
+def test_id_metrics_swap_misses_and_false_tracks():
+    # a, b swap names after 2 frames; a missed in frame 4; a false track w9 in frame 0.
+    truth = [["a", "b"]] * 5
+    names = [["w1", "w2", "w9"], ["w1", "w2"], ["w1", "w2"], ["w1", "w2"], ["w1"]]
+    matches = [[("a", "w1"), ("b", "w2")], [("a", "w1"), ("b", "w2")],
+               [("a", "w2"), ("b", "w1")], [("a", "w2"), ("b", "w1")], [("b", "w1")]]
+    m = id_metrics(truth, names, matches)
+    # best mapping: a-w2 (2), b-w1 (3) -> IDTP 5 of 10 truth and 10 track frames.
+    assert (m.idtp, m.idfn, m.idfp, m.switches) == (5, 5, 5, 2)
+    assert m.idf1 == pytest.approx(0.5)
+
+
+def test_id_metrics_refuses_inconsistent_input():
+    with pytest.raises(ValueError, match="frame counts"):
+        id_metrics([["a"]], [], [])
+    with pytest.raises(ValueError, match="not in that frame"):
+        id_metrics([["a"]], [["w1"]], [[("a", "w2")]])
+    with pytest.raises(ValueError, match="one-to-one"):
+        id_metrics([["a", "b"]], [["w1"]], [[("a", "w1"), ("b", "w1")]])
+    assert id_metrics([], [], []).idf1 == 1.0
+
+
+# -- simulated walks -----------------------------------------------------------------------
+def track_run(scenario, config=GlobalTrackerConfig()):
+    """Fuse and track a simulation; per frame the truth present (seen by some unit), the
+    names given, the (truth, name) matches through the kept detection, and seen_by."""
+    sim = Simulation(scenario)
+    fuser = Fuser(scenario.layout)
+    tracker = GlobalTracker(config)
+    out = {"truth": [], "names": [], "matches": [], "seen": [], "stamp": [], "floor": []}
+    for frame in sim.frames():
+        humans = tracker.update(frame.stamp, fuser.fuse(frame.detections))
+        pairs, used = [], set()
+        for h in humans:
+            tid = frame.sources.get((h.kept.sensor, h.kept.name))
+            if h.name and tid is not None and tid not in used:
+                used.add(tid)
+                pairs.append((tid, h.name))
+        out["truth"].append([p.id for p in frame.people if p.seen_by])
+        out["names"].append([h.name for h in humans if h.name])
+        out["matches"].append(pairs)
+        out["seen"].append({p.id: set(p.seen_by) for p in frame.people})
+        out["floor"].append({p.id: p.floor[:2] for p in frame.people})
+        out["stamp"].append(frame.stamp)
+    return out
+
+
+def view_crossings(run) -> int:
+    """Times someone already seen walks into another unit's view (a unit that has not seen
+    them for REENTRY_S)."""
+    last_seen: dict = {}
+    first: set = set()
+    count = 0
+    for stamp, seen in zip(run["stamp"], run["seen"]):
+        for pid, units in seen.items():
+            for unit in units:
+                if pid in first and stamp - last_seen.get((pid, unit), -math.inf) > REENTRY_S:
+                    count += 1
+                last_seen[pid, unit] = stamp
+            if units:
+                first.add(pid)
+    return count
+
+
+@pytest.fixture(scope="module")
+def walks():
+    scenario = load_scenario(os.path.join(SCENARIOS, "track_walks.yaml"))
+    return [track_run(scenario.with_overrides(seed=seed)) for seed in (3, 4)]
+
+
+def test_walks_cross_all_four_views_often(walks):
+    for run in walks:
+        units = set().union(*(u for seen in run["seen"] for u in seen.values()))
+        assert units == {"id1", "id2", "id3", "id4"}
+    assert sum(view_crossings(run) for run in walks) >= 200
+
+
+def test_walks_keep_global_names_across_views(walks):
+    crossings = sum(view_crossings(run) for run in walks)
+    metrics = [id_metrics(run["truth"], run["names"], run["matches"]) for run in walks]
+    switches = sum(m.switches for m in metrics)
+    idtp, idfp, idfn = (sum(getattr(m, k) for m in metrics) for k in ("idtp", "idfp", "idfn"))
+    idf1 = 2 * idtp / (2 * idtp + idfp + idfn)
+    print(f"walks: {crossings} view crossings, {switches} ID switches, IDF1 {idf1:.4f}")
+    assert switches <= crossings / 100
+    assert idf1 >= 0.95
+
+
+def crossing_scenarios():
+    """The seeded crossing runs of track_crossings.yaml: (scenario, time of closest approach)."""
+    with open(os.path.join(SCENARIOS, "track_crossings.yaml")) as f:
+        data = yaml.safe_load(f)
+    spec = data.pop("crossings")
+    rng = np.random.default_rng(spec["seed"])
+    half = spec["half_length"]
+    out = []
+    for _ in range(spec["count"]):
+        centre = np.array([rng.uniform(*spec["at"]["x"]), rng.uniform(*spec["at"]["y"])])
+        heading = rng.uniform(0.0, 2.0 * math.pi)
+        turn = math.radians(rng.uniform(*spec["angle"])) * rng.choice([-1.0, 1.0])
+        u = [np.array([math.cos(a), math.sin(a)]) for a in (heading, heading + turn)]
+        v = [rng.uniform(*spec["speed"]) for _ in range(2)]
+        closest = rng.uniform(*spec["closest"])
+        # B passes the crossing point delta s after A: closest distance |delta| vB |uB x w|/|w|
+        w = v[0] * u[0] - v[1] * u[1]
+        cross = abs(u[1][0] * w[1] - u[1][1] * w[0])
+        delta = closest * np.linalg.norm(w) / (v[1] * cross) * rng.choice([-1.0, 1.0])
+        passes = [half / v[0], half / v[0] + delta]
+        start = [p - half / s for p, s in zip(passes, v)]
+        shift = -min(start) + 0.5
+        people = []
+        for k in range(2):
+            t0 = start[k] + shift
+            a, b = centre - half * u[k], centre + half * u[k]
+            people.append({"path": [[t0, float(a[0]), float(a[1])],
+                                    [t0 + 2 * half / v[k], float(b[0]), float(b[1])]]})
+        scenario = scenario_from_dict(
+            dict(data, people=people, seed=int(rng.integers(1 << 30)),
+                 duration=max(p["path"][1][0] for p in people) + 0.5),
+            source="track_crossings.yaml", base_dir=SCENARIOS)
+        # closest approach time: minimise |A(t) - B(t)| on a fine grid
+        ts = np.arange(0.0, scenario.duration, 0.01)
+        gap = np.hypot(*(np.array([scenario.scripted[0].position(t) - scenario.scripted[1]
+                                   .position(t) for t in ts]).T))
+        out.append((scenario, float(ts[gap.argmin()])))
+    return out
+
+
+def crossing_kept(run, t_close: float):
+    """Whether both people had the same name before and after their closest approach (the
+    most common name 0.7 to 2 s before, and after); None when one was not tracked then."""
+    before, after = {}, {}
+    for stamp, pairs in zip(run["stamp"], run["matches"]):
+        window = before if t_close - 2.0 <= stamp <= t_close - 0.7 else (
+            after if t_close + 0.7 <= stamp <= t_close + 2.0 else None)
+        if window is not None:
+            for tid, name in pairs:
+                window.setdefault(tid, []).append(name)
+    if len(before) != 2 or len(after) != 2 or set(before) != set(after):
+        return None
+    common = {k: {t: max(set(v), key=v.count) for t, v in w.items()}
+              for k, w in (("before", before), ("after", after))}
+    return common["before"] == common["after"] and len(set(common["before"].values())) == 2
+
+
+def test_crossing_pairs_keep_their_names():
+    results = [crossing_kept(track_run(scenario), t) for scenario, t in crossing_scenarios()]
+    judged = [r for r in results if r is not None]
+    print(f"crossings: {sum(judged)} of {len(judged)} kept names ({len(results)} runs)")
+    assert len(judged) >= 20
+    assert sum(judged) >= 0.95 * len(judged)

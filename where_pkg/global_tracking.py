@@ -1,0 +1,405 @@
+"""Global names (w01, w02, ...) and velocities for the fused humans of the PSN, frame to frame.
+
+The fusion rule says who is one person *within* a frame; this tracker says who is the same
+person *across* frames, whichever units see them, so someone walking from one sensor's view
+into another's keeps one name although the units name them independently.
+
+Each person is a constant-velocity Kalman track on the floor plane (x, y), predicted to each
+frame's stamp (frames come irregularly: the fusion node fuses on every unit message). A
+frame's fused humans are assigned to the predicted tracks by the Hungarian method on minus
+twice the log-likelihood of each choice (as the per-unit tracker, where_pkg.depth.tracking):
+
+- track t takes human h (within a metric gate of t's prediction): the Mahalanobis distance
+  of h from the prediction, plus ``ln |S|`` (a coasting track, less sure of where it is,
+  must not win only because its covariance is wide), minus ``2 ln detect_prob``, minus the
+  provenance term below;
+- t goes unseen this frame: ``-2 ln(1 - detect_prob)``;
+- h is someone not tracked yet: ``-2 ln new_density``.
+
+Provenance: a fused human lists the unit detections it stands for, each (sensor, unit name),
+and units track well locally. If h contains a unit name that t was last given by that unit,
+that is strong evidence h is t: a unit passes one person's name to another with probability
+``unit_swap``, so the likelihood ratio of "same person" is ``(1 - unit_swap) / unit_swap``
+for the kept detection's unit name (the human *is* the kept detection: its position, ROI
+and joints); for a merged detection's, ``(1 - unit_swap) / (unit_swap + merge_error)``, as
+the fusion rule may have merged someone else's detection (two people close together). Units
+are independent trackers, so the ratios of several shared names multiply. A unit name
+belongs to one track: the last that was given it. A track that is unseen this frame keeps
+its unit names (when a fusion merges two people into one human, the one whose detection
+was not kept coasts and must find its unit names again when the two part), so one person
+occluded in one view while another view still sees them keeps their name, and so do two
+people whose paths cross.
+
+Confirmed (named) tracks are associated first, then tentative ones with the humans left,
+then the rest start tentative tracks. A tentative track is named after ``birth_frames``
+consecutive hits (dropped on its first miss); a named track ends ``death_s`` seconds after it
+was last seen. Names are never reused.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .depth.tracking import _innovation, settings_mapping
+from .detections import FusedHuman
+from .fusion.common import options_from_mapping, require
+
+#: Cost of a track-human pair outside the gate (never chosen over a feasible one).
+_INFEASIBLE = 1e9
+#: ``2 ln(2 pi)``: the constant of minus twice the log of a 2-D normal density.
+_LOG_2PI2 = 2.0 * math.log(2.0 * math.pi)
+
+UnitKey = tuple[str, str]   # (sensor, the unit's name for the person)
+
+
+@dataclass(frozen=True)
+class GlobalTrackerConfig:
+    """Settings of :class:`GlobalTracker`.
+
+    Attributes
+    ----------
+    gate : farthest a fused human may lie from a track's predicted position, metres. Wider
+        than a unit's: the fused position hops between units' detections (calibration
+        error) as the kept detection changes.
+    gate_growth : m/s by which the gate widens with the time a track has gone unseen (a
+        walker may turn or change pace while no unit sees them).
+    birth_frames : consecutive frames a new person must be seen before being named (until
+        then their name is ""): a one-frame false detection gets no name.
+    death_s : seconds a named track is kept unseen before it ends (a walk through a blind
+        spot between views, everyone in front of them at once).
+    accel : process noise: the walker's random acceleration, as the one-sigma change of
+        velocity it makes in one second, m/s (white acceleration of spectral density
+        ``accel**2``: an unseen track's velocity is ``accel * sqrt(t)`` less sure after t s).
+    noise : measurement noise, the one-sigma error of a fused floor position, metres
+        (detector noise and the calibration error between units).
+    max_speed : fastest walk believed, m/s; velocity estimates are clipped to it.
+    detect_prob : chance that a tracked person is in a frame's fused set.
+    new_density : how likely a fused human is someone not tracked yet, per square metre;
+        with ``detect_prob`` and ``noise`` it sets how far from a prediction a human is
+        rather someone new (about 0.3 m for a track seen every frame with the defaults;
+        farther, up to its gate, for a coasting one).
+    unit_swap : chance that a unit name a track was given now belongs to someone else (the
+        unit swapped names); sets the weight of a shared unit name (see the module).
+    merge_error : chance that a detection the fusion rule merged into a human is someone
+        else's (two people close together, seen by different units): a shared unit name of
+        a merged detection weighs less than that of the kept one, which the human *is*.
+    """
+
+    gate: float = 0.8
+    gate_growth: float = 1.0
+    birth_frames: int = 3
+    death_s: float = 3.0
+    accel: float = 1.0
+    noise: float = 0.05
+    max_speed: float = 2.5
+    detect_prob: float = 0.9
+    new_density: float = 1e-3
+    unit_swap: float = 0.01
+    merge_error: float = 0.1
+
+    def validate(self, where: str) -> None:
+        """ConfigError naming the key and value of a setting out of range."""
+        for key in ("gate", "death_s", "accel", "noise", "max_speed", "new_density"):
+            value = getattr(self, key)
+            require(value > 0, where, key, value, "must be > 0")
+        require(self.gate_growth >= 0, where, "gate_growth", self.gate_growth, "must be >= 0")
+        require(self.birth_frames >= 1, where, "birth_frames", self.birth_frames,
+                "must be >= 1 frame")
+        for key in ("detect_prob", "unit_swap", "merge_error"):
+            value = getattr(self, key)
+            require(0 < value < 1, where, key, value, "must be in (0, 1)")
+
+
+def global_tracker_config(raw: Any, where: str = "tracking") -> GlobalTrackerConfig:
+    """A validated GlobalTrackerConfig from a mapping (None: defaults); ConfigError naming
+    the key and the value."""
+    return options_from_mapping(GlobalTrackerConfig, settings_mapping(raw, where), where)
+
+
+@dataclass(frozen=True)
+class GlobalTrack:
+    """One person as the tracker holds them now: ``name`` ("" while tentative), floor
+    ``position`` (2,) m and ``velocity`` (2,) m/s, ``last_seen`` stamp, s, ``hits`` frames
+    seen, the unit names (sensor, name) it owns."""
+
+    name: str
+    position: np.ndarray
+    velocity: np.ndarray
+    last_seen: float
+    hits: int
+    units: tuple[UnitKey, ...]
+
+
+class GlobalTracker:
+    """Gives fused humans stable global names and velocities (see the module docstring).
+
+    Tracks live in arrays (state (T, 4), covariance (T, 4, 4)) so a frame costs a few
+    vectorised steps whatever the number of people.
+    """
+
+    def __init__(self, config: GlobalTrackerConfig = GlobalTrackerConfig()):
+        self.config = config
+        self.count = 0
+        self.stamp: float | None = None
+        self.ids: list[int] = []          # never-reused track ids, for unit-name ownership
+        self.names: list[str] = []
+        self.state = np.zeros((0, 4))
+        self.cov = np.zeros((0, 4, 4))
+        self.last_seen = np.zeros(0)
+        self.hits = np.zeros(0, dtype=int)
+        #: unit name -> id of the track that owns it.
+        self.owner: dict[UnitKey, int] = {}
+        self._next_id = 0
+        noise = config.noise ** 2
+        speed = (0.5 * config.max_speed) ** 2   # a new track's velocity: up to walking speed
+        self._new_cov = np.diag([noise, noise, speed, speed])
+        self._kept_bonus = 2.0 * math.log((1.0 - config.unit_swap) / config.unit_swap)
+        self._merged_bonus = 2.0 * math.log((1.0 - config.unit_swap)
+                                            / (config.unit_swap + config.merge_error))
+
+    @property
+    def tracks(self) -> list[GlobalTrack]:
+        """The tracks kept now (named and tentative)."""
+        units: dict[int, list[UnitKey]] = collections.defaultdict(list)
+        for key, tid in self.owner.items():
+            units[tid].append(key)
+        return [GlobalTrack(n, s[:2].copy(), s[2:].copy(), float(t), int(h),
+                            tuple(sorted(units[i])))
+                for i, n, s, t, h in zip(self.ids, self.names, self.state,
+                                         self.last_seen.tolist(), self.hits.tolist())]
+
+    @property
+    def active_names(self) -> set[str]:
+        """Names of the named tracks not ended yet."""
+        return {n for n in self.names if n}
+
+    def update(self, stamp: float, humans: Sequence[FusedHuman]) -> list[FusedHuman]:
+        """The same humans, in the same order, with ``name`` and ``velocity`` set.
+
+        Parameters
+        ----------
+        stamp : capture time of the fused set, seconds. Stamps may come irregularly, repeat
+            or go slightly back (units' frames fused out of order): tracks are not predicted
+            backwards, only from the newest stamp seen.
+        humans : this frame's fused humans (psn positions).
+
+        Returns
+        -------
+        One FusedHuman per input: name "" while its track is tentative; velocity (vx, vy, 0)
+        m/s on the floor.
+        """
+        stamp = float(stamp)
+        if not math.isfinite(stamp):
+            raise ValueError(f"global tracker: stamp must be finite, got {stamp!r}")
+        n = len(humans)
+        points = np.array([h.position[:2] for h in humans], dtype=float).reshape(n, 2)
+        if not np.all(np.isfinite(points)):
+            raise ValueError(f"global tracker: positions must be finite, got {points.tolist()}")
+        dt = 0.0 if self.stamp is None else max(stamp - self.stamp, 0.0)
+        now = stamp if self.stamp is None else max(stamp, self.stamp)
+        self.stamp = now
+        if dt > 0.0 and len(self.names):
+            f, q = _motion(dt, self.config.accel)
+            # einsum, not @: tiny products, and @ may wake BLAS threads.
+            self.state = np.einsum("ij,tj->ti", f, self.state)
+            self.cov = np.einsum("ij,tjk,lk->til", f, self.cov, f) + q
+        self._drop(now - self.last_seen <= self.config.death_s)
+        keys = [_unit_keys(h) for h in humans]
+        named = np.array([bool(name) for name in self.names], dtype=bool)
+        track_of = np.full(n, -1, dtype=np.intp)
+        for subset in (np.flatnonzero(named), np.flatnonzero(~named)):
+            free = np.flatnonzero(track_of < 0)
+            rows, cols = self._associate(subset, free, points, keys, now)
+            track_of[free[cols]] = subset[rows]
+        matched = track_of[track_of >= 0]
+        self._correct(matched, points[track_of >= 0])
+        self.last_seen[matched] = now
+        self.hits[matched] += 1
+        seen = np.zeros(len(self.names), dtype=bool)
+        seen[matched] = True
+        for t in matched.tolist():
+            if not self.names[t] and self.hits[t] >= self.config.birth_frames:
+                self.names[t] = self._new_name()
+        new = np.flatnonzero(track_of < 0)
+        track_of[new] = len(self.names) + np.arange(len(new))
+        self._add(points[new], now)
+        self._own(keys, track_of, np.concatenate([seen, np.ones(len(new), dtype=bool)]))
+        # A tentative track missed once has most likely been a false or split detection.
+        keep = np.concatenate([seen | named, np.ones(len(new), dtype=bool)])
+        out = []
+        for human, t in zip(humans, track_of.tolist()):
+            vx, vy = self.state[t, 2:].tolist()
+            out.append(dataclasses.replace(human, name=self.names[t], velocity=(vx, vy, 0.0)))
+        self._drop(keep)
+        return out
+
+    # -- steps ---------------------------------------------------------------------------------
+    def _new_name(self) -> str:
+        self.count += 1
+        return f"w{self.count:02d}"
+
+    def _associate(self, tracks: np.ndarray, humans: np.ndarray, points: np.ndarray,
+                   keys: list[tuple[UnitKey, ...]], now: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Positions in ``tracks`` and ``humans`` of the pairs: the least total cost (see the
+        module docstring) over pairs inside the gates, tracks unseen and humans new."""
+        empty = np.zeros(0, dtype=np.intp)
+        t, n = len(tracks), len(humans)
+        if not t or not n:
+            return empty, empty
+        cfg = self.config
+        state, pts = self.state[tracks], points[humans]
+        sxx, sxy, syy = _innovation(self.cov[tracks], cfg.noise ** 2)
+        dx = pts[None, :, 0] - state[:, None, 0]                            # (T, N)
+        dy = pts[None, :, 1] - state[:, None, 1]
+        det = (sxx * syy - sxy * sxy)[:, None]
+        cost = (syy[:, None] * dx * dx - 2.0 * sxy[:, None] * dx * dy
+                + sxx[:, None] * dy * dy) / det + np.log(det) + _LOG_2PI2
+        cost -= 2.0 * math.log(cfg.detect_prob)
+        row = {self.ids[k]: r for r, k in enumerate(tracks.tolist())}
+        for c, h in enumerate(humans.tolist()):
+            for k, key in enumerate(keys[h]):
+                r = row.get(self.owner.get(key, -1))
+                if r is not None:
+                    cost[r, c] -= self._kept_bonus if k == 0 else self._merged_bonus
+        gate = cfg.gate + cfg.gate_growth * (now - self.last_seen[tracks])
+        outside = dx * dx + dy * dy > (gate * gate)[:, None]
+        cost[outside] = _INFEASIBLE
+        # The choices "unseen" (a track's row) and "new" (a human's column) on the diagonals
+        # of the blocks beside the pairs; off them, never.
+        full = np.full((t + n, n + t), _INFEASIBLE)
+        full[:t, :n] = cost
+        full[np.arange(t), n + np.arange(t)] = -2.0 * math.log1p(-cfg.detect_prob)
+        full[t + np.arange(n), np.arange(n)] = -2.0 * math.log(cfg.new_density)
+        full[t:, n:] = 0.0
+        rows, cols = linear_sum_assignment(full)
+        ok = (rows < t) & (cols < n)
+        rows, cols = rows[ok], cols[ok]
+        ok = ~outside[rows, cols]
+        return rows[ok], cols[ok]
+
+    def _correct(self, rows: np.ndarray, points: np.ndarray) -> None:
+        """Kalman update of the matched tracks with their humans' floor positions."""
+        if not len(rows):
+            return
+        cov = self.cov[rows]
+        sxx, sxy, syy = _innovation(cov, self.config.noise ** 2)
+        det = sxx * syy - sxy * sxy
+        inv = np.empty((len(rows), 2, 2))
+        inv[:, 0, 0], inv[:, 1, 1] = syy / det, sxx / det
+        inv[:, 0, 1] = inv[:, 1, 0] = -sxy / det
+        gain = np.einsum("mij,mjk->mik", cov[:, :, :2], inv)               # (M, 4, 2)
+        state = self.state[rows]
+        state += np.einsum("mij,mj->mi", gain, points - state[:, :2])
+        speed = np.hypot(state[:, 2], state[:, 3])
+        fast = speed > self.config.max_speed
+        state[fast, 2:] *= (self.config.max_speed / speed[fast])[:, None]
+        self.state[rows] = state
+        self.cov[rows] = cov - np.einsum("mij,mjk->mik", gain, cov[:, :2, :])
+
+    def _own(self, keys: list[tuple[UnitKey, ...]], track_of: np.ndarray,
+             seen: np.ndarray) -> None:
+        """Give each human's unit names to its track, but leave those of a track unseen this
+        frame with it (its detection was merged into someone else's human)."""
+        index = {tid: k for k, tid in enumerate(self.ids)}
+        for human_keys, t in zip(keys, track_of.tolist()):
+            tid = self.ids[t]
+            for key in human_keys:
+                current = self.owner.get(key)
+                if current is not None and current != tid and not seen[index[current]]:
+                    continue
+                self.owner[key] = tid
+
+    def _add(self, points: np.ndarray, now: float) -> None:
+        k = len(points)
+        if not k:
+            return
+        ids = list(range(self._next_id, self._next_id + k))
+        self._next_id += k
+        self.ids += ids
+        self.names += [""] * k
+        self.state = np.vstack([self.state, np.column_stack([points, np.zeros((k, 2))])])
+        self.cov = np.concatenate([self.cov, np.broadcast_to(self._new_cov, (k, 4, 4))])
+        self.last_seen = np.concatenate([self.last_seen, np.full(k, now)])
+        self.hits = np.concatenate([self.hits, np.ones(k, dtype=int)])
+        if self.config.birth_frames <= 1:
+            for t in range(len(self.names) - k, len(self.names)):
+                self.names[t] = self._new_name()
+
+    def _drop(self, keep: np.ndarray) -> None:
+        if keep.all():
+            return
+        gone = {tid for tid, k in zip(self.ids, keep.tolist()) if not k}
+        self.owner = {key: tid for key, tid in self.owner.items() if tid not in gone}
+        self.ids = [i for i, k in zip(self.ids, keep) if k]
+        self.names = [n for n, k in zip(self.names, keep) if k]
+        self.state, self.cov = self.state[keep], self.cov[keep]
+        self.last_seen, self.hits = self.last_seen[keep], self.hits[keep]
+
+
+def _motion(dt: float, accel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Constant-velocity transition over ``dt`` and the covariance that continuous white
+    acceleration of spectral density ``accel**2`` adds.
+
+    Continuous, not piecewise-constant, noise: frames come at any rate (30 to 120 a second,
+    irregularly), and predicting over ``dt`` in one step or in many must give the same
+    uncertainty; the per-step model where_pkg.depth.tracking uses at a fixed rate would make
+    a track's uncertainty depend on how often the fusion runs.
+    """
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt
+    a2 = accel ** 2
+    q = np.zeros((4, 4))
+    for p, v in ((0, 2), (1, 3)):
+        q[p, p], q[p, v], q[v, v] = a2 * dt ** 3 / 3.0, a2 * dt ** 2 / 2.0, a2 * dt
+        q[v, p] = q[p, v]
+    return f, q
+
+
+def _unit_keys(human: FusedHuman) -> tuple[UnitKey, ...]:
+    """The (sensor, unit name) of every detection a fused human stands for."""
+    return ((human.kept.sensor, human.kept.name),
+            *((d.sensor, d.name) for d in human.merged))
+
+
+class Trails:
+    """Each named person's recent floor positions (for /where/markers), ``span_s`` long."""
+
+    def __init__(self, span_s: float = 3.0):
+        self.span_s = span_s
+        self.points: dict[str, collections.deque] = {}
+
+    def update(self, stamp: float, humans: Iterable[FusedHuman],
+               alive: Iterable[str]) -> list[str]:
+        """Add this frame's named humans; forget what is older than ``span_s`` and the names
+        not in ``alive`` (ended tracks). Returns the names forgotten."""
+        for human in humans:
+            if human.name:
+                trail = self.points.setdefault(human.name, collections.deque())
+                if trail and stamp < trail[-1][0]:
+                    continue          # an older frame fused late: keep the trail in time order
+                trail.append((stamp, human.position[0], human.position[1]))
+        alive = set(alive)
+        ended = [name for name in self.points if name not in alive]
+        for name in ended:
+            del self.points[name]
+        for trail in self.points.values():
+            while trail and trail[0][0] < stamp - self.span_s:
+                trail.popleft()
+        return ended
+
+    def __getitem__(self, name: str) -> list[tuple[float, float]]:
+        """The trail of ``name``: floor points (x, y), oldest first."""
+        return [(x, y) for _, x, y in self.points.get(name, ())]
+
+
+def name_number(name: str) -> int | None:
+    """The number of a global name (``w07`` -> 7); None for "" or a name without one."""
+    digits = name.lstrip("w")
+    return int(digits) if digits.isdigit() else None
