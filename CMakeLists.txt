@@ -26,6 +26,7 @@ catkin_install_python(PROGRAMS
   scripts/where_unit
   scripts/where_units
   scripts/where_record_oni
+  scripts/where_gestures
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -39,5 +40,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/test_psn_faults.test)
   add_rostest(test/test_psn.test)
   add_rostest(test/test_units.test)
+  add_rostest(test/test_units_detections.test)
+  add_rostest(test/test_gestures.test)
   # test_oni_psn.test needs recordings made first (oni_dir:=...); tools/test.sh makes them.
 endif()

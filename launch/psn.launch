@@ -11,7 +11,9 @@
 
        roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim|openni2]
                  [sim_mode:=depth|detections] [oni_dir:=DIR] [loop:=true]
-                 [publish_depth:=true] [method:=where|paper|distance] [rviz:=true]      -->
+                 [publish_depth:=true] [method:=where|paper|distance] [rviz:=true]
+                 [gestures:=true] [gestures_config:=FILE]
+       gestures:=true   where_gestures evaluates /where and publishes /where/gestures.      -->
   <arg name="config" default="$(find where_pkg)/config/paper.yaml"/>
   <arg name="scenario" default="$(find where_pkg)/config/scenarios/paper_walk.yaml"/>
   <arg name="source" default="sim"/>
@@ -22,6 +24,8 @@
   <arg name="publish_depth" default="false"/>
   <arg name="method" default="where"/>
   <arg name="rviz" default="false"/>
+  <arg name="gestures" default="false"/>
+  <arg name="gestures_config" default="$(find where_pkg)/config/gestures.yaml"/>
 
   <!-- The calibration (layout YAML), read by the units and the fusion node. -->
   <rosparam command="load" file="$(arg config)" ns="psn"/>
@@ -49,6 +53,12 @@
 
   <node pkg="where_pkg" type="where_fusion" name="where_fusion" output="screen">
     <param name="method" value="$(arg method)"/>
+    <param name="layout_ns" value="/psn"/>
+  </node>
+
+  <node pkg="where_pkg" type="where_gestures" name="where_gestures" output="screen"
+        if="$(arg gestures)">
+    <param name="config" value="$(arg gestures_config)"/>
     <param name="layout_ns" value="/psn"/>
   </node>
 

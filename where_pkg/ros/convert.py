@@ -8,12 +8,15 @@ from dataclasses import replace
 from typing import Mapping, Sequence
 
 import numpy as np
+import rospy
 from geometry_msgs.msg import Point, Vector3
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.detections import Detection, FusedHuman
-from where_pkg.msg import DetectionArray, FusedHuman as FusedHumanMsg, Human, WhereArray
+from where_pkg.gestures import GestureEvent, PersonRecord
+from where_pkg.msg import (DetectionArray, FusedHuman as FusedHumanMsg, Gesture, Human,
+                           WhereArray)
 
 
 def _point(values) -> Point:
@@ -124,3 +127,34 @@ def camera_info_to_msg(intrinsics: Intrinsics, stamp, frame_id: str) -> CameraIn
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     return msg
+
+
+def records_from_where_msg(msg: WhereArray) -> list[PersonRecord]:
+    """The people of a /where message as the gesture engine's records: global name, psn
+    position and velocity, the kept detection's ROI and its psn joints by name."""
+    out = []
+    for fused in msg.humans:
+        human = fused.human
+        p, v, r = human.position, fused.velocity, human.roi
+        joints = {name: (j.x, j.y, j.z) for name, j in zip(human.joint_names, human.joints)}
+        out.append(PersonRecord(fused.name, (p.x, p.y, p.z), (v.x, v.y, v.z),
+                                (float(r.x_offset), float(r.y_offset), float(r.width),
+                                 float(r.height)), joints))
+    return out
+
+
+def gesture_to_msg(event: GestureEvent, stamp, frame_id: str = "psn") -> Gesture:
+    """A gesture event as where_pkg/Gesture, stamped with the /where message it was decided
+    on; start and end become ROS times."""
+    msg = Gesture(person=event.person, gesture=event.gesture,
+                  confidence=float(event.confidence), start=rospy.Time.from_sec(event.start),
+                  end=rospy.Time.from_sec(event.end))
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def gesture_from_msg(msg: Gesture) -> GestureEvent:
+    """A where_pkg/Gesture as the core's event."""
+    return GestureEvent(msg.person, msg.gesture, float(msg.confidence), msg.start.to_sec(),
+                        msg.end.to_sec())

@@ -69,6 +69,9 @@ ARM_SWING_PER_LEG = 0.7
 KNEE_FLEX = math.radians(45.0)
 #: Elbow flexion while walking at full speed, radians, plus the forward swing itself.
 ELBOW_FLEX = math.radians(12.0)
+#: Upper arm of a waving arm: raised sideways this far (as ``arm_raise``; 0.5 horizontal),
+#: so that the hand on the upright forearm stays below the top of the head.
+WAVE_UPPER_LIFT = 0.4
 
 
 def stride_length(height: float, speed: float) -> float:
@@ -89,7 +92,8 @@ def _lift(vf: float, vz: float, out: float, angle: float) -> tuple[float, float,
 
 def body_joints(floor_xy: Sequence[float], heading: float, height: float, radius: float,
                 torso_height: float, phase: float = 0.0, speed: float = 0.0,
-                arm_raise: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
+                arm_raise: Sequence[float] = (0.0, 0.0), arm_wave: Sequence[float] = (0.0, 0.0),
+                wave_swing: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
     """The (16, 3) psn joints (:data:`JOINT_NAMES` order) of one person.
 
     Walking, the legs swing about the hips and the hips drop so that the lower foot stays on
@@ -109,6 +113,11 @@ def body_joints(floor_xy: Sequence[float], heading: float, height: float, radius
         grows with it up to :data:`FULL_SWING_SPEED`.
     arm_raise : (left, right) in [0, 1]: 0 down, 1 straight up above the head (raised
         sideways, through the horizontal at 0.5).
+    arm_wave : (left, right) in [0, 1]: how far each arm is in the waving pose: the upper arm
+        out sideways a little below the horizontal (:data:`WAVE_UPPER_LIFT`), the forearm
+        pointing up, so the hand is above the shoulder but below the top of the head.
+    wave_swing : (left, right) angle of the waving forearm from vertical, radians, in the
+        body's frontal plane (+: towards the body); the caller swings it in time.
     """
     h, radius = float(height), float(radius)
     if not (h > 0.0 and radius > 0.0):
@@ -142,13 +151,20 @@ def body_joints(floor_xy: Sequence[float], heading: float, height: float, radius
         local[f"{side}_knee"] = (knee[0], y, hip_z + knee[1])
         local[f"{side}_foot"] = (foot[0], y, hip_z + foot[1])
     raises = np.clip(np.asarray(arm_raise, dtype=float).reshape(2), 0.0, 1.0)
-    for side, out, lift in (("left", 1.0, raises[0]), ("right", -1.0, raises[1])):
+    waves = np.clip(np.asarray(arm_wave, dtype=float).reshape(2), 0.0, 1.0)
+    swings = np.asarray(wave_swing, dtype=float).reshape(2)
+    for side, out, lift, wave, wave_angle in (("left", 1.0, raises[0], waves[0], swings[0]),
+                                              ("right", -1.0, raises[1], waves[1], swings[1])):
         # Arms counter-swing; a raised arm goes up sideways, straight, and stops swinging.
-        alpha = -out * gait * LEG_SWING * ARM_SWING_PER_LEG * swing * (1.0 - lift)
-        elbow_bend = (gait * ELBOW_FLEX + max(alpha, 0.0)) * (1.0 - lift)
-        angle = math.pi * lift
+        # A waving arm goes up sideways too, its forearm turning towards vertical.
+        held = max(lift, wave)
+        alpha = -out * gait * LEG_SWING * ARM_SWING_PER_LEG * swing * (1.0 - held)
+        elbow_bend = (gait * ELBOW_FLEX + max(alpha, 0.0)) * (1.0 - held)
+        angle = math.pi * max(lift, WAVE_UPPER_LIFT * wave)
+        fore_angle = angle + wave * (math.pi + wave_angle - angle)
         upper = _lift(math.sin(alpha), -math.cos(alpha), out, angle)
-        lower = _lift(math.sin(alpha + elbow_bend), -math.cos(alpha + elbow_bend), out, angle)
+        lower = _lift(math.sin(alpha + elbow_bend), -math.cos(alpha + elbow_bend), out,
+                      fore_angle)
         shoulder = (0.0, out * shoulder_half, SHOULDER_Z * h)
         elbow = tuple(a + UPPER_ARM * h * b for a, b in zip(shoulder, upper))
         hand = tuple(a + FOREARM_HAND * h * b for a, b in zip(elbow, lower))
@@ -373,7 +389,8 @@ _STANDING = body_joints((0.0, 0.0), 0.0, 1.75, 0.22, 1.0)
 
 def body_pose(floor_xy: Sequence[float], heading: float, height: float, radius: float,
               torso_height: float, phase: float = 0.0, speed: float = 0.0,
-              arm_raise: Sequence[float] = (0.0, 0.0)) -> BodyPose:
+              arm_raise: Sequence[float] = (0.0, 0.0), arm_wave: Sequence[float] = (0.0, 0.0),
+              wave_swing: Sequence[float] = (0.0, 0.0)) -> BodyPose:
     """:func:`body_joints` made into a :class:`BodyPose` (same parameters)."""
     return BodyPose.from_joints(body_joints(floor_xy, heading, height, radius, torso_height,
-                                            phase, speed, arm_raise))
+                                            phase, speed, arm_raise, arm_wave, wave_swing))

@@ -18,6 +18,11 @@ CHAIR_SEAT, CHAIR_BOARD, CHAIR_LEG = 0.45, 0.05, 0.04
 TABLE_TOP, TABLE_LEG = 0.04, 0.05
 #: Seconds an arm takes to go up (and down) in a gesture.
 GESTURE_RAMP = 0.5
+#: Gesture kinds: an arm raised straight up, or raised sideways with the forearm waving.
+GESTURE_KINDS = ("raise", "wave")
+#: Waving: forearm swings per second, and its swing either side of vertical (radians).
+WAVE_HZ = 2.0
+WAVE_SWING = math.radians(30.0)
 #: Time constant of the walking speed that drives the gait, seconds: a walker who stops
 #: brings the legs together over about this time rather than in one frame.
 GAIT_SMOOTHING = 0.3
@@ -99,11 +104,29 @@ class Walls:
 
 @dataclass(frozen=True)
 class Gesture:
-    """An arm (``left`` or ``right``, the person's own) raised from ``start`` to ``end``, s."""
+    """An arm (``left`` or ``right``, the person's own) raised from ``start`` to ``end``, s.
+
+    ``kind`` ``raise``: the arm goes straight up above the head; ``wave``: the upper arm goes
+    out sideways and the forearm, pointing up, swings side to side (:data:`WAVE_HZ`,
+    :data:`WAVE_SWING`; see :func:`~where_pkg.sim.body.body_joints`).
+    """
 
     arm: str
     start: float
     end: float
+    kind: str = "raise"
+
+    def __post_init__(self):
+        if self.kind not in GESTURE_KINDS:
+            raise ValueError(f"gesture: kind must be one of {list(GESTURE_KINDS)}, got "
+                             f"{self.kind!r}")
+
+    def swing_at(self, t: float) -> float:
+        """The waving forearm's angle from vertical at time ``t``, radians (+: towards the
+        body); 0 for a raise. It starts at 0 at ``start`` and swings at :data:`WAVE_HZ`."""
+        if self.kind != "wave":
+            return 0.0
+        return WAVE_SWING * math.sin(2.0 * math.pi * WAVE_HZ * (t - self.start))
 
     def raise_at(self, t: float) -> float:
         """How far the arm is up at time ``t``, 0..1: rising over the first
@@ -180,7 +203,7 @@ class ScriptedPerson:
     Before the first time the person stands at the first point, after the last at the last;
     one point means standing still. ``radius`` and ``height`` of None are drawn at random.
     ``heading`` (degrees) is where they face before they first move; None: along their path,
-    or towards the room's centre if they never move. ``gestures`` raise their arms.
+    or towards the room's centre if they never move. ``gestures`` raise or wave their arms.
     """
 
     path: tuple[tuple[float, float, float], ...]
@@ -200,11 +223,22 @@ class ScriptedPerson:
         return np.array([np.interp(t, times, xy[:, 0]), np.interp(t, times, xy[:, 1])])
 
     def arm_raise(self, t: float) -> tuple[float, float]:
-        """(left, right) arm raise at time ``t``, 0..1."""
+        """(left, right) arm raise (``raise`` gestures) at time ``t``, 0..1."""
         up = {"left": 0.0, "right": 0.0}
         for gesture in self.gestures:
-            up[gesture.arm] = max(up[gesture.arm], gesture.raise_at(t))
+            if gesture.kind == "raise":
+                up[gesture.arm] = max(up[gesture.arm], gesture.raise_at(t))
         return up["left"], up["right"]
+
+    def arm_wave(self, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(left, right) waving at time ``t``, 0..1 (how far the arm is in the waving pose),
+        and (left, right) forearm swing, radians (of the strongest wave of each arm)."""
+        amount, swing = {"left": 0.0, "right": 0.0}, {"left": 0.0, "right": 0.0}
+        for gesture in self.gestures:
+            if gesture.kind == "wave" and gesture.raise_at(t) > amount[gesture.arm]:
+                amount[gesture.arm] = gesture.raise_at(t)
+                swing[gesture.arm] = gesture.swing_at(t)
+        return (amount["left"], amount["right"]), (swing["left"], swing["right"])
 
     def first_heading(self, room: Room) -> float:
         """Radians faced at the start: ``heading``, else towards the first point of the path
@@ -279,8 +313,10 @@ class Crowd:
         #: Gait phase, radians; walking speed driving the gait (smoothed), m/s.
         self.phase = PHASE_SPREAD * np.arange(n)
         self.gait_speed = np.zeros(n)
-        #: (n, 2) left and right arm raise, 0..1.
+        #: (n, 2) left and right arm raise, 0..1; waving pose 0..1 and forearm swing, rad.
         self.arm_raise = np.zeros((n, 2))
+        self.arm_wave = np.zeros((n, 2))
+        self.wave_swing = np.zeros((n, 2))
         self._raise_arms(0.0)
 
     def __len__(self) -> int:
@@ -338,6 +374,7 @@ class Crowd:
         for i, person in enumerate(self.scripted):
             if person.gestures:
                 self.arm_raise[i] = person.arm_raise(t)
+                self.arm_wave[i], self.wave_swing[i] = person.arm_wave(t)
 
     def _step_walker(self, k: int, dt: float) -> None:
         motion, rng = self.motion, self.rng
@@ -379,7 +416,8 @@ class Crowd:
         return np.array([
             body_joints(self.floor[i], self.heading[i], self.height[i], self.radius[i],
                         self.torso_height[i], self.phase[i], self.gait_speed[i],
-                        self.arm_raise[i]) for i in range(len(self))]).reshape(-1, 16, 3)
+                        self.arm_raise[i], self.arm_wave[i], self.wave_swing[i])
+            for i in range(len(self))]).reshape(-1, 16, 3)
 
     def poses(self) -> list[BodyPose]:
         """Everyone's articulated body now."""

@@ -9,7 +9,8 @@ Keys (all but ``layout`` and ``people`` optional)::
     #   scripted person: {at: [x, y]} standing, or {path: [[t, x, y], ...]};
     #   optional radius, height (metres), heading (degrees faced before the first move;
     #   default: along the path, or towards the room's centre), gestures: a list of
-    #   {arm: left|right, t: [start, end]} (that arm raised, 0.5 s up and down ramps)
+    #   {arm: left|right, t: [start, end]} (that arm raised, 0.5 s up and down ramps;
+    #   add kind: wave for the forearm waving side to side at 2 Hz; default kind: raise)
     furniture:                  # walkers keep out of it; the depth renderer draws it
       - {kind: chair, at: [x, y], yaw: 0}       # yaw degrees (default 0); a chair is fixed:
                                                 # seat 0.45 x 0.45 at 0.45 m, back to 0.9 m
@@ -50,8 +51,8 @@ import numpy as np
 
 from ..layout import ConfigError, Layout, read_yaml, resolve_layout
 from .observe import CalibrationNoise, ObservationModel
-from .people import (FURNITURE_SIZES, BodyModel, Furniture, Gesture, MotionModel, Room,
-                     ScriptedPerson, Walls)
+from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
+                     MotionModel, Room, ScriptedPerson, Walls)
 
 #: Torso height at which the default room is the union of the sensors' views, metres.
 DEFAULT_ROOM_HEIGHT = 1.0
@@ -265,12 +266,16 @@ def _scripted(item: Any, key: str, source: str) -> ScriptedPerson:
 
 
 def _gesture(item: Any, key: str, source: str) -> Gesture:
-    _check(isinstance(item, Mapping) and set(item) == {"arm", "t"}, key, item, source,
-           "need {arm: left|right, t: [start, end]}")
+    _check(isinstance(item, Mapping) and {"arm", "t"} <= set(item)
+           and not set(item) - {"arm", "t", "kind"}, key, item, source,
+           "need {arm: left|right, t: [start, end]}, optionally kind: raise|wave")
     _check(item["arm"] in ("left", "right"), f"{key}.arm", item["arm"], source,
            "must be left or right")
+    kind = item.get("kind", "raise")
+    _check(kind in GESTURE_KINDS, f"{key}.kind", kind, source,
+           f"must be one of {'|'.join(GESTURE_KINDS)}")
     start, end = _span(item["t"], f"{key}.t", source, strict=True)
-    return Gesture(item["arm"], start, end)
+    return Gesture(item["arm"], start, end, kind)
 
 
 def _furniture(value: Any, source: str) -> tuple[Furniture, ...]:

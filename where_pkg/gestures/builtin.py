@@ -1,0 +1,364 @@
+"""The built-in gesture evaluators: raise_hand, wave, dwell and approach.
+
+Each turns a per-frame condition on the person's track into one event per occurrence
+(:class:`~where_pkg.gestures.core.Occurrences`). Heights are psn z (floor at 0); the depth
+detector's ``head`` joint is the top of the head; hands are reported only when they are away
+from the body, so a hand that is absent is taken as down.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..layout import ConfigError
+from .core import GestureEvaluator, GestureEvent, Occurrences, PersonTrack
+
+#: Torso centre over stature (the simulator's bodies: 0.55 to 0.6), for a person whose head
+#: is not seen.
+TORSO_RATIO = 0.575
+#: Shoulder joints over stature (Drillis & Contini, as the simulator's bodies).
+SHOULDER_RATIO = 0.818
+HANDS = ("left_hand", "right_hand")
+
+
+# -- settings -------------------------------------------------------------------------------
+def _settings(given: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
+    """``defaults`` updated with ``given``; ConfigError for a key it does not know."""
+    unknown = set(given) - set(defaults)
+    if unknown:
+        raise ConfigError(f"unknown setting(s) {sorted(unknown)} (known: {sorted(defaults)})")
+    missing = [k for k, v in defaults.items() if v is _REQUIRED and k not in given]
+    if missing:
+        raise ConfigError(f"missing setting(s) {missing}")
+    return {**defaults, **given}
+
+
+_REQUIRED = object()
+
+
+def _number(values: Mapping[str, Any], key: str, low: float = 0.0, strict: bool = False,
+            high: float = math.inf) -> float:
+    value = values[key]
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+          and math.isfinite(value) and (value > low if strict else value >= low)
+          and value <= high)
+    if not ok:
+        bound = f"> {low}" if strict else f">= {low}"
+        if high < math.inf:
+            bound += f" and <= {high}"
+        raise ConfigError(f"{key}: must be a number {bound}, got {value!r}")
+    return float(value)
+
+
+def _point(value: Any, key: str) -> tuple[float, float]:
+    if (not isinstance(value, (list, tuple)) or len(value) not in (2, 3)
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                       and math.isfinite(v) for v in value)):
+        raise ConfigError(f"{key}: need a point [x, y] in psn metres, got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def _hands(value: Any) -> tuple[str, ...]:
+    if (not isinstance(value, (list, tuple)) or not value
+            or not all(isinstance(v, str) and v for v in value)):
+        raise ConfigError(f"hands: need a list of joint names, got {value!r}")
+    return tuple(value)
+
+
+def stature(track: PersonTrack, torso_ratio: float = TORSO_RATIO) -> np.ndarray:
+    """(T,) the person's height per sample: the top of the head where the head joint was
+    reported, else the torso centre's height over ``torso_ratio``."""
+    estimate = track.positions[:, 2] / torso_ratio
+    head = track.joint("head")
+    if head is None:
+        return estimate
+    return np.where(np.isfinite(head[:, 2]), head[:, 2], estimate)
+
+
+class _Occurring(GestureEvaluator):
+    """An evaluator whose gesture is a per-frame condition lasting ``hold`` seconds."""
+
+    def __init__(self, hold: float, release: float):
+        self.occurrences = Occurrences(hold, release)
+
+    def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
+        """Whether the gesture is going on at the newest sample, and since when (None:
+        since this frame)."""
+        raise NotImplementedError
+
+    def update(self, track: PersonTrack) -> list[GestureEvent]:
+        active, since = self.condition(track)
+        found = self.occurrences.step(track.name, float(track.stamps[-1]), active, since)
+        if found is None:
+            return []
+        start, end, confidence = found
+        return [GestureEvent(track.name, self.name, confidence, start, end)]
+
+    def forget(self, name: str) -> None:
+        self.occurrences.forget(name)
+
+
+# -- raise_hand -----------------------------------------------------------------------------
+class RaiseHand(_Occurring):
+    """A hand above the head: a hand joint higher than the head joint (the top of the head)
+    plus ``margin``, or, without a head joint, than the stature estimated from the torso.
+
+    Settings: ``margin`` (m, 0.05), ``hold`` (s the hand must stay up before the event, 0.3),
+    ``release`` (s without it that end the raise, 0.5), ``torso_ratio`` (0.575),
+    ``hands`` (joint names, [left_hand, right_hand]).
+    """
+
+    name = "raise_hand"
+    DEFAULTS = {"margin": 0.05, "hold": 0.3, "release": 0.5, "torso_ratio": TORSO_RATIO,
+                "hands": list(HANDS)}
+
+    def __init__(self, **settings: Any):
+        s = _settings(settings, self.DEFAULTS)
+        super().__init__(_number(s, "hold"), _number(s, "release"))
+        self.margin = _number(s, "margin", low=-1.0)
+        self.torso_ratio = _number(s, "torso_ratio", strict=True, high=1.0)
+        self.hands = _hands(s["hands"])
+
+    def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
+        hands = [h for h in (track.joint(n) for n in self.hands) if h is not None]
+        if not hands:
+            return False, None
+        head = track.joint("head")
+        top = float(head[-1, 2]) if head is not None else math.nan
+        if not math.isfinite(top):
+            top = float(track.positions[-1, 2]) / self.torso_ratio
+        level = top + self.margin
+        return any(float(h[-1, 2]) > level for h in hands), None   # NaN compares False
+
+
+# -- wave -----------------------------------------------------------------------------------
+def reversals(signal: list[float], amplitude: float) -> int:
+    """Direction reversals of a 1-D signal, each counted once the signal has come back by
+    ``amplitude`` from its last extreme (hysteresis: noise smaller than that is ignored, and
+    a reversal means a swing of at least ``amplitude`` peak to peak)."""
+    if not signal:
+        return 0
+    low = high = extreme = signal[0]
+    direction, count = 0, 0
+    for v in signal:
+        if direction == 0:
+            low, high = min(low, v), max(high, v)
+            if v - low >= amplitude:
+                direction, extreme = 1, v
+            elif high - v >= amplitude:
+                direction, extreme = -1, v
+        elif direction > 0:
+            if v > extreme:
+                extreme = v
+            elif extreme - v >= amplitude:
+                direction, extreme, count = -1, v, count + 1
+        else:
+            if v < extreme:
+                extreme = v
+            elif v - extreme >= amplitude:
+                direction, extreme, count = 1, v, count + 1
+    return count
+
+
+class Wave(_Occurring):
+    """A hand above the shoulder swinging side to side: over the trailing stretch (at most
+    ``window`` s) in which the hand stayed above shoulder level, its horizontal offset from
+    the torso, along the direction it varies most (the person's facing is not known),
+    reverses direction at least ``min_reversals`` times by ``amplitude`` or more.
+
+    Shoulder level: the shoulder joint on that side when reported, else ``shoulder_ratio``
+    of the stature (:func:`stature`). The torso is subtracted, so walking is no swing.
+
+    Settings: ``window`` (s, 1.5), ``min_reversals`` (2), ``amplitude`` (m, peak to peak,
+    0.1), ``shoulder_ratio`` (0.818), ``torso_ratio`` (0.575), ``hold`` (s, 0),
+    ``release`` (s, 0.5), ``hands``.
+    """
+
+    name = "wave"
+    DEFAULTS = {"window": 1.5, "min_reversals": 2, "amplitude": 0.1,
+                "shoulder_ratio": SHOULDER_RATIO, "torso_ratio": TORSO_RATIO, "hold": 0.0,
+                "release": 0.5, "hands": list(HANDS)}
+
+    def __init__(self, **settings: Any):
+        s = _settings(settings, self.DEFAULTS)
+        super().__init__(_number(s, "hold"), _number(s, "release"))
+        self.window = _number(s, "window", strict=True)
+        self.min_reversals = _number(s, "min_reversals", low=1.0)
+        if not self.min_reversals.is_integer():
+            raise ConfigError(f"min_reversals: must be a whole number >= 1, got "
+                              f"{s['min_reversals']!r}")
+        self.amplitude = _number(s, "amplitude", strict=True)
+        self.shoulder_ratio = _number(s, "shoulder_ratio", strict=True, high=1.0)
+        self.torso_ratio = _number(s, "torso_ratio", strict=True, high=1.0)
+        self.hands = _hands(s["hands"])
+
+    def _shoulder(self, track: PersonTrack, hand: str, rows: slice) -> np.ndarray:
+        """(rows,) shoulder level on the side of joint ``hand``."""
+        shoulder = track.joint(hand.replace("hand", "shoulder"))
+        level = self.shoulder_ratio * stature(track, self.torso_ratio)[rows]
+        if shoulder is None:
+            return level
+        z = shoulder[rows, 2]
+        return np.where(np.isfinite(z), z, level)
+
+    def _last_shoulder(self, track: PersonTrack, hand: str) -> float:
+        """The newest sample's shoulder level, with scalars (called for everyone)."""
+        shoulder = track.joint(hand.replace("hand", "shoulder"))
+        if shoulder is not None and math.isfinite(z := float(shoulder[-1, 2])):
+            return z
+        head = track.joint("head")
+        if head is not None and math.isfinite(z := float(head[-1, 2])):
+            return self.shoulder_ratio * z
+        return self.shoulder_ratio * float(track.positions[-1, 2]) / self.torso_ratio
+
+    def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
+        stamps = track.stamps
+        for name in self.hands:
+            hand = track.joint(name)
+            if hand is None or not float(hand[-1, 2]) > self._last_shoulder(track, name):
+                continue            # the cheap test first: most people's hands are down
+            first = int(np.searchsorted(stamps, stamps[-1] - self.window))
+            rows = slice(first, len(stamps))
+            up = hand[rows, 2] > self._shoulder(track, name, rows)
+            down = np.flatnonzero(~up)
+            begin = first + (int(down[-1]) + 1 if len(down) else 0)
+            if len(stamps) - begin < 3:
+                continue
+            offset = hand[begin:, :2] - track.positions[begin:, :2]
+            offset = offset - offset.mean(axis=0)
+            cxx, cyy = float(offset[:, 0] @ offset[:, 0]), float(offset[:, 1] @ offset[:, 1])
+            cxy = float(offset[:, 0] @ offset[:, 1])
+            angle = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
+            lateral = offset @ np.array([math.cos(angle), math.sin(angle)])
+            if reversals(lateral.tolist(), self.amplitude) >= self.min_reversals:
+                return True, float(stamps[begin])
+        return False, None
+
+
+# -- dwell ----------------------------------------------------------------------------------
+class Zone:
+    """A floor region of the psn frame: a circle ``{center: [x, y], radius: r}`` or a
+    polygon ``{polygon: [[x, y], ...]}`` (three or more corners, in order)."""
+
+    def __init__(self, spec: Any):
+        if isinstance(spec, Mapping) and set(spec) == {"center", "radius"}:
+            self.center = _point(spec["center"], "zone.center")
+            self.radius = _number(spec, "radius", strict=True)
+            self.polygon: list[tuple[float, float]] | None = None
+        elif isinstance(spec, Mapping) and set(spec) == {"polygon"}:
+            corners = spec["polygon"]
+            if not isinstance(corners, (list, tuple)) or len(corners) < 3:
+                raise ConfigError(f"zone.polygon: need 3 or more corners [[x, y], ...], got "
+                                  f"{corners!r}")
+            self.polygon = [_point(c, f"zone.polygon[{i}]") for i, c in enumerate(corners)]
+        else:
+            raise ConfigError(f"zone: need {{center: [x, y], radius: r}} or {{polygon: "
+                              f"[[x, y], ...]}} in psn metres, got {spec!r}")
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the floor point (x, y) is inside (even-odd rule for a polygon)."""
+        if self.polygon is None:
+            return math.hypot(x - self.center[0], y - self.center[1]) <= self.radius
+        inside = False
+        corners = self.polygon
+        x0, y0 = corners[-1]
+        for x1, y1 in corners:
+            if (y1 > y) != (y0 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
+                inside = not inside
+            x0, y0 = x1, y1
+        return inside
+
+
+class Dwell(_Occurring):
+    """Standing still in a zone: inside ``zone``, floor speed below ``max_speed``, for
+    ``seconds``; the event comes when that time is up, once per stay.
+
+    Settings: ``zone`` (required; see :class:`Zone`), ``seconds`` (3), ``max_speed``
+    (m/s, 0.25: above a standing person's tracker jitter, below a slow walk), ``release``
+    (s, 0.5).
+    """
+
+    name = "dwell"
+    DEFAULTS = {"zone": _REQUIRED, "seconds": 3.0, "max_speed": 0.25, "release": 0.5}
+
+    def __init__(self, **settings: Any):
+        s = _settings(settings, self.DEFAULTS)
+        super().__init__(_number(s, "seconds", strict=True), _number(s, "release"))
+        self.zone = Zone(s["zone"])
+        self.max_speed = _number(s, "max_speed", strict=True)
+
+    def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
+        x, y = track.positions[-1, :2].tolist()
+        vx, vy = track.velocities[-1, :2].tolist()
+        return math.hypot(vx, vy) < self.max_speed and self.zone.contains(x, y), None
+
+
+# -- approach -------------------------------------------------------------------------------
+class Approach(_Occurring):
+    """Walking towards a target: the floor velocity's component towards ``target`` is at
+    least ``min_speed`` and at least ``min_alignment`` of the speed (heading within about
+    45 degrees of it), and the distance fell by ``min_speed`` per second or more over the
+    last ``window`` seconds.
+
+    Settings: ``target`` (required: [x, y] psn metres, or a sensor id of the layout),
+    ``min_speed`` (m/s, 0.3), ``min_alignment`` (0.7), ``window`` (s, 0.8), ``within``
+    (m: only nearer than this to the target; null: anywhere), ``hold`` (s, 0),
+    ``release`` (s, 0.5).
+    """
+
+    name = "approach"
+    DEFAULTS = {"target": _REQUIRED, "min_speed": 0.3, "min_alignment": 0.7, "window": 0.8,
+                "within": None, "hold": 0.0, "release": 0.5}
+
+    @classmethod
+    def from_settings(cls, settings: Mapping[str, Any], layout) -> "Approach":
+        """Resolve a sensor id ``target`` to its floor point in ``layout``."""
+        target = settings.get("target")
+        if isinstance(target, str):
+            if layout is None:
+                raise ConfigError(f"target: sensor {target!r} needs the PSN layout, and none "
+                                  f"was given")
+            if target not in layout.sensors:
+                raise ConfigError(f"target: {target!r} is not a sensor of the layout "
+                                  f"(sensors: {layout.sensor_ids})")
+            x, y = (float(v) for v in layout.geometry(target).position[:2])
+            settings = {**settings, "target": [x, y]}
+        return cls(**settings)
+
+    def __init__(self, **settings: Any):
+        s = _settings(settings, self.DEFAULTS)
+        super().__init__(_number(s, "hold"), _number(s, "release"))
+        self.target = _point(s["target"], "target")
+        self.min_speed = _number(s, "min_speed", strict=True)
+        self.min_alignment = _number(s, "min_alignment", low=-1.0, high=1.0)
+        self.window = _number(s, "window", strict=True)
+        self.within = math.inf if s["within"] is None else _number(s, "within", strict=True)
+
+    def _distance(self, track: PersonTrack, row: int) -> float:
+        return math.hypot(float(track.positions[row, 0]) - self.target[0],
+                          float(track.positions[row, 1]) - self.target[1])
+
+    def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
+        tx, ty = self.target
+        x, y = track.positions[-1, :2].tolist()
+        vx, vy = track.velocities[-1, :2].tolist()
+        dist, speed = math.hypot(tx - x, ty - y), math.hypot(vx, vy)
+        if dist > self.within or dist < 1e-6 or speed < self.min_speed:
+            return False, None
+        closing = (vx * (tx - x) + vy * (ty - y)) / dist
+        if closing < self.min_speed or closing < self.min_alignment * speed:
+            return False, None
+        stamps = track.stamps
+        now = float(stamps[-1])
+        first = int(np.searchsorted(stamps, now - self.window))
+        span = now - float(stamps[first])
+        if span < 0.75 * self.window:
+            return False, None          # too little history to tell
+        fell = (self._distance(track, first) - dist) / span
+        return fell >= self.min_speed, float(stamps[first])
+
+
+#: The built-ins by short name.
+BUILTINS: dict[str, type] = {cls.name: cls for cls in (RaiseHand, Wave, Dwell, Approach)}

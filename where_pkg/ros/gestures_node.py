@@ -1,0 +1,136 @@
+"""where_gestures: gesture events of the people on /where, from the configured evaluators.
+
+Each /where message is one frame for the gesture engine (where_pkg.gestures.GestureEngine):
+every named person's psn position, velocity, ROI and joints go into their track, and every
+evaluator decides on it. People are keyed by their global name (FusedHuman.name); unnamed
+people (name "", before the global tracker has confirmed them) are not evaluated. An
+evaluator that raises or returns garbage is disabled and logged once; the others, and the
+node, keep going.
+
+:ROS Parameters:
+    ``~config`` (str, the package's ``config/gestures.yaml``): the gesture configuration
+    file (``evaluators: {name: settings}``; see where_pkg.gestures.registry).
+    ``~evaluators`` (dict, unset): the evaluators inline, in place of the file's (the
+    parameter server drops empty mappings: write ``raise_hand: {type: raise_hand}``, not
+    ``raise_hand: {}``).
+    ``~layout_ns`` (str, ``/psn``): the PSN layout on the parameter server, to resolve sensor
+    ids (an approach ``target: id1``); only needed by such evaluators.
+    ``~window`` (float, 3.0): seconds of each person's history kept (at least what the
+    evaluators need).
+    ``~forget_after`` (float, 2.0): a person off /where this long (s) is forgotten.
+:ROS Subscribers:
+    ``where`` (where_pkg/WhereArray).
+:ROS Publishers:
+    ``where/gestures`` (where_pkg/Gesture): one message per gesture occurrence, decided on
+    the /where message whose stamp it carries.
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): one status per evaluator,
+    ``where_gestures: evaluator <name>``: OK while it runs, ERROR with the reason once it
+    has been disabled.
+
+A bad configuration stops the node at start with exit status 2, naming the file or
+parameter, the evaluator and the setting.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import sys
+from typing import Any
+
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
+                                read_gesture_config)
+from where_pkg.layout import ConfigError
+from where_pkg.msg import Gesture, WhereArray
+from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg
+
+
+# -- the node -------------------------------------------------------------------------------------
+class GesturesNode:
+    """Feeds the gesture engine from /where and publishes its events; callbacks stay short."""
+
+    def __init__(self, engine: GestureEngine):
+        self.engine = engine
+        self.pub = rospy.Publisher("where/gestures", Gesture, queue_size=50)
+        self.sub = rospy.Subscriber("where", WhereArray, self.on_where, queue_size=20,
+                                    tcp_nodelay=True)
+        self.diagnostics = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=5)
+        self.names = list(engine.active)
+        self.timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+        rospy.loginfo("where_gestures: evaluators %s", ", ".join(engine.active))
+
+    def publish_diagnostics(self, _event=None) -> None:
+        """Each evaluator's state: running, or disabled and why."""
+        out = DiagnosticArray()
+        out.header.stamp = rospy.Time.now()
+        disabled = dict(self.engine.disabled)
+        for name in self.names:
+            status = DiagnosticStatus(name=f"where_gestures: evaluator {name}",
+                                      hardware_id="where_gestures")
+            if name in disabled:
+                status.level, status.message = DiagnosticStatus.ERROR, f"disabled: {disabled[name]}"
+            else:
+                status.level, status.message = DiagnosticStatus.OK, "running"
+            out.status.append(status)
+        self.diagnostics.publish(out)
+
+    def on_where(self, msg: WhereArray) -> None:
+        stamp = msg.header.stamp
+        for event in self.engine.update(stamp.to_sec(), records_from_where_msg(msg)):
+            self.pub.publish(gesture_to_msg(event, stamp, msg.header.frame_id or "psn"))
+            rospy.loginfo("where_gestures: %s by %s (%.2f s, confidence %.2f)", event.gesture,
+                          event.person, event.end - event.start, event.confidence)
+
+
+def _seconds(params: dict, key: str, default: float) -> float:
+    value = params.get(key, default)
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not math.isfinite(value) or value <= 0):
+        raise ConfigError(f"~{key}: must be a number of seconds > 0, got {value!r}")
+    return float(value)
+
+
+def build_engine(params: dict, get_param=rospy.get_param) -> GestureEngine:
+    """The engine of the node's private parameters ``params``; ConfigError naming the bad
+    parameter, file, evaluator or setting."""
+    layout_ns = params.get("layout_ns", "/psn")
+    raw = get_param(layout_ns, None) if isinstance(layout_ns, str) and layout_ns else None
+    layout = layout_from_param(raw, layout_ns) if raw is not None else None
+    if "evaluators" in params:
+        config, source = params["evaluators"], "~evaluators"
+    else:
+        path = params.get("config") or str(DEFAULT_CONFIG)
+        config, source = read_gesture_config(path), str(path)
+    evaluators = load_evaluators(config, layout, source)
+    return GestureEngine(evaluators, _seconds(params, "window", 3.0),
+                         _seconds(params, "forget_after", 2.0))
+
+
+def main(argv: Any = None) -> int:
+    rospy.init_node("where_gestures")
+    # The core logs through logging (a disabled evaluator, for one); make sure it reaches
+    # rosout whatever rospy's logging configuration does with non-rospy loggers.
+    logging.getLogger("where_pkg").addHandler(_RosoutHandler())
+    try:
+        engine = build_engine(rospy.get_param("~", {}))
+    except ConfigError as err:
+        rospy.logfatal("where_gestures: %s", err)
+        print(f"where_gestures: {err}", file=sys.stderr)
+        return 2
+    GesturesNode(engine)
+    rospy.spin()
+    return 0
+
+
+class _RosoutHandler(logging.Handler):
+    """Core log records (warnings and worse) to rosout."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+
+    def emit(self, record: logging.LogRecord) -> None:
+        text = self.format(record)
+        (rospy.logerr if record.levelno >= logging.ERROR else rospy.logwarn)("%s", text)
