@@ -471,6 +471,25 @@ def test_people_counted_in_every_frame(name):
     assert len(names) == want     # nobody renamed
 
 
+def test_half_hidden_person_behind_another_found_at_their_torso():
+    # Each far person 0.65-0.8 m behind a nearer one is half hidden by them: found as their
+    # own detection (not merged into the nearer one's), its centre placed from the edge
+    # that is seen (the mean of the seen half is ~0.18 m off towards it).
+    case = load_case("depth_occl_behind")
+    expect = case.spec["expect"]
+    lo, hi = expect["visible"]
+    for step in play(case):
+        visible = unoccluded_fraction(case, step)
+        assert all(lo <= visible[i] <= hi for i in expect["hidden"]), visible
+        assert len(step.found) == expect["count"], (step.frame, [d.position for d in step.found])
+        pos = np.array([d.position for d in step.found])
+        floor = np.hypot(pos[:, None, 0] - step.torso[None, :, 0],
+                         pos[:, None, 2] - step.torso[None, :, 2])
+        # Every person has their own detection, nearer to them than to anyone else.
+        assert sorted(np.argmin(floor, axis=1).tolist()) == list(range(expect["count"]))
+        assert floor.min(axis=0).max() <= expect["floor_error"], (step.frame, floor.min(axis=0))
+
+
 @pytest.mark.parametrize("learn", [True, False])
 def test_empty_room_gives_nothing(learn):
     case = load_case("depth_empty", learn=learn)

@@ -63,6 +63,18 @@ MIN_HAND_POINTS = 3
 FLOOR_FIT_POINTS = 20000
 #: Floor points are where the background's surface normal is within 20 degrees of vertical.
 FLOOR_LEVEL_COS = math.cos(math.radians(20.0))
+#: A reading nearer than a piece's outline point by more than this (m) beside it hides the
+#: piece there: more than a body's own front-to-side depth, less than the gap between two
+#: people one behind the other.
+OCCLUSION_STEP = 0.3
+#: Working pixels looked across, beside an outline point, for the reading next to it: the
+#: projector's shadow of a nearer body (no readings) lies between it and the far one's
+#: outline, up to ~4 working pixels wide for bodies 1 m and 4 m away (the same at every
+#: capture resolution, as the working grid is).
+OCCLUDER_SEARCH = 4
+#: A piece's side is hidden by something nearer if at least this fraction of its outline
+#: points on that side, in the torso band, are.
+OCCLUDED_SIDE = 0.5
 
 
 @dataclass(frozen=True)
@@ -107,8 +119,9 @@ class DetectorConfig:
         semi-axes: its visible half width tells how the person is turned, and so how far
         behind the visible surface the centre lies. ``half_depth`` is an effective value:
         the arms hanging beside the torso (at the centre's depth) flatten what a frontal
-        view sees, 0.09 m against the torso's own 0.12 m. The centre of people cut by the
-        image border lies ``half_width`` from the inner edge of what is seen.
+        view sees, 0.09 m against the torso's own 0.12 m. The centre of people cut at one
+        side, by the image border or by someone nearer in front of them, lies
+        ``half_width`` from the edge of what is seen.
     hand_reach : a hand is away from the body if farther than this from the body axis ...
     hand_above_head : ... or higher than this above the top of the head.
     tracker : settings of the per-unit tracker.
@@ -562,10 +575,53 @@ class HumanDetector:
         starts = np.flatnonzero(new)
         seg = np.cumsum(new) - 1
         return self._measure(_Pieces(flat[order], surface[order], h[order], a[order],
-                                     b[order], seg, starts))
+                                     b[order], seg, starts), z)
 
-    def _measure(self, p: "_Pieces") -> list[_Person]:
-        """The people among the pieces, with their estimates (vectorised over pieces)."""
+    def _occluded_sides(self, p: "_Pieces", rows: np.ndarray, cols: np.ndarray,
+                        z: np.ndarray, body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) whether each piece's left / right side in the image is hidden by something
+        nearer (another person, furniture): its outline points in the torso band have, next
+        to them across at most :data:`OCCLUDER_SEARCH` pixels without a reading, a reading
+        :data:`OCCLUSION_STEP` nearer.
+
+        Such a piece shows a body without that side, like one cut by the image border: its
+        mean is off towards the seen side and its narrow visible width is no turned body.
+        """
+        width = self.shape[1]
+        zf = z.ravel()
+        hs = body[p.seg]
+        pick = np.flatnonzero((p.h >= TORSO_BAND[0] * hs) & (p.h <= TORSO_BAND[1] * hs))
+        if len(pick) == 0:
+            none = np.zeros(len(p.starts), dtype=bool)
+            return none, none
+        # A piece's points are in pixel order: its runs of torso-band points on one row
+        # start and end at the row's outline points.
+        seg, r_all = p.seg[pick], rows[pick]
+        run = np.empty(len(pick), dtype=bool)
+        run[0] = True
+        run[1:] = (seg[1:] != seg[:-1]) | (r_all[1:] != r_all[:-1])
+        first = pick[run]
+        last = pick[np.append(run[1:], True)]
+        n = len(p.starts)
+        out = []
+        for ends, direction in ((first, -1), (last, 1)):
+            r, c, zp = rows[ends], cols[ends], zf[p.flat[ends]]
+            hidden = np.zeros(len(ends), dtype=bool)
+            looking = np.ones(len(ends), dtype=bool)
+            for k in range(1, OCCLUDER_SEARCH + 1):
+                cc = c + direction * k
+                looking &= (cc >= 0) & (cc < width)
+                zn = zf[r * width + np.clip(cc, 0, width - 1)]
+                hidden |= looking & (zn > 0) & (zn < zp - OCCLUSION_STEP)
+                looking &= zn <= 0
+            seg = p.seg[ends]
+            out.append(np.bincount(seg, weights=hidden, minlength=n)
+                       >= OCCLUDED_SIDE * np.maximum(np.bincount(seg, minlength=n), 1))
+        return out[0], out[1]
+
+    def _measure(self, p: "_Pieces", z: np.ndarray) -> list[_Person]:
+        """The people among the pieces of a working-grid frame z (metres), with their
+        estimates (vectorised over pieces)."""
         cfg, floor = self.config, self.floor
         n = len(p.starts)
         area = p.total(p.surface)
@@ -594,14 +650,17 @@ class HumanDetector:
         core = near_axis <= CORE_HALF_WIDTH
         torso_points = p.band(body, core)
         lat_c = p.mean(lat, torso_points)
-        # People cut by the image's side: their centre lies half a body from the inner edge.
-        left = (cmin == 0) & (cmax < self.shape[1] - 1)
-        right = (cmax == self.shape[1] - 1) & (cmin > 0)
+        # People cut on one side, by the image's border or by someone nearer: their centre
+        # lies half a body from the edge that is seen.
+        hidden_left, hidden_right = self._occluded_sides(p, rows, cols, z, body)
+        cut_left = (cmin == 0) | hidden_left
+        cut_right = (cmax == self.shape[1] - 1) | hidden_right
+        left, right = cut_left & ~cut_right, cut_right & ~cut_left
         # The centre lies behind the mean visible surface by pi/4 of the half chord of the
         # torso's ellipse along the ray, A B / w for a visible half width w (uniformly spread
-        # points: w = sqrt(3) sigma); people cut by the side are taken as facing the sensor.
+        # points: w = sqrt(3) sigma); people cut at a side are taken as facing the sensor.
         half = np.sqrt(3.0 * np.maximum(p.mean(lat * lat, torso_points) - lat_c * lat_c, 0.0))
-        half = np.clip(np.where(left | right, cfg.half_width, half),
+        half = np.clip(np.where(cut_left | cut_right, cfg.half_width, half),
                        min(cfg.half_depth, cfg.half_width), max(cfg.half_depth, cfg.half_width))
         along_c = p.mean(along, torso_points) + 0.25 * math.pi * cfg.half_width \
             * cfg.half_depth / half
@@ -612,7 +671,8 @@ class HumanDetector:
         feet = self._points(ca, cb, np.zeros(n))
         ok = ((area >= cfg.min_area) & (top >= cfg.min_height)
               & ((top <= cfg.max_height) | cut_top)
-              & ((hi - lo >= cfg.min_width) | left | right) & (hi - lo <= cfg.max_width)
+              & ((hi - lo >= cfg.min_width) | cut_left | cut_right)
+              & (hi - lo <= cfg.max_width)
               & (torso[:, 2] >= self.geometry.depth_range[0])
               & (torso[:, 2] <= self.geometry.depth_range[1]))
         if not ok.any():
