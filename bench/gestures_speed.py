@@ -1,5 +1,5 @@
 """Gesture engine speed: milliseconds per /where frame with 20 people and every built-in
-evaluator of config/gestures.yaml (median, p99, max), and the /where message conversion.
+evaluator of config/gestures/default.yaml (median, p99, max), and the /where message conversion.
 
 The people are a simulated crowd in the paper layout (16 random walkers and 4 scripted
 people who raise a hand, wave, dwell in the zone and approach id1), all named, with the

@@ -25,7 +25,7 @@
   <arg name="method" default="where"/>
   <arg name="rviz" default="false"/>
   <arg name="gestures" default="false"/>
-  <arg name="gestures_config" default="$(find where_pkg)/config/gestures.yaml"/>
+  <arg name="gestures_config" default="$(find where_pkg)/config/gestures/default.yaml"/>
 
   <!-- The calibration (layout YAML), read by the units and the fusion node. -->
   <rosparam command="load" file="$(arg config)" ns="psn"/>

@@ -75,7 +75,7 @@ def test_builtin_on_simulated_people(case):
 
 
 def test_default_config_loads_every_builtin_and_runs():
-    evaluators = load_evaluators(read_gesture_config(), LAYOUT, "config/gestures.yaml")
+    evaluators = load_evaluators(read_gesture_config(), LAYOUT, "config/gestures/default.yaml")
     assert [type(e).__name__ for e in evaluators] == ["RaiseHand", "Wave", "Dwell", "Approach"]
     assert evaluators[3].target == (0.0, 1.5)                  # id1 of the paper layout
     spec = CASES["cases"]["raise_hand"]

@@ -1,5 +1,5 @@
 # Simulated people who do each built-in gesture and people who do not (test/test_gestures.py).
-# Each case: the evaluators (config/gestures.yaml form), a scenario (where_pkg.sim scenario
+# Each case: the evaluators (config/gestures/default.yaml form), a scenario (where_pkg.sim scenario
 # keys; people h01, h02, ... in order, scripted first), and `due`: per person the times their
 # gestures are due (a raise or wave: when it starts; a dwell: when they have stood still in
 # the zone for the set time). Each due gesture must be reported once, within `within` s

@@ -1,7 +1,7 @@
 """Gesture evaluators by name: built-ins, entry points (group ``where_pkg.gestures``), or a
 dotted path, built from the YAML configuration.
 
-Configuration (``config/gestures.yaml``)::
+Configuration (``config/gestures/default.yaml``)::
 
     evaluators:
       raise_hand: {}                        # a built-in, by its name, default settings
@@ -29,7 +29,7 @@ from .builtin import BUILTINS
 #: The entry point group of plug-in evaluators.
 ENTRY_POINT_GROUP = "where_pkg.gestures"
 #: The configuration used when none is given.
-DEFAULT_CONFIG = Path(CONFIG_DIR) / "gestures.yaml"
+DEFAULT_CONFIG = Path(CONFIG_DIR) / "gestures" / "default.yaml"
 
 
 def _entry_points() -> dict[str, Any]:
@@ -124,7 +124,7 @@ def load_evaluators(config: Any, layout=None, source: str = "gestures") -> list[
 
 def read_gesture_config(path: str | Path | None = None) -> Mapping[str, Any]:
     """The ``evaluators`` mapping of a gesture configuration file (default: the package's
-    config/gestures.yaml); ConfigError naming the file if it is not one."""
+    config/gestures/default.yaml); ConfigError naming the file if it is not one."""
     path = Path(path or DEFAULT_CONFIG)
     data = read_yaml(path, "gesture configuration")
     if not isinstance(data, Mapping) or set(data) != {"evaluators"}:

@@ -8,7 +8,7 @@ evaluator that raises or returns garbage is disabled and logged once; the others
 node, keep going.
 
 :ROS Parameters:
-    ``~config`` (str, the package's ``config/gestures.yaml``): the gesture configuration
+    ``~config`` (str, the package's ``config/gestures/default.yaml``): the gesture configuration
     file (``evaluators: {name: settings}``; see where_pkg.gestures.registry).
     ``~evaluators`` (dict, unset): the evaluators inline, in place of the file's (the
     parameter server drops empty mappings: write ``raise_hand: {type: raise_hand}``, not
