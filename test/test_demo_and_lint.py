@@ -27,3 +27,16 @@ def test_flake8_is_clean():
                           "test", "bench"], cwd=ROOT, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("node", ["where_unit", "where_units", "where_fusion",
+                                  "where_sim_world", "where_gestures"])
+def test_node_help_needs_no_master(node):
+    """``--help`` prints the node's parameters and topics and exits, with no master up
+    (ROS_MASTER_URI points at a closed port: a node that tried to register would hang)."""
+    env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:9",
+               PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", node), "--help"],
+                         capture_output=True, text=True, env=env, timeout=30)
+    assert out.returncode == 0, out.stderr
+    assert node in out.stdout and ":ROS Parameters:" in out.stdout

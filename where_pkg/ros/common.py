@@ -5,11 +5,22 @@ from __future__ import annotations
 
 import os
 import socket
+import sys
 import threading
 from typing import Any, Callable
 
 from where_pkg.layout import ConfigError, Layout, layout_from_dict
 from where_pkg.live import seen_count
+
+
+def exit_on_help(doc: str, argv: list[str] | None = None) -> None:
+    """With ``-h`` or ``--help`` among a node's command-line arguments (ROS remappings
+    aside), print its docstring (parameters, topics) and exit 0, before any master is
+    contacted: a node otherwise waits for one and never says what it is."""
+    args = [a for a in (sys.argv if argv is None else argv)[1:] if ":=" not in a]
+    if "-h" in args or "--help" in args:
+        print(doc.strip())
+        raise SystemExit(0)
 
 
 def layout_from_param(value: Any, layout_ns: str, sensor: str | None = None) -> Layout:

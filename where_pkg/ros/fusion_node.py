@@ -1,4 +1,4 @@
-"""The WHERE fusion node: every unit's ``detector`` in, one set of people on /where out.
+"""where_fusion: the WHERE fusion node, every unit's ``detector`` in, one set of people out.
 
 :ROS Parameters:
     ``~layout_ns`` (str, ``/psn``): where the PSN layout YAML is on the parameter server
@@ -51,7 +51,7 @@ from where_pkg.layout import ConfigError
 from where_pkg.live import LiveConfig, LiveFusion, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.render import TopView, view_wedge
-from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.common import exit_on_help, layout_from_param
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
@@ -269,6 +269,7 @@ def read_params() -> dict:
 
 
 def main(argv=None) -> int:
+    exit_on_help(__doc__)
     rospy.init_node("where_fusion")
     try:
         params = read_params()

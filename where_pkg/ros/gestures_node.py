@@ -44,7 +44,7 @@ from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
                                 read_gesture_config)
 from where_pkg.layout import ConfigError
 from where_pkg.msg import Gesture, WhereArray
-from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.common import exit_on_help, layout_from_param
 from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg
 
 
@@ -110,6 +110,7 @@ def build_engine(params: dict, get_param=rospy.get_param) -> GestureEngine:
 
 
 def main(argv: Any = None) -> int:
+    exit_on_help(__doc__)
     rospy.init_node("where_gestures")
     # The core logs through logging (a disabled evaluator, for one); make sure it reaches
     # rosout whatever rospy's logging configuration does with non-rospy loggers.

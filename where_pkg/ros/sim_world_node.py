@@ -33,7 +33,7 @@ import rospy
 
 from where_pkg.layout import ConfigError
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import spin_at
+from where_pkg.ros.common import exit_on_help, spin_at
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
 from where_pkg.sim.single import WORLD_SENSOR, World, load_named_scenario, world_detections
@@ -86,6 +86,7 @@ class SimWorldNode:
 
 def main() -> int:
     """Run the node; 2 on a bad scenario or parameter."""
+    exit_on_help(__doc__)
     rospy.init_node("where_sim_world")
     try:
         scenario, rate = world_config(rospy.get_param("~", {}),

@@ -77,7 +77,7 @@ from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.layout import CONFIG_DIR, ConfigError, Layout, find_file
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import layout_from_param, spin_at
+from where_pkg.ros.common import exit_on_help, layout_from_param, spin_at
 from where_pkg.ros.convert import (camera_info_to_msg, depth_to_image_msg,
                                    detections_from_msg, detections_to_msg)
 from where_pkg.sim.single import UnitObserver, layout_differences, load_named_scenario
@@ -387,6 +387,7 @@ def main() -> int:
     """Run the node; 2 on a bad parameter, calibration, device or recording."""
     from where_pkg.openni_source import OpenNIError
 
+    exit_on_help(__doc__)
     rospy.init_node("where_unit")
     try:
         config = unit_config(rospy.get_param("~", {}), rospy.get_param(SCENARIO_PARAM, None))

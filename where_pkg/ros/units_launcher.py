@@ -41,7 +41,7 @@ import roslaunch.scriptapi
 import rospy
 
 from where_pkg.layout import ConfigError
-from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.common import exit_on_help, layout_from_param
 from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario
 
@@ -113,6 +113,7 @@ def unit_nodes(config: LauncherConfig, namespace: str
 
 def main() -> int:
     """Start the units, wait for shutdown, stop them; 2 on a bad parameter or layout."""
+    exit_on_help(__doc__)
     rospy.init_node("where_units")
     params = rospy.get_param("~", {})
     layout_ns = params.get("layout_ns", _DEFAULTS["layout_ns"])
