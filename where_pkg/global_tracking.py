@@ -46,7 +46,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .depth.tracking import _innovation, settings_mapping
+from .depth.tracking import _innovation, kalman_correct, settings_mapping
 from .detections import FusedHuman
 from .fusion.common import options_from_mapping, require
 
@@ -288,20 +288,8 @@ class GlobalTracker:
         """Kalman update of the matched tracks with their humans' floor positions."""
         if not len(rows):
             return
-        cov = self.cov[rows]
-        sxx, sxy, syy = _innovation(cov, self.config.noise ** 2)
-        det = sxx * syy - sxy * sxy
-        inv = np.empty((len(rows), 2, 2))
-        inv[:, 0, 0], inv[:, 1, 1] = syy / det, sxx / det
-        inv[:, 0, 1] = inv[:, 1, 0] = -sxy / det
-        gain = np.einsum("mij,mjk->mik", cov[:, :, :2], inv)               # (M, 4, 2)
-        state = self.state[rows]
-        state += np.einsum("mij,mj->mi", gain, points - state[:, :2])
-        speed = np.hypot(state[:, 2], state[:, 3])
-        fast = speed > self.config.max_speed
-        state[fast, 2:] *= (self.config.max_speed / speed[fast])[:, None]
-        self.state[rows] = state
-        self.cov[rows] = cov - np.einsum("mij,mjk->mik", gain, cov[:, :2, :])
+        self.state[rows], self.cov[rows] = kalman_correct(
+            self.state[rows], self.cov[rows], points, self.config.noise, self.config.max_speed)
 
     def _own(self, keys: list[tuple[UnitKey, ...]], track_of: np.ndarray,
              seen: np.ndarray) -> None:

@@ -391,20 +391,8 @@ class Tracker:
         """Kalman update of the matched tracks with their detections."""
         if not len(rows):
             return
-        cov = self.cov[rows]
-        sxx, sxy, syy = _innovation(cov, self.config.noise ** 2)
-        det = sxx * syy - sxy * sxy
-        inv = np.empty((len(rows), 2, 2))
-        inv[:, 0, 0], inv[:, 1, 1] = syy / det, sxx / det
-        inv[:, 0, 1] = inv[:, 1, 0] = -sxy / det
-        gain = np.einsum("mij,mjk->mik", cov[:, :, :2], inv)               # (M, 4, 2)
-        state = self.state[rows]
-        state += np.einsum("mij,mj->mi", gain, points - state[:, :2])
-        speed = np.hypot(state[:, 2], state[:, 3])
-        fast = speed > self.config.max_speed
-        state[fast, 2:] *= (self.config.max_speed / speed[fast])[:, None]
-        self.state[rows] = state
-        self.cov[rows] = cov - np.einsum("mij,mjk->mik", gain, cov[:, :2, :])
+        self.state[rows], self.cov[rows] = kalman_correct(
+            self.state[rows], self.cov[rows], points, self.config.noise, self.config.max_speed)
 
     def _drop(self, keep: np.ndarray) -> None:
         if keep.all():
@@ -428,6 +416,25 @@ class Tracker:
         memory = np.full((k, self.config.height_memory), np.nan)
         memory[:, -1] = heights
         self.heights = np.vstack([self.heights, memory])
+
+
+def kalman_correct(state: np.ndarray, cov: np.ndarray, points: np.ndarray, noise: float,
+                   max_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman update of constant-velocity floor tracks ((M, 4) state x, y, vx, vy and
+    (M, 4, 4) covariance) with one (M, 2) position each, measured with ``noise`` (m, one
+    sigma); speeds clipped to ``max_speed`` so one bad association cannot fling a track.
+    The per-unit and the global trackers share it."""
+    sxx, sxy, syy = _innovation(cov, noise ** 2)
+    det = sxx * syy - sxy * sxy
+    inv = np.empty((len(state), 2, 2))
+    inv[:, 0, 0], inv[:, 1, 1] = syy / det, sxx / det
+    inv[:, 0, 1] = inv[:, 1, 0] = -sxy / det
+    gain = np.einsum("mij,mjk->mik", cov[:, :, :2], inv)               # (M, 4, 2)
+    state = state + np.einsum("mij,mj->mi", gain, points - state[:, :2])
+    speed = np.hypot(state[:, 2], state[:, 3])
+    fast = speed > max_speed
+    state[fast, 2:] *= (max_speed / speed[fast])[:, None]
+    return state, cov - np.einsum("mij,mjk->mik", gain, cov[:, :2, :])
 
 
 def _innovation(cov: np.ndarray, noise2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
