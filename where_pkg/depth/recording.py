@@ -89,10 +89,10 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
             for writer, (_, camera) in zip(writers, cameras):
                 writer.write(camera.render(bodies), int(round(frame.time * 1e6)))
             truth.append(TruthFrame(frame.time, tuple(
-                TruthPerson(pid, (float(x), float(y), 0.0), tuple(float(v) for v in torso),
-                            sensors)
-                for pid, (x, y, _), torso, sensors in zip(
-                    frame.ids, frame.torso, frame.torso, judge.seen_by(bodies)))))
+                TruthPerson(pid, tuple(floor), tuple(torso), sensors)
+                for pid, floor, torso, sensors in zip(
+                    frame.ids, frame.floor.tolist(), frame.torso.tolist(),
+                    judge.seen_by(bodies)))))
             if progress is not None and (k % 30 == 29 or k + 1 == scenario.n_frames):
                 progress(k + 1, scenario.n_frames)
     finally:

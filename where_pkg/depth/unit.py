@@ -43,7 +43,9 @@ class DepthUnit:
         self.capture = capture
         self.detector = HumanDetector(capture, geometry, config, sensor)
         width, height = (float(v) for v in geometry.image_size)
-        self.roi_scale = np.array([width / capture.width, height / capture.height] * 2)
+        scale = np.array([width / capture.width, height / capture.height] * 2)
+        #: Capture ROI -> calibration ROI factors; None when the two images are the same.
+        self.roi_scale = None if np.allclose(scale, 1.0) else scale
 
     def learn_background(self, frames: Sequence[np.ndarray]) -> None:
         """Frames of the empty room (the scene the unit watches, nobody in it)."""
@@ -53,7 +55,7 @@ class DepthUnit:
         """The people in one frame captured at ``stamp`` (seconds; None: frames are taken
         1/30 s apart); ValueError naming the problem for a bad frame."""
         found = self.detector.detect(depth_mm, stamp)
-        if np.allclose(self.roi_scale, 1.0):
+        if self.roi_scale is None:
             return found
         return [replace(d, roi=tuple(float(v) for v in np.asarray(d.roi) * self.roi_scale))
                 for d in found]

@@ -3,6 +3,7 @@ a fixed-rate loop, a free port and a process's CPU time (for tools that start th
 master), and a watcher of the simulated truth that judges /where counts."""
 from __future__ import annotations
 
+import math
 import os
 import socket
 import sys
@@ -11,6 +12,14 @@ from typing import Any, Callable
 
 from where_pkg.layout import ConfigError, Layout, layout_from_dict
 from where_pkg.live import seen_count
+
+
+def rate_hz(value: Any, key: str) -> float:
+    """``value`` as a rate in Hz; ConfigError naming ``key`` unless a positive finite number."""
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not math.isfinite(value) or value <= 0.0):
+        raise ConfigError(f"{key}: must be a positive number of Hz, got {value!r}")
+    return float(value)
 
 
 def exit_on_help(doc: str, argv: list[str] | None = None) -> None:

@@ -25,7 +25,6 @@ is what keeps a demo going. Units treat a person who jumps as someone new.
 """
 from __future__ import annotations
 
-import math
 import sys
 from typing import Any, Mapping
 
@@ -33,7 +32,7 @@ import rospy
 
 from where_pkg.layout import ConfigError
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import exit_on_help, spin_at
+from where_pkg.ros.common import exit_on_help, rate_hz, spin_at
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
 from where_pkg.sim.single import WORLD_SENSOR, World, load_named_scenario, world_detections
@@ -56,11 +55,7 @@ def world_config(params: Mapping[str, Any], default_scenario: Any = None
         raise ConfigError(f"~scenario: not set, and no {SCENARIO_PARAM} either; give a scenario "
                           f"file")
     scenario = load_named_scenario(value, "~scenario")
-    rate = params.get("rate", scenario.rate)
-    if (isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate)
-            or rate <= 0.0):
-        raise ConfigError(f"~rate: must be a positive number of Hz, got {rate!r}")
-    return scenario, float(rate)
+    return scenario, rate_hz(params.get("rate", scenario.rate), "~rate")
 
 
 class SimWorldNode:

@@ -62,7 +62,6 @@ Sources (``~source``):
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
 import threading
@@ -77,9 +76,10 @@ from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.layout import CONFIG_DIR, ConfigError, Layout, find_file
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import exit_on_help, layout_from_param, spin_at
+from where_pkg.ros.common import exit_on_help, layout_from_param, rate_hz, spin_at
 from where_pkg.ros.convert import (camera_info_to_msg, depth_to_image_msg,
                                    detections_from_msg, detections_to_msg)
+from where_pkg.sim.scenario import Scenario
 from where_pkg.sim.single import UnitObserver, layout_differences, load_named_scenario
 from where_pkg.sim.single import bodies_from_detections, people_from_detections
 
@@ -166,9 +166,7 @@ def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> Unit
     if sim_mode not in SIM_MODES:
         raise ConfigError(f"~sim_mode: unknown mode {sim_mode!r} (available: {list(SIM_MODES)})")
     rate = values.get("rate", SIM_RATE if source == "sim" else None)
-    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float))
-                             or not math.isfinite(rate) or rate <= 0.0):
-        raise ConfigError(f"~rate: must be a positive number of Hz, got {rate!r}")
+    rate = None if rate is None else rate_hz(rate, "~rate")
     layout_ns = values["layout_ns"]
     if not isinstance(layout_ns, str) or not layout_ns:
         raise ConfigError(f"~layout_ns: must be a parameter namespace, got {layout_ns!r}")
@@ -199,7 +197,7 @@ def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> Unit
         detector = detector_config(settings)
     except ConfigError as err:
         raise ConfigError(f"~detector: {err}") from None
-    return UnitConfig(sensor, source, None if rate is None else float(rate), layout_ns,
+    return UnitConfig(sensor, source, rate, layout_ns,
                       scenario, sim_mode, (int(size[0]), int(size[1])), frames, device, oni,
                       _text(values, "oni_dir", empty_ok=True) or "", _flag(values, "loop"),
                       _flag(values, "publish_depth"), detector)
@@ -220,15 +218,12 @@ def openni_target(config: UnitConfig, layout: Layout) -> tuple[str, str | None, 
         if device is not None and oni is not None:
             raise ConfigError(f"{where}: device {device!r} and oni {oni!r}: give one")
         if rate is None and oni is not None and "rate" in extra:
-            rate = extra["rate"]
-            if (isinstance(rate, bool) or not isinstance(rate, (int, float))
-                    or not math.isfinite(rate) or rate <= 0.0):
-                raise ConfigError(f"{where}/rate: must be a positive number of Hz, got {rate!r}")
+            rate = rate_hz(extra["rate"], f"{where}/rate")
     if oni is None:
         return "device", device or None, None
     folders = [config.oni_dir] if config.oni_dir else []
     path = find_file(oni, folders + ["", CONFIG_DIR], "~oni", "recording")
-    return "oni", os.path.abspath(path), None if rate is None else float(rate)
+    return "oni", os.path.abspath(path), rate
 
 
 class UnitNode:
@@ -251,6 +246,8 @@ class UnitNode:
         if config.publish_depth and intrinsics is not None:
             self.image_pub = rospy.Publisher("depth/image_raw", Image, queue_size=2)
             self.info_pub = rospy.Publisher("depth/camera_info", CameraInfo, queue_size=2)
+            # The same for every frame but its stamp (publish serialises it at once).
+            self.info = camera_info_to_msg(intrinsics, rospy.Time(), config.frame_id)
 
     def tick(self) -> None:
         """Grab a frame, publish what the unit sees in it."""
@@ -260,8 +257,8 @@ class UnitNode:
         stamp, frame = got
         if self.image_pub is not None:
             self.image_pub.publish(depth_to_image_msg(frame, stamp, self.config.frame_id))
-            self.info_pub.publish(camera_info_to_msg(self.intrinsics, stamp,
-                                                     self.config.frame_id))
+            self.info.header.stamp = stamp
+            self.info_pub.publish(self.info)
         try:
             detections = self.detect(frame, stamp.to_sec())
         except ValueError as err:
@@ -311,25 +308,19 @@ class WorldFollower:
         return latest
 
 
-def sim_detections_unit(config: UnitConfig, layout: Layout) -> UnitNode:
+def sim_detections_unit(config: UnitConfig, layout: Layout, scenario: Scenario) -> UnitNode:
     """Source sim, mode detections: the light observer of the world's torso points."""
-    observer = UnitObserver(load_named_scenario(config.scenario, "~scenario"), config.sensor,
-                            layout)
+    observer = UnitObserver(scenario, config.sensor, layout)
     world = WorldFollower(config.sensor, people_from_detections)
-
-    def grab():
-        latest = world.latest()
-        return None if latest is None else (latest[0], latest[1])
 
     def detect(people, _stamp):
         return observer.observe(*people)[0]
 
-    return UnitNode(config, grab, detect)
+    return UnitNode(config, world.latest, detect)
 
 
-def sim_depth_unit(config: UnitConfig, layout: Layout) -> UnitNode:
+def sim_depth_unit(config: UnitConfig, layout: Layout, scenario: Scenario) -> UnitNode:
     """Source sim, mode depth: render the world from the true pose, detect people in it."""
-    scenario = load_named_scenario(config.scenario, "~scenario")
     camera = SimDepthCamera(scenario, config.sensor, layout, config.depth_size)
     unit = DepthUnit(config.sensor, layout.geometry(config.sensor), camera.intrinsics,
                      config.detector)
@@ -378,9 +369,15 @@ def build_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | No
     """The unit node for the configured source and the rate it ticks at."""
     if config.source == "openni2":
         return openni_unit(config, layout)
+    scenario = load_named_scenario(config.scenario, "~scenario")
+    differences = layout_differences(scenario.layout, layout)
+    if differences:
+        rospy.logwarn("where_unit %s: the scenario's layout differs from the calibration at "
+                      "%s (%s); true poses are drawn from the calibration", config.sensor,
+                      config.layout_ns, "; ".join(differences))
     if config.sim_mode == "detections":
-        return sim_detections_unit(config, layout), config.rate
-    return sim_depth_unit(config, layout), config.rate
+        return sim_detections_unit(config, layout, scenario), config.rate
+    return sim_depth_unit(config, layout, scenario), config.rate
 
 
 def main() -> int:
@@ -393,14 +390,6 @@ def main() -> int:
         config = unit_config(rospy.get_param("~", {}), rospy.get_param(SCENARIO_PARAM, None))
         layout = layout_from_param(rospy.get_param(config.layout_ns, None), config.layout_ns,
                                    config.sensor)
-        if config.source == "sim":
-            differences = layout_differences(
-                load_named_scenario(config.scenario, "~scenario").layout, layout)
-            if differences:
-                rospy.logwarn("where_unit %s: the scenario's layout differs from the "
-                              "calibration at %s (%s); true poses are drawn from the "
-                              "calibration", config.sensor, config.layout_ns,
-                              "; ".join(differences))
         node, rate = build_unit(config, layout)
     except (ConfigError, OpenNIError) as err:
         rospy.logfatal("where_unit %s: %s", rospy.get_name(), err)
