@@ -3,7 +3,8 @@
 Per frame, fused humans are matched to the true people that at least one unit reported
 (nobody can fuse a person no unit saw), on the floor plane, one to one, by the Hungarian
 algorithm with a distance gate. Provenance (which true person each unit detection is) gives
-the false merges and duplicates, whatever the positions.
+the false merges and duplicates, whatever the positions. Where provenance is unknown (a
+recorded ROS run), they are judged by position instead (:func:`geometric_errors`).
 """
 from __future__ import annotations
 
@@ -85,6 +86,8 @@ def score_frame(fused: Sequence[FusedHuman], truth: TruthFrame,
     seen = truth.seen()
     n_fused, n_truth = len(fused), len(seen)
     squared, n_matches = 0.0, 0
+    rows = cols = np.zeros(0, dtype=int)
+    dist = np.zeros((n_fused, n_truth))
     if n_fused and n_truth:
         a = np.array([h.position[:2] for h in fused], dtype=float)
         b = np.array([p.floor[:2] for p in seen], dtype=float)
@@ -94,9 +97,13 @@ def score_frame(fused: Sequence[FusedHuman], truth: TruthFrame,
         big = gate * (n_fused + n_truth) + 1.0
         rows, cols = linear_sum_assignment(np.where(dist <= gate, dist, big))
         ok = dist[rows, cols] <= gate
-        n_matches = int(ok.sum())
-        squared = float(np.sum(dist[rows, cols][ok] ** 2))
-    merges, duplicates = provenance_errors(fused, truth.sources)
+        rows, cols = rows[ok], cols[ok]
+        n_matches = len(rows)
+        squared = float(np.sum(dist[rows, cols] ** 2))
+    if truth.sources:
+        merges, duplicates = provenance_errors(fused, truth.sources)
+    else:
+        merges, duplicates = geometric_errors(dist, rows, cols, gate)
     return FrameScore(n_truth, n_fused, n_matches, n_truth - n_matches, n_fused - n_matches,
                       merges, duplicates, squared)
 
@@ -119,6 +126,28 @@ def provenance_errors(fused: Sequence[FusedHuman],
         if owner is not None:
             kept_by[owner] = kept_by.get(owner, 0) + 1
     return merges, sum(n - 1 for n in kept_by.values())
+
+
+def geometric_errors(dist: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                     gate: float) -> tuple[int, int]:
+    """False merges and duplicates of one frame judged by position, without provenance.
+
+    ``dist`` (fused x true) floor distances, ``rows``/``cols`` the matched pairs. An unmatched
+    true person within ``gate`` of a matched fused human is a false merge (it was most likely
+    fused into that one); an unmatched fused human within ``gate`` of a matched true person is
+    a duplicate of them. Both undercount what provenance would find when people are far apart
+    from their fused stand-ins, which is also when the gate would not match them anyway.
+    """
+    if not dist.size:
+        return 0, 0
+    free_truth = np.ones(dist.shape[1], bool)
+    free_truth[cols] = False
+    free_fused = np.ones(dist.shape[0], bool)
+    free_fused[rows] = False
+    near = dist <= gate
+    merges = int(np.sum(near[rows][:, free_truth].any(axis=0))) if len(rows) else 0
+    duplicates = int(np.sum(near[free_fused][:, cols].any(axis=1))) if len(cols) else 0
+    return merges, duplicates
 
 
 class Scorer:

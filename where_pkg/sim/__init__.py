@@ -61,13 +61,14 @@ class Simulation:
         observer = Observer(self.true_geometries, sc.observation, detect, ghosts)
         ids = [f"h{i + 1:02d}" for i in range(len(crowd))]
         dt = 1.0 / sc.rate
+        skew = ClockSkew(self.layout.sensor_ids, sc.clock_skew, sc.rate)
         for k in range(sc.n_frames):
             stamp = k / sc.rate
             if k:
                 crowd.step(stamp, dt)
             torso = crowd.torso()
-            detections, persons, seen_by = observer.observe(torso, crowd.radius, crowd.height,
-                                                            crowd.torso_height)
+            detections, persons, seen_by = skew.delay(*observer.observe(
+                torso, crowd.radius, crowd.height, crowd.torso_height))
             people = tuple(
                 TruthPerson(ids[i], (float(x), float(y), 0.0), (float(x), float(y), float(z)),
                             tuple(seen_by[i]))
@@ -79,3 +80,34 @@ class Simulation:
     def run(self) -> list[SimFrame]:
         """All frames as a list."""
         return list(self.frames())
+
+
+class ClockSkew:
+    """Units whose clocks run ahead: every second unit (layout order) stamps each frame
+    ``skew`` seconds later than it was seen, so a fusion pairing frames by stamp fuses its
+    view of ``skew`` ago with the others' view of now.
+
+    The delay is a whole number of frames (``skew * rate`` rounded): at 30 Hz, steps of 33 ms.
+    The lagging units report nothing until they have a frame that old.
+    """
+
+    def __init__(self, sensor_ids, skew: float, rate: float):
+        self.lag = int(round(skew * rate))
+        self.lagging = set(sensor_ids[1::2]) if self.lag else set()
+        self.history: list[tuple[list, list, list]] = []
+
+    def delay(self, detections: list, persons: list, seen_by: list) -> tuple[list, list, list]:
+        """One frame's (detections, whose each is, who saw each person) with the lagging
+        units' parts replaced by theirs of ``lag`` frames ago."""
+        if not self.lag:
+            return detections, persons, seen_by
+        self.history.append((detections, persons, seen_by))
+        if len(self.history) > self.lag + 1:
+            self.history.pop(0)
+        old = self.history[0] if len(self.history) == self.lag + 1 else ([], [], [])
+        keep = [(d, p) for d, p in zip(detections, persons) if d.sensor not in self.lagging]
+        keep += [(d, p) for d, p in zip(old[0], old[1]) if d.sensor in self.lagging]
+        seen = [[s for s in now if s not in self.lagging] for now in seen_by]
+        for person, then in enumerate(old[2]):
+            seen[person] += [s for s in then if s in self.lagging]
+        return [d for d, _ in keep], [p for _, p in keep], seen

@@ -6,6 +6,7 @@ error, as with real sensors.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -23,26 +24,42 @@ GHOST_WIDTH, GHOST_HEIGHT = 0.45, 1.7
 MIN_PROJECTION_DEPTH = 0.05
 
 
+#: Calibration error models: one sigma per axis, or an exact size in a random direction.
+CALIBRATION_MODELS = ("gaussian", "fixed")
+
+
 @dataclass(frozen=True)
 class CalibrationNoise:
-    """One-sigma error of each unit's calibration: psn translation per axis (m), angles (deg).
+    """Error of each unit's calibration: psn translation (m) and angles (deg).
 
-    ``rotation`` is the yaw error, the one that matters most on the floor plane.
+    ``rotation`` is the yaw error, the one that matters most on the floor plane. With the
+    ``gaussian`` model the values are one sigma per axis; with ``fixed`` every sensor is off
+    by exactly ``translation`` on the floor plane in a random direction and by exactly
+    ``rotation`` (``pitch``, ``roll``) degrees in a random sense: "calibration off by 10 cm
+    and 2 degrees" as a user would state it, the same for every sensor.
     """
 
     translation: float = 0.0
     rotation: float = 0.0
     pitch: float = 0.0
     roll: float = 0.0
+    model: str = "gaussian"
 
     def true_geometries(self, layout: Layout,
                         rng: np.random.Generator) -> dict[str, SensorGeometry]:
         """Each sensor's true pose: its calibrated pose with one random error drawn."""
         out = {}
+        angles = np.array([self.roll, self.pitch, self.rotation])
         for sid in layout.sensor_ids:
             cfg = layout.sensors[sid]
-            shift = rng.normal(0.0, 1.0, 3) * self.translation
-            roll, pitch, yaw = rng.normal(0.0, 1.0, 3) * (self.roll, self.pitch, self.rotation)
+            draw = rng.normal(0.0, 1.0, 6)
+            if self.model == "fixed":
+                heading = math.atan2(draw[1], draw[0])
+                shift = self.translation * np.array([math.cos(heading), math.sin(heading), 0])
+                roll, pitch, yaw = np.where(draw[3:] < 0, -1.0, 1.0) * angles
+            else:
+                shift = draw[:3] * self.translation
+                roll, pitch, yaw = draw[3:] * angles
             out[sid] = SensorGeometry(np.add(cfg.position, shift),
                                       np.add(cfg.orientation, (roll, pitch, yaw)),
                                       cfg.fov, cfg.range, cfg.image_size)

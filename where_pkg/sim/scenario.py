@@ -2,7 +2,9 @@
 
 Keys (all but ``layout`` and ``people`` optional)::
 
-    layout: paper.yaml          # file (beside this one or in config/), or an inline layout
+    layout: paper.yaml          # file (beside this one or in config/), or an inline layout,
+                                # or {random: {sensors: 4, room: [6, 5], ...}}: a layout drawn
+                                # from the seed (where_pkg/sim/random_layout.py)
     room: {x: [0, 5], y: [-2, 2]}   # psn metres; default: the sensors' views at torso height
     people: 8                   # random walkers; or a list of scripted people; or
                                 # {walkers: 8, scripted: [...]}
@@ -24,6 +26,10 @@ Keys (all but ``layout`` and ``people`` optional)::
     pause: [0.0, 2.0]           # walkers, seconds at each waypoint
     body: {radius: [0.2, 0.25], height: [1.55, 1.95]}
     calibration_error: {translation: 0.05, rotation: 1.0, pitch: 0.0, roll: 0.0}
+    #   model: gaussian (default: sigmas per axis) or fixed (every sensor off by exactly
+    #   that much: translation on the floor in a random direction, angles in a random sense)
+    clock_skew: 0.0             # seconds: every second unit (layout order) reports frames
+                                # this much older than their stamps say (its clock is ahead)
     depth_noise: 0.0015         # sigma along the ray = depth_noise * z^2
     lateral_noise: 0.03         # metres
     surface_bias: 0.5           # fraction of the body radius towards the sensor
@@ -50,9 +56,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..layout import ConfigError, Layout, read_yaml, resolve_layout
-from .observe import CalibrationNoise, ObservationModel
+from .observe import CALIBRATION_MODELS, CalibrationNoise, ObservationModel
 from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
                      MotionModel, Room, ScriptedPerson, Walls)
+from .random_layout import random_layout, random_layout_room
 
 #: Torso height at which the default room is the union of the sensors' views, metres.
 DEFAULT_ROOM_HEIGHT = 1.0
@@ -65,7 +72,8 @@ WALL_MARGIN, WALL_HEIGHT = 0.5, 2.8
 
 _OBSERVATION_KEYS = {f.name for f in dataclasses.fields(ObservationModel)}
 _KEYS = ({"layout", "room", "people", "min_spacing", "speed", "pause", "body",
-          "calibration_error", "duration", "rate", "seed", "description", "furniture", "walls"}
+          "calibration_error", "duration", "rate", "seed", "description", "furniture", "walls",
+          "clock_skew"}
          | _OBSERVATION_KEYS)
 _SCRIPTED_KEYS = {"at", "path", "radius", "height", "heading", "gestures"}
 
@@ -92,6 +100,10 @@ class Scenario:
     description: str = ""
     source: str = "<scenario>"
     walls: Walls | None = None
+    clock_skew: float = 0.0
+    #: The mapping it was validated from (a random layout is redrawn from it for a new seed).
+    data: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
+    base_dir: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         if self.walls is None:
@@ -118,6 +130,11 @@ class Scenario:
         changes: dict[str, Any] = {}
         if seed is not None:
             changes["seed"] = _whole(seed, "seed", self.source, minimum=0)
+            if self.data is not None and _random_layout_spec(self.data["layout"]) is not None:
+                data = {**self.data, "seed": changes["seed"]}
+                if duration is not None:
+                    data["duration"] = duration
+                return scenario_from_dict(data, self.source, self.base_dir)
         if duration is not None:
             changes["duration"] = _positive(duration, "duration", self.source)
         return dataclasses.replace(self, **changes)
@@ -143,7 +160,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
     for key in ("layout", "people"):
         if key not in data:
             raise ConfigError(f"{source}: missing key '{key}'")
-    layout = resolve_layout(data["layout"], base_dir, source)
+    seed = _whole(data.get("seed", Scenario.seed), "seed", source, minimum=0)
+    random_spec = _random_layout_spec(data["layout"])
+    if random_spec is not None:
+        layout = random_layout(random_spec, seed, f"{source}: layout.random")
+    else:
+        layout = resolve_layout(data["layout"], base_dir, source)
     body = _body(data.get("body", {}), source)
     motion = MotionModel(
         speed=_span(data.get("speed", MotionModel.speed), "speed", source, positive=True),
@@ -152,6 +174,8 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
                                  "min_spacing", source))
     room = (_room(data["room"], source) if "room" in data
             else room_from_views(layout, DEFAULT_ROOM_HEIGHT))
+    if random_spec is not None and "room" not in data:
+        room = _clip_room(room, random_layout_room(random_spec))
     furniture, walls = (data.get(k) for k in ("furniture", "walls"))
     room = Room(room.x, room.y, _furniture([] if furniture is None else furniture, source))
     walls = _walls({} if walls is None else walls, layout, room, source)
@@ -166,8 +190,23 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
         observation=_observation(data, source),
         duration=_positive(data.get("duration", Scenario.duration), "duration", source),
         rate=_positive(data.get("rate", Scenario.rate), "rate", source),
-        seed=_whole(data.get("seed", Scenario.seed), "seed", source, minimum=0),
-        description=description, source=source, walls=walls)
+        seed=seed, description=description, source=source, walls=walls,
+        clock_skew=_nonnegative(data.get("clock_skew", 0.0), "clock_skew", source),
+        data=dict(data), base_dir=None if base_dir is None else str(base_dir))
+
+
+def _random_layout_spec(value: Any) -> Any:
+    """The ``random`` block of ``layout: {random: {...}}``, or None for any other layout."""
+    if isinstance(value, Mapping) and set(value) == {"random"}:
+        return {} if value["random"] is None else value["random"]
+    return None
+
+
+def _clip_room(room: Room, bounds: tuple[float, float]) -> Room:
+    """The part of ``room`` inside the rectangle [0, width] x [0, depth]."""
+    x = (max(room.x[0], 0.0), min(room.x[1], bounds[0]))
+    y = (max(room.y[0], 0.0), min(room.y[1], bounds[1]))
+    return Room(x, y, room.furniture)
 
 
 def default_walls(layout: Layout, room: Room) -> Walls:
@@ -330,12 +369,16 @@ def _calibration(value: Any, source: str) -> CalibrationNoise:
     if not isinstance(value, Mapping) or set(value) - known:
         raise ConfigError(f"{source}: calibration_error: need a mapping with keys from "
                           f"{sorted(known)}, got {value!r}")
-    sigmas = {k: _nonnegative(v, f"calibration_error.{k}", source) for k, v in value.items()}
+    model = value.get("model", CalibrationNoise.model)
+    _check(model in CALIBRATION_MODELS, "calibration_error.model", model, source,
+           f"must be one of {list(CALIBRATION_MODELS)}")
+    sizes = {k: _nonnegative(v, f"calibration_error.{k}", source)
+             for k, v in value.items() if k != "model"}
     for key in ("rotation", "pitch", "roll"):
-        if sigmas.get(key, 0.0) >= 45.0:
+        if sizes.get(key, 0.0) >= 45.0:
             raise ConfigError(f"{source}: calibration_error.{key}: must be below 45 degrees, "
                               f"got {value[key]!r}")
-    return CalibrationNoise(**sigmas)
+    return CalibrationNoise(**sizes, model=model)
 
 
 def _observation(data: Mapping, source: str) -> ObservationModel:
