@@ -83,8 +83,8 @@ def test_random_layout_scenario_redraws_with_the_seed():
 
 @pytest.mark.parametrize("spec, named", [
     ({"sensors": 1}, "sensors"), ({"room": [6]}, "room"), ({"pitch": [10, 95]}, "pitch"),
-    ({"colour": 1}, "colour"), ({"sensors": 12, "room": [1.0, 1.0], "min_overlap": 5.0},
-                               "no layout"),
+    ({"colour": 1}, "colour"),
+    ({"sensors": 12, "room": [1.0, 1.0], "min_overlap": 5.0}, "no layout"),
 ])
 def test_bad_random_layouts_are_named(spec, named):
     with pytest.raises(ConfigError, match=named):

@@ -100,9 +100,9 @@ def _draw(params: Mapping, rng: np.random.Generator) -> Layout:
             x, y = 0.0, perimeter - s
         aim = rng.uniform((0.25 * width, 0.25 * depth), (0.75 * width, 0.75 * depth))
         yaw = math.degrees(math.atan2(aim[1] - y, aim[0] - x))
+        height = float(rng.uniform(*params["height"]))
         sensors[f"r{i + 1}"] = {
-            "position": [round(x, 3), round(y, 3), round(float(rng.uniform(*params["height"])),
-                                                          3)],
+            "position": [round(x, 3), round(y, 3), round(height, 3)],
             "orientation": [0.0, round(float(rng.uniform(*params["pitch"])), 2),
                             round(yaw, 2)],
             "fov": list(DEFAULT_FOV), "range": list(params["range"])}
