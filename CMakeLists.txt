@@ -26,6 +26,7 @@ catkin_install_python(PROGRAMS
   scripts/where_unit
   scripts/where_units
   scripts/where_record_oni
+  scripts/where_eval
   scripts/where_gestures
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )

@@ -1,5 +1,5 @@
 # where_pkg: `make demo` runs the main job, `make test` every test; both set up first.
-.PHONY: setup demo demo-offline test bench lint clean
+.PHONY: setup demo demo-offline test bench eval lint clean
 
 setup:
 	@tools/setup.sh
@@ -15,10 +15,13 @@ demo-offline: setup
 test: setup
 	@tools/test.sh
 
+# Speed figures, written to docs/benchmarks.md (about 5-10 minutes).
 bench: setup
-	@tools/env.sh python3 bench/fusion_speed.py
-	@tools/env.sh python3 bench/fusion_accuracy.py
-	@tools/env.sh python3 bench/ros_latency.py
+	@tools/env.sh python3 tools/bench.py
+
+# Accuracy: the default where_eval suite, tables on stdout, CSV and plots in eval_out/.
+eval: setup
+	@tools/env.sh where_eval run
 
 lint:
 	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts

@@ -21,7 +21,7 @@ else
     python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros"
 fi
 packages="$ros_packages python3-numpy python3-scipy python3-yaml python3-pytest
-  python3-hypothesis python3-matplotlib python3-pil flake8 python3-pip libopenni2-0 libopenni2-dev cmake g++ make
+  python3-hypothesis python3-matplotlib python3-pil python3-pandas python3-xmltodict flake8 python3-pip libopenni2-0 libopenni2-dev cmake g++ make
   rviz xvfb x11-apps imagemagick"
 
 missing=""
@@ -46,6 +46,14 @@ if ! /usr/bin/python3 -c "import openni" 2>/dev/null; then
   echo "setup: installing PyPI's openni (OpenNI2 bindings) for /usr/bin/python3"
   /usr/bin/python3 -m pip install -q --break-system-packages "openni==2.3.0" 2>/dev/null \
     || /usr/bin/python3 -m pip install -q "openni==2.3.0"
+fi
+
+# motmetrics (CLEAR-MOT and IDF1 for where_eval) is only on PyPI; its dependencies (numpy,
+# scipy, pandas, xmltodict) come from Debian above, so pip adds nothing else.
+if ! /usr/bin/python3 -c "import motmetrics" 2>/dev/null; then
+  echo "setup: installing PyPI's motmetrics for /usr/bin/python3"
+  /usr/bin/python3 -m pip install -q --break-system-packages "motmetrics==1.4.0" 2>/dev/null \
+    || /usr/bin/python3 -m pip install -q "motmetrics==1.4.0"
 fi
 
 # The catkin workspace. .ws/src/where_pkg mirrors this checkout entry by entry (links), all

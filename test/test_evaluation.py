@@ -1,0 +1,219 @@
+"""Tests of where_pkg.evaluation: run metrics on hand-made cases with known answers, suites,
+reports, and a tiny suite end to end through the where_eval command."""
+import csv
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from where_pkg.detections import Detection, FusedHuman
+from where_pkg.evaluation.metrics import METRICS, RunScorer
+from where_pkg.evaluation.report import base_table, sweep_table
+from where_pkg.evaluation.suite import apply_overrides, load_suite
+from where_pkg.layout import ConfigError
+from where_pkg.scoring import score_frame
+from where_pkg.sim import TruthFrame, TruthPerson
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def person(pid, x, y):
+    return TruthPerson(pid, (x, y, 0.0), (x, y, 1.0), ("id1",))
+
+
+def det(sensor, name):
+    return Detection(sensor, name, (0.0, 0.0, 2.0), (0.0, 0.0, 10.0, 20.0))
+
+
+def human(x, y, name, kept, *merged):
+    return FusedHuman(det(*kept), (x, y, 1.0), tuple(det(*m) for m in merged), name=name)
+
+
+SOURCES = {("id1", "p01"): "h01", ("id1", "p02"): "h02", ("id2", "p01"): "h01",
+           ("id2", "p02"): "h02"}
+
+
+def frame(stamp, a=(0.0, 0.0), b=(2.0, 0.0), sources=SOURCES):
+    return TruthFrame(stamp, (person("h01", *a), person("h02", *b)), dict(sources))
+
+
+def score(frames):
+    scorer = RunScorer()
+    for fused, truth in frames:
+        scorer.add(fused, truth)
+    return scorer.result()
+
+
+def good(stamp, names=("w01", "w02")):
+    return ([human(0.0, 0.0, names[0], ("id1", "p01"), ("id2", "p01")),
+             human(2.0, 0.0, names[1], ("id1", "p02"), ("id2", "p02"))], frame(stamp))
+
+
+def test_perfect_run():
+    r = score([good(k / 30) for k in range(10)])
+    assert (r.count_exact_rate, r.moda, r.mota, r.idf1, r.precision, r.recall) == \
+        (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    assert (r.false_merges, r.duplicates, r.switches, r.misses, r.false_positives) == \
+        (0, 0, 0, 0, 0)
+
+
+def test_one_miss():
+    frames = [good(k / 30) for k in range(9)]
+    frames.append(([human(0.0, 0.0, "w01", ("id1", "p01"))], frame(0.3)))
+    r = score(frames)
+    assert r.misses == 1 and r.false_positives == 0
+    assert r.moda == pytest.approx(1 - 1 / 20) and r.mota == pytest.approx(1 - 1 / 20)
+    assert r.recall == pytest.approx(19 / 20) and r.precision == 1.0
+    assert r.count_exact_rate == pytest.approx(0.9)
+
+
+def test_one_false_merge():
+    """One fused human holding both people's detections: a merge (by provenance) and a miss."""
+    frames = [good(k / 30) for k in range(9)]
+    frames.append(([human(0.9, 0.0, "w01", ("id1", "p01"), ("id2", "p02"))],
+                   frame(0.3, a=(0.7, 0.0), b=(1.1, 0.0))))
+    r = score(frames)
+    assert r.false_merges == 1 and r.duplicates == 0
+    assert r.misses == 1 and r.count_mae == pytest.approx(0.1)
+
+
+def test_one_duplicate():
+    frames = [good(k / 30) for k in range(9)]
+    frames.append(([human(0.0, 0.0, "w01", ("id1", "p01")),
+                    human(0.6, 0.0, "w03", ("id2", "p01")),
+                    human(2.0, 0.0, "w02", ("id1", "p02"), ("id2", "p02"))], frame(0.3)))
+    r = score(frames)
+    assert r.duplicates == 1 and r.false_merges == 0
+    assert r.false_positives == 1 and r.misses == 0
+    assert r.precision == pytest.approx(20 / 21)
+
+
+def test_an_id_switch():
+    """The two people swap global names halfway: two switches, IDF1 falls, MODA does not."""
+    frames = [good(k / 30) for k in range(10)]
+    frames += [good(k / 30, names=("w02", "w01")) for k in range(10, 20)]
+    r = score(frames)
+    assert r.switches == 2
+    assert r.moda == 1.0 and r.mota == pytest.approx(1 - 2 / 40)
+    assert r.idf1 == pytest.approx(0.5)
+
+
+def test_unnamed_humans_are_new_each_frame():
+    frames = [([human(0.0, 0.0, "", ("id1", "p01"))],
+               TruthFrame(k / 30, (person("h01", 0.0, 0.0),), {("id1", "p01"): "h01"}))
+              for k in range(4)]
+    r = score(frames)
+    assert r.moda == 1.0 and r.switches == 3 and r.idf1 == pytest.approx(0.25)
+
+
+def test_geometric_merges_and_duplicates_without_provenance():
+    """A recorded ROS run has no provenance: merges and duplicates are judged by position."""
+    fused = [human(0.2, 0.0, "w01", ("id1", "a")), human(0.5, 0.0, "w02", ("id2", "b"))]
+    truth = TruthFrame(0.0, (person("h01", 0.1, 0.0), person("h02", 3.0, 0.0)), {})
+    assert (score_frame(fused, truth).duplicates, score_frame(fused, truth).false_merges) == \
+        (1, 0)
+    merged = TruthFrame(0.0, (person("h01", 0.0, 0.0), person("h02", 0.4, 0.0)), {})
+    one = [human(0.1, 0.0, "w01", ("id1", "a"))]
+    assert score_frame(one, merged).false_merges == 1
+
+
+def test_empty_run_is_nan_not_an_error():
+    r = RunScorer().result()
+    assert r.frames == 0 and math.isnan(r.moda) and math.isnan(r.count_exact_rate)
+
+
+def test_bad_gate_is_named():
+    with pytest.raises(ValueError, match="gate"):
+        RunScorer(gate=-1)
+
+
+def test_overrides_follow_dotted_paths():
+    data = {"calibration_error": {"translation": 0.05}, "people": 8}
+    out = apply_overrides(data, {"calibration_error.rotation": 2.0, "people": 3,
+                                 "room.x": [0, 1]})
+    assert out == {"calibration_error": {"translation": 0.05, "rotation": 2.0}, "people": 3,
+                   "room": {"x": [0, 1]}}
+    assert data == {"calibration_error": {"translation": 0.05}, "people": 8}
+
+
+def write_suite(tmp_path, **changes):
+    suite = {"description": "tiny", "methods": ["where", "paper", "distance"], "seeds": [1],
+             "duration": 1.0,
+             "scenarios": {"walk": "paper_walk.yaml",
+                           "crowd": {"scenario": "paper_crowd.yaml", "set": {"people": 3}}},
+             "sweeps": [{"name": "skew", "key": "clock_skew", "values": [0.0, 0.1],
+                         "scenarios": ["crowd"], "label": "skew (s)"}]}
+    suite.update(changes)
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(suite, sort_keys=False))
+    return str(path)
+
+
+def test_suite_expands_into_runs(tmp_path):
+    suite = load_suite(write_suite(tmp_path, seeds=[1, 2]))
+    assert suite.cases == ("walk", "crowd")
+    assert [(r.group, r.case, r.x, r.seed) for r in suite.runs] == [
+        ("base", "walk", None, 1), ("base", "walk", None, 2), ("base", "crowd", None, 1),
+        ("base", "crowd", None, 2), ("skew", "crowd", 0.0, 1), ("skew", "crowd", 0.0, 2),
+        ("skew", "crowd", 0.1, 1), ("skew", "crowd", 0.1, 2)]
+    assert suite.runs[-1].scenario().clock_skew == 0.1
+    assert suite.runs[-1].scenario().n_people == 3
+
+
+@pytest.mark.parametrize("changes, named", [
+    ({"methods": ["where", "nope"]}, "nope"),
+    ({"seeds": [-1]}, "seeds"),
+    ({"scenarios": {"x": "no_such_file.yaml"}, "sweeps": []}, "no_such_file"),
+    ({"scenarios": {"x": {"scenario": "paper_walk.yaml", "set": {"miss_rate": 2}}},
+      "sweeps": []}, "miss_rate"),
+    ({"sweeps": [{"name": "s", "key": "people", "values": [1], "scenarios": ["zz"]}]}, "zz"),
+    ({"sweeps": [{"name": "s", "key": "people"}]}, "values"),
+    ({"gate": 0}, "gate"),
+    ({"colour": "red"}, "colour"),
+])
+def test_bad_suites_name_the_problem(tmp_path, changes, named):
+    with pytest.raises(ConfigError, match=named):
+        load_suite(write_suite(tmp_path, **changes))
+
+
+def test_tiny_suite_end_to_end(tmp_path):
+    """where_eval run: the table has every method and metric, CSV and plot are written."""
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "where_pkg.cli.eval", "run", write_suite(tmp_path),
+         "--out", str(out), "--jobs", "2"], capture_output=True, text=True, cwd=ROOT,
+        timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    table = proc.stdout
+    for method in ("where", "paper", "distance"):
+        assert f"| walk | {method} |" in table and f"| crowd | {method} |" in table
+    for _, title in METRICS:
+        assert title in table
+    assert "Sweep `skew`" in table and "100.0 %" in table
+    assert "tiny: 4 runs" in proc.stderr          # the progress bar
+    with open(out / "tiny.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 4 * 3 and {r["method"] for r in rows} == {"where", "paper", "distance"}
+    assert (out / "tiny_skew.png").stat().st_size > 1000
+    assert (out / "tiny.md").read_text() == table
+
+
+def test_where_eval_bad_suite_exits_2(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "where_pkg.cli.eval", "run",
+                           write_suite(tmp_path, seeds=["x"])], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)
+    assert proc.returncode == 2 and "seeds" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_tables_aggregate_over_seeds():
+    values = [0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 1, 0.05, 3]     # all but count exact
+    rows = [{"group": "base", "case": "c", "x": None, "seed": s, "method": "where",
+             **dict(zip([m for m, _ in METRICS], [exact] + values)), "frames": 10}
+            for s, exact in ((1, 0.5), (2, 1.0))]
+    table = base_table(rows)
+    assert "| c | where | 50.0 % / 75.0 % |" in table and "| 4 | 2 | 0.050 | 6 |" in table
+    sweep = [{**r, "group": "s", "x": 0.1} for r in rows]
+    assert "| c | 0.1 | 75.0 % | 1.0000 |" in sweep_table(sweep, "s", "x")

@@ -1,0 +1,1 @@
+"""Evaluation: scoring fused people against ground truth over suites of scenarios."""

@@ -1,0 +1,101 @@
+"""Runs a suite: simulate each run once, fuse the same frames with every method, score.
+
+Every method's fused humans go through the same global tracker (where_fusion's), so MOTA,
+IDF1 and switches compare the fusion rules, not trackers. Runs are independent and go to a
+pool of worker processes.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import time
+from typing import Callable, Iterable, Mapping, Sequence
+
+from ..fusion import Fuser
+from ..global_tracking import GlobalTracker, GlobalTrackerConfig
+from ..layout import Layout
+from ..sim import SimFrame, Simulation
+from .metrics import RunScorer
+from .suite import Run, Suite
+
+
+def score_run(run: Run, methods: Sequence[str], gate: float,
+              tracking: GlobalTrackerConfig) -> list[dict]:
+    """One row per method: the run's identity and its figures."""
+    scenario = run.scenario()
+    identity = {"group": run.group, "case": run.case, "x": run.x, "seed": run.seed,
+                "people": scenario.n_people}
+    return score_frames(scenario.layout, Simulation(scenario).run(), methods, gate, tracking,
+                        identity)
+
+
+def score_frames(layout: Layout, frames: Sequence[SimFrame], methods: Sequence[str],
+                 gate: float, tracking: GlobalTrackerConfig = GlobalTrackerConfig(),
+                 identity: Mapping | None = None) -> list[dict]:
+    """Fuse, name and score the same frames with each method: one row per method, the
+    ``identity`` fields first."""
+    rows = []
+    for method in methods:
+        fuser, tracker = Fuser(layout.with_fusion(method)), GlobalTracker(tracking)
+        scorer = RunScorer(gate)
+        for frame in frames:
+            scorer.add(tracker.update(frame.stamp, fuser.fuse(frame.detections)), frame)
+        rows.append({**(identity or {}), "method": method, "sensors": len(layout.sensor_ids),
+                     **scorer.result().to_dict()})
+    return rows
+
+
+def _score(args) -> list[dict]:
+    return score_run(*args)
+
+
+def run_suite(suite: Suite, jobs: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """Every run of the suite, in the suite's order; ``progress(done, total)`` after each."""
+    work = [(run, suite.methods, suite.gate, suite.tracking) for run in suite.runs]
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(work)))
+    rows: list[dict] = []
+    if jobs == 1:
+        for k, item in enumerate(work):
+            rows += _score(item)
+            if progress:
+                progress(k + 1, len(work))
+        return rows
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        for k, result in enumerate(pool.imap(_score, work)):
+            rows += result
+            if progress:
+                progress(k + 1, len(work))
+    return rows
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr: redrawn in place on a terminal, else a line every
+    tenth of the way (logs stay short)."""
+
+    WIDTH = 30
+
+    def __init__(self, what: str, stream=None):
+        self.what, self.stream = what, stream or sys.stderr
+        self.started = time.monotonic()
+        self.tty = self.stream.isatty()
+        self.last_tenth = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        elapsed = time.monotonic() - self.started
+        left = elapsed / done * (total - done) if done else float("nan")
+        filled = int(self.WIDTH * done / total) if total else self.WIDTH
+        line = (f"{self.what} [{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total}, "
+                f"{elapsed:.0f} s, ~{left:.0f} s left")
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if done == total else ""))
+        elif done * 10 // max(total, 1) > self.last_tenth or done == total:
+            self.last_tenth = done * 10 // max(total, 1)
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def iter_rows(rows: Iterable[dict], **match) -> list[dict]:
+    """The rows whose fields equal ``match``."""
+    return [r for r in rows if all(r.get(k) == v for k, v in match.items())]

@@ -1,0 +1,247 @@
+"""Evaluation suites: which scenarios, sweeps, seeds and methods a ``where_eval`` run scores.
+
+A suite is a YAML file, so anyone can add one (config/eval/ holds ours)::
+
+    description: free text
+    methods: [where, paper, distance]   # default: every registered rule
+    seeds: [1, 2]                       # each run once per seed
+    duration: 20                        # seconds per run (overrides the scenarios')
+    gate: 0.5                           # floor-plane match gate, metres
+    tracking: {}                        # global tracker settings, the same for every method
+    set: {miss_rate: 0.05}              # overrides applied to every scenario
+    scenarios:                          # named base cases; each is scored as it is
+      paper: paper_crowd.yaml           # a scenario file (beside the suite, in
+                                        # config/scenarios/ or config/)
+      paper_10cm: {scenario: paper_crowd.yaml, set: {calibration_error.translation: 0.1}}
+    sweeps:                             # one parameter varied over values, per scenario
+      - name: translation
+        key: calibration_error.translation   # dotted path into the scenario mapping
+        values: [0, 0.1, 0.2]                # each a number, or a mapping put at the key
+        label: calibration translation error (m)
+        set: {calibration_error.model: fixed}   # applied before the value
+        scenarios: [paper]              # base case names (default: all of them)
+
+Keys of ``set`` may be dotted paths; a dotted path creates the mappings it goes through.
+"""
+from __future__ import annotations
+
+import copy
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+from ..fusion import RULES
+from ..global_tracking import GlobalTrackerConfig, global_tracker_config
+from ..layout import CONFIG_DIR, ConfigError, find_file, read_yaml
+from ..scoring import DEFAULT_GATE
+from ..sim import Scenario, scenario_from_dict
+
+#: Where suites and their scenario files are looked up besides the suite's own folder.
+EVAL_DIR = os.path.join(CONFIG_DIR, "eval")
+SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
+#: The suite ``where_eval run`` scores when given none.
+DEFAULT_SUITE = os.path.join(EVAL_DIR, "default.yaml")
+
+_SUITE_KEYS = {"description", "methods", "seeds", "duration", "gate", "tracking", "set",
+               "scenarios", "sweeps"}
+_CASE_KEYS = {"scenario", "set", "description"}
+_SWEEP_KEYS = {"name", "key", "values", "label", "set", "scenarios", "description"}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One simulated run to score with every method.
+
+    ``group`` is "base" for a base case, else the sweep's name; ``x`` the sweep value.
+    """
+
+    group: str
+    case: str
+    x: Any
+    seed: int
+    data: Mapping[str, Any]
+    base_dir: str
+
+    def scenario(self) -> Scenario:
+        """The run's validated scenario (ConfigError naming the case and key)."""
+        where = f"{self.group}/{self.case}" + ("" if self.x is None else f" at {self.x!r}")
+        return scenario_from_dict(self.data, source=where, base_dir=self.base_dir)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parameter varied over values."""
+
+    name: str
+    key: str
+    values: tuple[Any, ...]
+    label: str
+    cases: tuple[str, ...]
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A validated suite, expanded into its runs."""
+
+    name: str
+    source: str
+    description: str
+    methods: tuple[str, ...]
+    seeds: tuple[int, ...]
+    gate: float
+    tracking: GlobalTrackerConfig
+    cases: tuple[str, ...]
+    sweeps: tuple[Sweep, ...]
+    runs: tuple[Run, ...] = field(repr=False, default=())
+
+
+def load_suite(path: str, seeds: Sequence[int] | None = None,
+               duration: float | None = None) -> Suite:
+    """Read and validate a suite; ``seeds``/``duration`` override the file's.
+
+    Every scenario of every run is validated here, so a bad suite fails before any run.
+    """
+    if not path.endswith((".yaml", ".yml")) and not os.path.isfile(path):
+        path += ".yaml"
+    path = find_file(path, [os.getcwd(), EVAL_DIR], "suite")
+    data = read_yaml(path, "suite")
+    where = path
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where}: a suite must be a mapping, got {type(data).__name__}")
+    _known(data, _SUITE_KEYS, where)
+    folder = os.path.dirname(os.path.abspath(path))
+    methods = tuple(_list(data.get("methods", default_methods()), "methods", where))
+    for m in methods:
+        if m not in RULES:
+            raise ConfigError(f"{where}: methods: unknown method {m!r} (known: {sorted(RULES)})")
+    seeds = tuple(seeds if seeds is not None else _list(data.get("seeds", [1]), "seeds", where))
+    for s in seeds:
+        if not isinstance(s, int) or isinstance(s, bool) or s < 0:
+            raise ConfigError(f"{where}: seeds: need whole numbers >= 0, got {s!r}")
+    if duration is None:
+        duration = data.get("duration")
+    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
+        raise ConfigError(f"{where}: duration: need a positive number of seconds, "
+                          f"got {duration!r}")
+    gate = data.get("gate", DEFAULT_GATE)
+    if not (isinstance(gate, (int, float)) and not isinstance(gate, bool) and gate > 0):
+        raise ConfigError(f"{where}: gate: need a positive number of metres, got {gate!r}")
+    tracking = global_tracker_config(data.get("tracking"), f"{where}: tracking")
+    common = _mapping(data.get("set", {}), "set", where)
+
+    raw_cases = _mapping(data.get("scenarios"), "scenarios", where)
+    if not raw_cases:
+        raise ConfigError(f"{where}: scenarios: need at least one scenario")
+    bases: dict[str, tuple[dict, str]] = {}
+    for name, value in raw_cases.items():
+        bases[str(name)] = _case(value, f"{where}: scenarios.{name}", folder, common, duration)
+
+    sweeps = tuple(_sweep(item, i, bases, where) for i, item in
+                   enumerate(_list(data.get("sweeps", []), "sweeps", where)))
+    runs = []
+    for name, (scenario, base_dir) in bases.items():
+        runs += [Run("base", name, None, seed, {**scenario, "seed": seed}, base_dir)
+                 for seed in seeds]
+    for sweep, item in zip(sweeps, data.get("sweeps", [])):
+        extra = _mapping(item.get("set", {}), f"sweeps[{sweep.name}].set", where)
+        for name in sweep.cases:
+            scenario, base_dir = bases[name]
+            for x in sweep.values:
+                value = apply_overrides(scenario, extra)
+                value = apply_overrides(value, {sweep.key: x})
+                runs += [Run(sweep.name, name, x, seed, {**value, "seed": seed}, base_dir)
+                         for seed in seeds]
+    for run in runs:
+        run.scenario()
+    return Suite(name=os.path.splitext(os.path.basename(path))[0], source=path,
+                 description=str(data.get("description", "")), methods=methods, seeds=seeds,
+                 gate=float(gate), tracking=tracking, cases=tuple(bases), sweeps=sweeps,
+                 runs=tuple(runs))
+
+
+def default_methods() -> list[str]:
+    """Every registered fusion rule: ours, the paper's and the baseline first."""
+    first = [m for m in ("where", "paper", "distance") if m in RULES]
+    return first + sorted(set(RULES) - set(first))
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
+    """A deep copy of ``data`` with each (possibly dotted) key of ``overrides`` set."""
+    out = copy.deepcopy(dict(data))
+    for key, value in overrides.items():
+        parts = str(key).split(".")
+        node = out
+        for part in parts[:-1]:
+            child = node.get(part)
+            if not isinstance(child, Mapping):
+                child = {}
+            node[part] = dict(child)
+            node = node[part]
+        node[parts[-1]] = copy.deepcopy(value)
+    return out
+
+
+def _case(value: Any, where: str, folder: str, common: Mapping,
+          duration: float | None) -> tuple[dict, str]:
+    """A base case's scenario mapping (overrides applied) and the folder it resolves in."""
+    if isinstance(value, str):
+        value = {"scenario": value}
+    value = _mapping(value, "", where)
+    _known(value, _CASE_KEYS, where)
+    if "scenario" not in value:
+        raise ConfigError(f"{where}: missing key 'scenario' (a scenario file or mapping)")
+    scenario = value["scenario"]
+    base_dir = folder
+    if isinstance(scenario, str):
+        path = find_file(scenario, [folder, SCENARIO_DIR, CONFIG_DIR], f"{where}.scenario")
+        base_dir = os.path.dirname(path)
+        scenario = read_yaml(path, "scenario")
+    scenario = _mapping(scenario, "scenario", where)
+    scenario = apply_overrides(scenario, common)
+    scenario = apply_overrides(scenario, _mapping(value.get("set", {}), "set", where))
+    if duration is not None:
+        scenario["duration"] = duration
+    return scenario, base_dir
+
+
+def _sweep(item: Any, index: int, bases: Mapping, where: str) -> Sweep:
+    item = _mapping(item, f"sweeps[{index}]", where)
+    _known(item, _SWEEP_KEYS, f"{where}: sweeps[{index}]")
+    for key in ("name", "key", "values"):
+        if key not in item:
+            raise ConfigError(f"{where}: sweeps[{index}]: missing key {key!r}")
+    name = str(item["name"])
+    values = tuple(_list(item["values"], f"sweeps[{name}].values", where))
+    if not values:
+        raise ConfigError(f"{where}: sweeps[{name}].values: need at least one value")
+    cases = tuple(_list(item.get("scenarios", list(bases)), f"sweeps[{name}].scenarios",
+                        where))
+    for case in cases:
+        if case not in bases:
+            raise ConfigError(f"{where}: sweeps[{name}].scenarios: no scenario {case!r} "
+                              f"(the suite has {sorted(bases)})")
+    if name == "base":
+        raise ConfigError(f"{where}: sweeps[{index}].name: 'base' names the base cases")
+    return Sweep(name, str(item["key"]), values, str(item.get("label", item["key"])), cases,
+                 str(item.get("description", "")))
+
+
+def _known(value: Mapping, keys: set, where: str) -> None:
+    unknown = set(value) - keys
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(keys)})")
+
+
+def _mapping(value: Any, key: str, where: str) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{where}: {key + ': ' if key else ''}need a mapping, got {value!r}")
+    return dict(value)
+
+
+def _list(value: Any, key: str, where: str) -> list:
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"{where}: {key}: need a list, got {value!r}")
+    return list(value)
