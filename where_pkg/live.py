@@ -15,6 +15,7 @@ import numpy as np
 
 from .detections import Detection, DetectionError, FusedHuman, validate_detection
 from .fusion import Fuser
+from .geometry import SensorGeometry
 from .layout import ConfigError, Layout
 
 log = logging.getLogger(__name__)
@@ -162,6 +163,17 @@ class LiveFusion:
         return out
 
 
+def floor_distances(detections: Sequence[Detection], geometry: SensorGeometry,
+                    spots) -> np.ndarray:
+    """(detections, spots) floor-plane distances, metres, from a unit's detections (optical
+    frame, mapped to psn with ``geometry``, its calibration) to psn floor points ``spots``
+    ((x, y) each): how the ground truth of a live run decides whom a detection reports."""
+    optical = np.array([d.position for d in detections], dtype=float).reshape(-1, 3)
+    points = geometry.to_psn(optical)[:, :2]
+    spots = np.asarray(spots, dtype=float).reshape(-1, 2)
+    return np.linalg.norm(points[:, None, :] - spots[None, :, :], axis=-1)
+
+
 def seen_count(unit_frames, truth, layout: Layout, match_m: float = 0.6) -> int | None:
     """How many true people at least one unit reported: the ground-truth count of a fusion.
 
@@ -178,10 +190,7 @@ def seen_count(unit_frames, truth, layout: Layout, match_m: float = 0.6) -> int 
         if not people or not detections:
             continue
         ids = list(people)
-        spots = np.array([people[i] for i in ids], dtype=float)
-        geo = layout.geometry(sensor)
-        points = geo.to_psn(np.array([d.position for d in detections], dtype=float))[:, :2]
-        dist = np.linalg.norm(points[:, None, :] - spots[None, :, :], axis=-1)
+        dist = floor_distances(detections, layout.geometry(sensor), [people[i] for i in ids])
         nearest = dist.argmin(axis=1)
         seen.update(ids[k] for k, row in zip(nearest, dist) if row[k] < match_m)
     return len(seen)

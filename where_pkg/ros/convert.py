@@ -17,6 +17,8 @@ from where_pkg.detections import Detection, FusedHuman
 from where_pkg.gestures import GestureEvent, PersonRecord
 from where_pkg.msg import (DetectionArray, FusedHuman as FusedHumanMsg, Gesture, Human,
                            WhereArray)
+from where_pkg.sim.records import TruthPerson
+from where_pkg.sim.single import people_from_detections
 
 
 def _point(values) -> Point:
@@ -158,3 +160,27 @@ def gesture_from_msg(msg: Gesture) -> GestureEvent:
     """A where_pkg/Gesture as the core's event."""
     return GestureEvent(msg.person, msg.gesture, float(msg.confidence), msg.start.to_sec(),
                         msg.end.to_sec())
+
+
+def fused_from_msg(msg: WhereArray) -> list[FusedHuman]:
+    """The fused set of a /where message, for scoring: each person's psn position, global
+    name, velocity and psn joints; ``kept`` and ``merged`` as the detections they name
+    (their (sensor, name) is the provenance). The kept detection's optical position is not
+    on /where: its ``position`` here is the psn one, like the message's."""
+    out = []
+    for fused in msg.humans:
+        kept = human_from_msg(fused.human)
+        v = fused.velocity
+        out.append(FusedHuman(kept, kept.position, tuple(human_from_msg(d) for d in fused.merged),
+                              kept.joints, fused.name, (v.x, v.y, v.z)))
+    return out
+
+
+def truth_people_from_msg(msg: DetectionArray) -> tuple[TruthPerson, ...]:
+    """The simulated people of a /sim/people message (where_sim_world) as ground truth: id,
+    floor point (the position) and torso centre (the ``torso`` joint); ``seen_by`` empty.
+    ValueError naming the person for one that does not describe a person."""
+    people = detections_from_msg(msg)
+    ids, torso, _ = people_from_detections(people)
+    return tuple(TruthPerson(pid, (det.position[0], det.position[1], 0.0), tuple(t))
+                 for pid, det, t in zip(ids, people, torso.tolist()))

@@ -1,0 +1,198 @@
+"""Ground truth of a recorded or live ROS run: a TruthFrame for each /where message.
+
+ROS-free: the ROS side (where_pkg.ros.eval_live) converts /sim/people, every unit's
+``detector`` and /where to core data and hands them here as time series.
+
+A /where message is judged against the simulated people at its stamp (the capture time of
+the newest unit frame it fused), and against what the fusion held then: each unit's last
+frame received by the time the /where was, stamped at or before it, unless received more
+than the fusion's ``max_age`` earlier (the fusion left such a unit out as stale). A
+detection reports the true person it is matched to, one to one, within ``match_m`` on the
+floor plane, against the people at the detection's own capture stamp (where they were when
+the unit saw them).
+"""
+from __future__ import annotations
+
+import bisect
+import collections
+import math
+from typing import Mapping, NamedTuple, Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ..detections import Detection
+from ..geometry import SensorGeometry
+from ..layout import Layout
+from ..live import LiveConfig, floor_distances
+from ..sim.records import TruthFrame, TruthPerson
+
+#: Farthest (floor plane, metres) a unit's detection may be from a true person to report them;
+#: the rostests' figure (test/psn_checks.py).
+MATCH_M = 0.6
+
+#: Why a /where message got no truth (keys of the skipped counter of ``truth_frames``).
+SKIP_WARMUP = "warm-up"           # within max_age of the first unit frame: earlier ones unknown
+SKIP_NO_PEOPLE = "no /sim/people"  # no world frame within half a period of a needed stamp
+
+
+def match_people(detections: Sequence[Detection], people: Sequence[TruthPerson],
+                 geometry: SensorGeometry, match_m: float = MATCH_M) -> list[str | None]:
+    """The true person each of a unit's detections reports (None: nobody within ``match_m``).
+
+    One to one (Hungarian on floor-plane distance, gated): a unit frame shows each person
+    once, so two detections near one person report at most that person and, if close
+    enough, a neighbour, rather than both the same one.
+    """
+    out: list[str | None] = [None] * len(detections)
+    if not detections or not people:
+        return out
+    dist = floor_distances(detections, geometry, [p.floor[:2] for p in people])
+    # Gated pairs cost more than all feasible ones together: the most matches first, then the
+    # shortest distances.
+    big = match_m * (dist.shape[0] + dist.shape[1]) + 1.0
+    rows, cols = linear_sum_assignment(np.where(dist < match_m, dist, big))
+    for r, c in zip(rows, cols):
+        if dist[r, c] < match_m:
+            out[r] = people[c].id
+    return out
+
+
+class UnitFrame(NamedTuple):
+    """One unit ``detector`` message as the truth needs it."""
+
+    stamp: float                        # capture stamp, s
+    detections: Sequence[Detection]     # in the unit's optical frame
+    received: float | None = None       # when the recorder got it, s; None: at its stamp
+
+
+class _Nearest:
+    """World frames sorted by stamp, for nearest-stamp look-ups."""
+
+    def __init__(self, people: Mapping[float, Sequence[TruthPerson]]):
+        self.stamps = sorted(people)
+        self.people = [people[s] for s in self.stamps]
+
+    def at(self, stamp: float, tolerance: float) -> Sequence[TruthPerson] | None:
+        """The people of the frame stamped nearest ``stamp``; None if none is within
+        ``tolerance``."""
+        k = bisect.bisect_left(self.stamps, stamp)
+        near = [j for j in (k - 1, k) if 0 <= j < len(self.stamps)]
+        if not near:
+            return None
+        best = min(near, key=lambda j: abs(self.stamps[j] - stamp))
+        return self.people[best] if abs(self.stamps[best] - stamp) <= tolerance else None
+
+
+class _Latest:
+    """One unit's frames in receive order: the one the fusion held at a given moment."""
+
+    def __init__(self, frames: Sequence[UnitFrame]):
+        frames = [UnitFrame(*f) for f in frames]
+        keyed = sorted(((f.stamp if f.received is None else f.received, f.stamp, f)
+                        for f in frames), key=lambda item: item[:2])
+        self.received = [r for r, _, _ in keyed]
+        self.frames = [f for _, _, f in keyed]
+
+    def first(self) -> float:
+        return self.received[0] if self.received else math.inf
+
+    def at(self, received: float, stamp: float) -> tuple[float, UnitFrame] | None:
+        """(received, frame) of the last frame received by ``received`` and stamped at or
+        before ``stamp`` (the fusion keeps a unit's last frame; one stamped after the /where
+        cannot be in it), or None."""
+        k = bisect.bisect_right(self.received, received)
+        while k and self.frames[k - 1].stamp > stamp:
+            k -= 1
+        return (self.received[k - 1], self.frames[k - 1]) if k else None
+
+
+def frame_period(stamps: Sequence[float]) -> float:
+    """The median spacing of distinct stamps, seconds; 0 with fewer than two (exact look-ups)."""
+    distinct = np.unique(np.asarray(stamps, dtype=float))
+    return float(np.median(np.diff(distinct))) if len(distinct) > 1 else 0.0
+
+
+def truth_frames(where_stamps: Sequence[float],
+                 people: Mapping[float, Sequence[TruthPerson]],
+                 units: Mapping[str, Sequence[UnitFrame]], layout: Layout,
+                 match_m: float = MATCH_M, max_age: float = LiveConfig.max_age,
+                 period: float | None = None, where_received: Sequence[float] | None = None
+                 ) -> tuple[list[TruthFrame | None], collections.Counter]:
+    """The ground truth of each /where message of a run, and why some have none.
+
+    Parameters
+    ----------
+    where_stamps : header stamp of each /where message, s, in the order to score them.
+    people : world frame stamp -> the simulated people then (``floor``, ``torso``; their
+        ``seen_by`` is ignored and rebuilt here), from /sim/people.
+    units : sensor id -> its ``detector`` frames (UnitFrame or (stamp, detections[,
+        received]) tuples, any order); a sensor not in ``layout`` is an error.
+    layout : the calibration the run used: maps each unit's detections to psn.
+    match_m : farthest floor distance at which a detection reports a person, m.
+    max_age : a unit frame received this long before the /where is stale, s: the fusion
+        node (``~max_age``) left it out, so it reports nobody.
+    period : world frame period, s; default the median spacing of the ``people`` stamps.
+        A stamp's people are those of the world frame within half a period of it.
+    where_received : when each /where message was received, on the clock of the units'
+        ``received``; None: at its stamp. The fusion fuses whenever a unit frame arrives,
+        so a /where holds each unit's last frame *received* by then: judging it by a frame
+        that came later would blame the fusion for news it had not had yet.
+
+    Returns
+    -------
+    One TruthFrame (stamp: the /where stamp) or None (skipped) per /where stamp, and a
+    counter of skip reasons (SKIP_WARMUP, SKIP_NO_PEOPLE). The first ``max_age`` seconds
+    after the first unit frame are warm-up: the fusion may still hold unit frames from
+    before the recording began, whose detections nobody can judge.
+    """
+    unknown = sorted(set(units) - set(layout.sensor_ids))
+    if unknown:
+        raise ValueError(f"units {unknown} are not in the layout {layout.source} "
+                         f"(sensors: {list(layout.sensor_ids)}): wrong layout for this run?")
+    if where_received is not None and len(where_received) != len(where_stamps):
+        raise ValueError(f"where_received: {len(where_received)} times for "
+                         f"{len(where_stamps)} /where stamps")
+    world = _Nearest(people)
+    tolerance = (frame_period(world.stamps) if period is None else period) / 2.0 + 1e-6
+    series = {sid: _Latest(units.get(sid, ())) for sid in layout.sensor_ids}
+    first = min(s.first() for s in series.values()) if series else math.inf
+    skipped: collections.Counter = collections.Counter()
+    out: list[TruthFrame | None] = []
+    for k, stamp in enumerate(where_stamps):
+        received = float(stamp if where_received is None else where_received[k])
+        frame, reason = _truth_at(float(stamp), received, world, series, layout, match_m,
+                                  max_age, tolerance, first)
+        if reason is not None:
+            skipped[reason] += 1
+        out.append(frame)
+    return out, skipped
+
+
+def _truth_at(stamp: float, received: float, world: _Nearest, series: Mapping[str, _Latest],
+              layout: Layout, match_m: float, max_age: float, tolerance: float, first: float
+              ) -> tuple[TruthFrame | None, str | None]:
+    """One /where message's TruthFrame, or None and the reason it has none."""
+    if received < first + max_age:
+        return None, SKIP_WARMUP
+    now = world.at(stamp, tolerance)
+    if now is None:
+        return None, SKIP_NO_PEOPLE
+    seen_by: dict[str, list[str]] = collections.defaultdict(list)
+    sources: dict[tuple[str, str], str | None] = {}
+    for sid in layout.sensor_ids:
+        latest = series[sid].at(received, stamp)
+        if latest is None or received - latest[0] > max_age:
+            continue
+        unit = latest[1]
+        then = world.at(unit.stamp, tolerance)
+        if then is None:
+            return None, SKIP_NO_PEOPLE
+        owners = match_people(unit.detections, then, layout.geometry(sid), match_m)
+        for det, owner in zip(unit.detections, owners):
+            sources[(sid, det.name)] = owner
+            if owner is not None:
+                seen_by[owner].append(sid)
+    people = tuple(TruthPerson(p.id, p.floor, p.torso, tuple(seen_by.get(p.id, ())))
+                   for p in now)
+    return TruthFrame(stamp, people, sources), None
