@@ -217,3 +217,48 @@ def test_tables_aggregate_over_seeds():
     assert "| c | where | 50.0 % / 75.0 % |" in table and "| 4 | 2 | 0.050 | 6 |" in table
     sweep = [{**r, "group": "s", "x": 0.1} for r in rows]
     assert "| c | 0.1 | 75.0 % | 1.0000 |" in sweep_table(sweep, "s", "x")
+
+
+def where_eval(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "where_pkg.cli.eval", *args],
+                          capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+
+
+def test_where_eval_kinectmultitrack_fixture(tmp_path):
+    proc = where_eval("kinectmultitrack", "test/data/kinectmultitrack", "--by-scenario",
+                      "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("| Study_")]
+    assert len(lines) == 4          # Study_0 (scenarios 1, 2 and both), Study_23 (one)
+    assert "where exact / MAE" in proc.stdout and "distance exact / MAE" in proc.stdout
+    with open(tmp_path / "kinectmultitrack.csv") as handle:
+        assert len(list(csv.DictReader(handle))) == 4 * 3
+
+
+def test_where_eval_wildtrack_fixture(tmp_path):
+    """A dataset written in the Wildtrack format from the simulator, read and scored."""
+    from where_pkg.datasets import write_wildtrack
+    from where_pkg.sim import load_scenario
+    write_wildtrack(tmp_path / "wt", load_scenario("config/scenarios/paper_walk.yaml"),
+                    unit="cm", frames=12)
+    proc = where_eval("wildtrack", str(tmp_path / "wt"), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert "| wt | where |" in proc.stdout and "12 frames" in proc.stderr
+    assert (tmp_path / "out" / "wt.csv").exists()
+
+
+@pytest.mark.parametrize("args, named", [
+    (("kinectmultitrack", "/no/such.csv"), "/no/such.csv"),
+    (("wildtrack", "/no/such/dataset"), "/no/such/dataset"),
+    (("bag", "/no/such.bag", "--layout", "paper.yaml"), "/no/such.bag"),
+    (("run", "--jobs", "0"), "--jobs"),
+])
+def test_where_eval_bad_input_exits_2(args, named):
+    proc = where_eval(*args)
+    assert proc.returncode == 2 and named in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_every_where_eval_command_has_help():
+    for command in ("run", "bag", "live", "kinectmultitrack", "wildtrack"):
+        proc = where_eval(command, "--help")
+        assert proc.returncode == 0 and "usage: where_eval " + command in proc.stdout

@@ -144,6 +144,64 @@ def wildtrack_command(args) -> int:
     return _report_rows(dataset.name, dataset.layout, dataset.frames, args)
 
 
+def _add_kinectmultitrack(sub) -> None:
+    p = sub.add_parser("kinectmultitrack", help="score real two-Kinect skeleton logs",
+                       description="Read KinectMultiTrack CSV logs (one or two people seen by "
+                                   "two Kinect v2 sensors; torso joint as the detection) and "
+                                   "score each method's count against the true count.")
+    p.add_argument("paths", nargs="+", help="CSV files or folders (searched recursively)")
+    p.add_argument("--torso", default="SpineMid", help="joint used as the detection "
+                                                       "(default SpineMid)")
+    p.add_argument("--by-scenario", action="store_true",
+                   help="also one line per scenario of each file")
+    p.add_argument("--methods", nargs="+", help="fusion methods (default: all)")
+    p.add_argument("--out", help="also write the figures as CSV into this folder")
+    p.set_defaults(command=kinectmultitrack_command)
+
+
+def kinectmultitrack_command(args) -> int:
+    """``where_eval kinectmultitrack``: a line per study (and scenario), count exact and MAE
+    per method."""
+    import csv
+
+    from ..datasets import read_studies, read_study, score_study
+    from ..evaluation.suite import default_methods
+
+    methods = args.methods or default_methods()
+    studies = []
+    for path in args.paths:
+        if os.path.isdir(path):
+            studies += read_studies(path, torso=args.torso)
+        else:
+            studies.append(read_study(path, torso=args.torso))
+    head = ["study", "config", "scenarios", "frames", "true 1 / 2"] + [
+        f"{m} exact / MAE" for m in methods]
+    lines = ["| " + " | ".join(head) + " |", "|---|---:|---|---:|---:|" + "---:|" * len(methods)]
+    records = []
+    for k, study in enumerate(studies):
+        print(f"where_eval: {k + 1}/{len(studies)} {study.name}", file=sys.stderr)
+        parts = [study]
+        if args.by_scenario and len(study.scenarios) > 1:
+            parts += [study.only(s) for s in study.scenarios]
+        for part in parts:
+            scores = score_study(part, methods)
+            scenarios = ",".join(str(s) for s in part.scenarios)
+            cells = [study.name, str(study.config), scenarios, str(len(part.frames)),
+                     f"{part.true_counts.count(1)} / {part.true_counts.count(2)}"]
+            cells += [f"{100 * scores[m].exact:.1f} % / {scores[m].mae:.3f}" for m in methods]
+            lines.append("| " + " | ".join(cells) + " |")
+            records += [{"study": study.name, "config": study.config, "scenarios": scenarios,
+                         "method": m, **scores[m].to_dict()} for m in methods]
+    sys.stdout.write("\n".join(lines) + "\n")
+    if args.out:
+        os.makedirs(args.out, exist_ok=True)
+        with open(os.path.join(args.out, "kinectmultitrack.csv"), "w", newline="") as handle:
+            writer = csv.DictWriter(handle, list(records[0]))
+            writer.writeheader()
+            writer.writerows(records)
+    return 0
+
+
 def _report_rows(name: str, layout, frames, args) -> int:
     """Score recorded frames with every method; the table on stdout, CSV with --out."""
     from ..evaluation.report import base_table, write_csv
@@ -167,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="name", metavar="COMMAND")
     _add_run(sub)
     _add_recorded(sub)
+    _add_kinectmultitrack(sub)
     _add_wildtrack(sub)
     return parser
 
