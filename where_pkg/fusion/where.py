@@ -59,9 +59,9 @@ class WhereOptions:
     memory_bonus: float = 6.0      # cost credit (Mahalanobis^2) of full stream evidence
     chunk_size: int = 128          # detections solved together (bounds the dense work)
     self_calibration: bool = True  # learn each sensor's systematic offset from the stream
-    calibration_gate: float = 0.999  # loose gate of the lone pairs it learns from
+    calibration_radius: float = 0.6  # farthest apart a lone pair it learns from may be, m
     calibration_window: int = 300  # frames the offset estimates average over
-    calibration_min_pairs: int = 30  # pairs a sensor took part in before it is corrected
+    calibration_min_pairs: int = 10  # pairs a sensor took part in before it is corrected
 
     def validate(self, where: str) -> None:
         for key in ("depth_noise", "position_noise", "surface_offset", "surface_sigma",
@@ -74,8 +74,9 @@ class WhereOptions:
         require(self.memory_frames >= 0, where, "memory_frames", self.memory_frames,
                 "must be >= 0")
         require(self.chunk_size >= 2, where, "chunk_size", self.chunk_size, "must be >= 2")
-        require(self.gate <= self.calibration_gate < 1, where, "calibration_gate",
-                self.calibration_gate, "must be a probability in [gate, 1)")
+        require(0 < self.calibration_radius <= WhereRule.ISOLATION_RADIUS, where,
+                "calibration_radius", self.calibration_radius,
+                f"must be in (0, {WhereRule.ISOLATION_RADIUS}] m (the isolation radius)")
         for key in ("calibration_window", "calibration_min_pairs"):
             value = getattr(self, key)
             require(value >= 1, where, key, value, "must be >= 1")
@@ -100,7 +101,7 @@ class OffsetEstimator:
     so that what no pair constrains stays as calibrated.
     """
 
-    RESOLVE_EVERY = 30    # frames between solutions
+    RESOLVE_EVERY = 10    # frames between solutions
     PRIOR_WEIGHT = 5.0    # pull of each correction towards 0, in pairs' worth
     LEVER_M = 3.0         # a turn is weighed in the prior as the shift it makes this far out
 
@@ -229,8 +230,10 @@ class AssociationMemory:
 class WhereRule:
     """The generalised WHERE fusion; keeps state (stream evidence) between frames."""
 
-    #: Nobody else may stand this close to a pair the offset estimator learns from, metres.
+    #: Neighbourhood of a pair the offset estimator learns from, metres.
     ISOLATION_RADIUS = 0.8
+    #: Any other detection of the pair's sensors there lies this much farther, metres.
+    SEPARATION = 0.3
 
     def __init__(self, layout: Layout, options: WhereOptions | None = None):
         self.layout = layout
@@ -244,6 +247,7 @@ class WhereRule:
         self.depth_min = np.array([g.depth_range[0] for g in geos])
         self.depth_max = np.array([g.depth_range[1] for g in geos])
         self.right_edge = np.array([g.image_size[0] - 1.0 for g in geos])
+        self.fx = np.array([g.fx for g in geos])
         self.sensor_xy = layout.stacked_position[:, :2]
         # Optical x and z axes in psn, per sensor: a point's optical x = optical_x . (p - t).
         self.optical_x = layout.stacked_rotation[:, :, 0]
@@ -251,7 +255,6 @@ class WhereRule:
         self.margin_base = o.view_margin + 2.0 * self.translation_sigma
         self.margin_per_metre = 2.0 * self.rotation_sigma
         self.iso_variance = o.position_noise ** 2 + self.translation_sigma ** 2
-        self.loose_gate = -2.0 * math.log(1.0 - o.calibration_gate)
         self.reset()
 
     def reset(self) -> None:
@@ -263,7 +266,8 @@ class WhereRule:
 
     # -- per-detection error model and visibility -------------------------------------------
     def covariances(self, batch: DetectionBatch, ray: np.ndarray | None = None,
-                    r2: np.ndarray | None = None) -> np.ndarray:
+                    r2: np.ndarray | None = None,
+                    border_bias: np.ndarray | None = None) -> np.ndarray:
         """(3, N) floor-plane covariance (xx, xy, yy) of each detection's psn position.
 
         Sigma = (iso + across) I + (along - across) u u^T, u the unit ray from the sensor:
@@ -280,28 +284,42 @@ class WhereRule:
         var_along = (o.depth_noise * depth2) ** 2 + o.surface_sigma ** 2
         var_across = self.rotation_sigma ** 2 * r2
         # A box touching the left or right image border shows part of the person: its
-        # centre is biased inwards, across the ray, by up to the view margin.
-        x0 = batch.roi[:, 0]
-        clipped = (x0 <= 1.0) | (x0 + batch.roi[:, 2] >= self.right_edge[batch.sensor])
-        var_across += clipped * o.view_margin ** 2
+        # centre is biased inwards, across the ray, by up to half the width that is cut off
+        # (a body is about BODY_WIDTH wide), and at least the view margin.
+        var_across += (self.border_bias(batch) if border_bias is None else border_bias) ** 2
         base = self.iso_variance + var_across
         coef = (var_along - var_across) / r2
         # Three arrays (xx, xy, yy) rather than (N, 2, 2): cheaper on small frames.
         return np.stack([base + coef * rx * rx, coef * rx * ry, base + coef * ry * ry])
 
-    def could_see(self, points: np.ndarray, sensors: np.ndarray) -> tuple[np.ndarray, ...]:
+    def border_bias(self, batch: DetectionBatch) -> np.ndarray:
+        """(N,) how far each detection's centre may be off across the ray because its box is
+        cut by the left or right image border, metres (0 for whole boxes).
+
+        The box shows part of the person, so its centre lies inwards of theirs by up to half
+        the width cut off (a body is about BODY_WIDTH wide), and at least the view margin.
+        """
+        x0, width = batch.roi[:, 0], batch.roi[:, 2]
+        clipped = (x0 <= 1.0) | (x0 + width >= self.right_edge[batch.sensor])
+        depth = np.maximum(batch.optical[:, 2], 0.1)
+        cut_m = np.maximum(BODY_WIDTH - width * depth / self.fx[batch.sensor], 0.0)
+        return clipped * np.maximum(self.options.view_margin, 0.5 * cut_m)
+
+    def could_see(self, points: np.ndarray, sensors: np.ndarray,
+                  slack: np.ndarray | float = 0.0) -> tuple[np.ndarray, ...]:
         """Could sensor ``sensors[k]`` have seen a person at psn point ``points[k]``?
 
         Returns (could, surely): in the frustum (horizontal angle, depth range) widened by
-        the view margin and twice the calibration error at that range; and in the frustum
-        itself. The vertical angle is not tested: a person spans floor to head height, so
-        the centre may be out of the vertical view.
+        the view margin, twice the calibration error at that range and ``slack[k]`` (how far
+        the point itself may be off); and in the frustum itself. The vertical angle is not
+        tested: a person spans floor to head height, so the centre may be out of the
+        vertical view.
         """
         rel = points - self.layout.stacked_position[sensors]
         x = np.abs((self.optical_x[sensors] * rel).sum(1))
         z = (self.optical_z[sensors] * rel).sum(1)
         rng = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
-        margin = self.margin_base + self.margin_per_metre * rng
+        margin = self.margin_base + self.margin_per_metre * rng + slack
         near, far = self.depth_min[sensors], self.depth_max[sensors]
         edge = self.tan_half_hfov[sensors] * np.maximum(z, 0.0)
         could = (z >= near - margin) & (z <= far + margin) & (x <= edge + margin)
@@ -325,7 +343,8 @@ class WhereRule:
             centred = position[:, :2].copy()
             position[:, :2] = self.offsets.correct(position[:, :2], sensor)
         xy = position[:, :2]
-        cov = self.covariances(batch, ray, r2)
+        bias = self.border_bias(batch)
+        cov = self.covariances(batch, ray, r2, bias)
         keys = [(d.sensor, d.name) for d in batch.detections]
         remembered = self.memory.pairs(keys)
         # Pairs that could be one person: other sensors, within the error gate (less the
@@ -336,18 +355,24 @@ class WhereRule:
         bonus = self._remembered_bonus(remembered, i, j)
         d2 = _mahalanobis2(*(xy[i] - xy[j]).T, *(cov[:, i] + cov[:, j]))
         within = d2 - bonus < self.gate
-        learn = d2 < self.loose_gate if self.options.self_calibration else within
+        # Pairs to learn calibration from are chosen by distance, not by the gate: a sensor
+        # off by more than the expected error is what they must teach.
+        learn = (dist[other] < self.options.calibration_radius if self.options.self_calibration
+                 else within)
         candidate = within | learn
         i, j, within, learn = i[candidate], j[candidate], within[candidate], learn[candidate]
+        pair_dist = dist[other][candidate]
         seen, surely = self.could_see(position[np.concatenate([i, j])],
-                                      np.concatenate([sensor[j], sensor[i]]))
+                                      np.concatenate([sensor[j], sensor[i]]),
+                                      bias[np.concatenate([i, j])])
         plausible = seen[:len(i)] & seen[len(i):]
         if self.options.self_calibration:
             # Learn only where both units surely see the place: in their overlap.
             learn &= surely[:len(i)] & surely[len(i):]
-            near = dist < self.ISOLATION_RADIUS
-            crowd = np.bincount(np.concatenate([all_i[near], all_j[near]]), minlength=n)
-            self._learn_offsets(i[learn], j[learn], sensor, centred, crowd)
+            near = other & (dist < self.ISOLATION_RADIUS)
+            nearest = _NearestBySensor(n, len(self.sensor_xy), sensor, all_i[near],
+                                       all_j[near], dist[near])
+            self._learn_offsets(i[learn], j[learn], pair_dist[learn], sensor, centred, nearest)
         keep = within & plausible
         pairs = _Pairs(i[keep], j[keep], bonus[candidate][keep])
         labels = component_labels(n, pairs.i, pairs.j)
@@ -369,19 +394,22 @@ class WhereRule:
                             axis=1) / np.maximum(count, 1)[:, None]
         return FusionResult(owner, estimate)
 
-    def _learn_offsets(self, i, j, sensor, raw_xy, crowd) -> None:
+    def _learn_offsets(self, i, j, d, sensor, raw_xy, nearest: "_NearestBySensor") -> None:
         """Feed the offset estimator the pairs that are surely one person.
 
-        (i, j) are plausible pairs within the loose gate. A pair teaches when each is the
-        other's only such candidate and nobody else stands within ISOLATION_RADIUS of
-        either (two people side by side can look like one person seen with an offset).
-        ``crowd``: how many detections stand within ISOLATION_RADIUS of each. The pairs are
-        chosen on corrected positions; the residual is of the calibrated ones.
+        (i, j) are pairs ``d`` apart, within ``calibration_radius``. A pair teaches when each
+        is the other's nearest detection of the other's sensor, and every other detection
+        of those sensors within ISOLATION_RADIUS is at least SEPARATION farther: two people
+        side by side could look like one person seen with an offset, but not with a third
+        detection so much farther. Other sensors' detections do not count (in a ring of
+        sensors everyone is seen by several). The pairs are chosen on corrected positions;
+        the residual is of the calibrated ones.
         """
-        # Near each of a lone pair stands only its partner: that also makes each the other's
-        # only candidate.
-        isolated = (crowd[i] == 1) & (crowd[j] == 1)
-        i, j = i[isolated], j[isolated]
+        a, b = sensor[i], sensor[j]
+        clear = d + self.SEPARATION
+        unique = ((nearest.index(i, b) == j) & (nearest.index(j, a) == i)
+                  & (nearest.second(i, b) >= clear) & (nearest.second(j, a) >= clear))
+        i, j = i[unique], j[unique]
         self.offsets.add(sensor[i], sensor[j], raw_xy[i], raw_xy[j])
 
     def _remembered_bonus(self, remembered, i, j) -> np.ndarray:
@@ -490,6 +518,8 @@ class WhereRule:
         return label
 
 
+#: Width of a person's body seen from any side, metres (shoulders to arms, about).
+BODY_WIDTH = 0.5
 #: Scale of the rank tie-break added to assignment costs (Mahalanobis^2 units).
 TIE_BREAK = 1e-6
 
@@ -500,6 +530,35 @@ def _multi_member_groups(labels: np.ndarray) -> list[list[int]]:
     for index, label in enumerate(labels.tolist()):
         groups.setdefault(label, []).append(index)
     return [g for g in groups.values() if len(g) > 1]
+
+
+class _NearestBySensor:
+    """For each detection and sensor: the nearest and second-nearest of that sensor's
+    detections among the given edges (p, q, distance), both directions."""
+
+    def __init__(self, n: int, n_sensors: int, sensor: np.ndarray, p: np.ndarray,
+                 q: np.ndarray, d: np.ndarray):
+        self.n_sensors = n_sensors
+        src, dst, dd = np.concatenate([p, q]), np.concatenate([q, p]), np.concatenate([d, d])
+        key = src * n_sensors + sensor[dst]
+        order = np.lexsort((dd, key))
+        key, dst, dd = key[order], dst[order], dd[order]
+        first = np.ones(len(key), dtype=bool)
+        first[1:] = key[1:] != key[:-1]
+        second = np.zeros(len(key), dtype=bool)
+        second[1:] = ~first[1:] & first[:-1]
+        self.nearest = np.full(n * n_sensors, -1)
+        self.nearest[key[first]] = dst[first]
+        self.next = np.full(n * n_sensors, np.inf)
+        self.next[key[second]] = dd[second]
+
+    def index(self, k: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """The nearest detection of sensor s[i] to detection k[i] (-1: none)."""
+        return self.nearest[k * self.n_sensors + s]
+
+    def second(self, k: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Distance from k[i] to the second-nearest detection of sensor s[i] (inf: none)."""
+        return self.next[k * self.n_sensors + s]
 
 
 @dataclass
