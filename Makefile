@@ -24,7 +24,7 @@ eval: setup
 	@tools/env.sh where_eval run
 
 lint:
-	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts
+	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts tools/bench.py
 
 clean:
 	rm -rf .ws

@@ -5,9 +5,11 @@ one sensor's true pose. Besides the scenario's own crowd (not everyone is in one
 view), it renders a close crowd: the same 8 bodies moved to stand in front of the sensor,
 all in view. Prints a Markdown table of the median and 90th percentile per frame: the full
 ``render`` (noise included), ``ideal`` alone, and rebuilding the bodies from their joints
-(what a unit does with each /sim/people message, ``BodyPose.many``).
+(what a unit does with each /sim/people message, ``BodyPose.many``). Each figure is the
+median over --repeats passes over the same frames.
 
 Run: tools/env.sh python3 bench/depth_render_speed.py [--frames 200] [--scenario NAME]
+         [--repeats 3]
 """
 from __future__ import annotations
 
@@ -21,7 +23,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.depth.camera import Intrinsics  # noqa: E402
 from where_pkg.depth.render import DepthRenderer, StaticScene  # noqa: E402
 from where_pkg.sim.body import BodyPose  # noqa: E402
@@ -53,17 +57,21 @@ def in_front(joints: np.ndarray, geometry, depth=(1.5, 4.0)) -> np.ndarray:
     return out
 
 
-def timed(fn, items) -> list[float]:
-    times = []
-    for item in items:
-        start = time.perf_counter()
-        fn(item)
-        times.append((time.perf_counter() - start) * 1e3)
-    return times
+def timed(fn, items, repeats: int) -> dict[str, float]:
+    """Median and p90 ms per call of ``fn`` over ``items``: medians over ``repeats`` passes."""
+    runs = []
+    for _ in range(repeats):
+        times = []
+        for item in items:
+            start = time.perf_counter()
+            fn(item)
+            times.append((time.perf_counter() - start) * 1e3)
+        runs.append(spread(times))
+    return median_runs(runs)
 
 
-def summary(times: list[float]) -> str:
-    return f"{np.median(times):.2f} | {np.percentile(times, 90):.2f}"
+def summary(times: dict[str, float]) -> str:
+    return f"{times['median']:.2f} | {times['p90']:.2f}"
 
 
 def main(argv=None) -> int:
@@ -72,6 +80,7 @@ def main(argv=None) -> int:
                         help="scenario file or name in config/scenarios (default: %(default)s)")
     parser.add_argument("--sensor", default="id1", help="sensor rendered (default: %(default)s)")
     parser.add_argument("--frames", type=int, default=200, help="frames timed (default: 200)")
+    add_repeats(parser, "passes over the frames")
     args = parser.parse_args(argv)
     scenario = load_named_scenario(args.scenario, "--scenario")
     geometry = true_geometry(scenario, args.sensor)
@@ -80,7 +89,7 @@ def main(argv=None) -> int:
     crowds = {"scenario crowd": joints, "all in front": [in_front(j, geometry) for j in joints]}
     print(f"{platform.processor() or platform.machine()}, numpy {np.__version__}, "
           f"{args.frames} frames, scenario {args.scenario}, sensor {args.sensor}, "
-          f"{len(joints[0])} people\n")
+          f"{len(joints[0])} people; median of {args.repeats} pass(es)\n")
     print("| image | crowd | people visible (mean) | render ms median | p90 "
           "| ideal ms median | p90 |")
     print("|---|---|---|---|---|---|---|")
@@ -92,11 +101,11 @@ def main(argv=None) -> int:
             bodies = [BodyPose.many(frame) for frame in frames]
             seen = np.mean([len(set(np.unique(renderer.ideal(b)[1])) - {-1})
                             for b in bodies[::10]])
-            render = timed(renderer.render, bodies)
-            ideal = timed(renderer.ideal, bodies)
+            render = timed(renderer.render, bodies, args.repeats)
+            ideal = timed(renderer.ideal, bodies, args.repeats)
             print(f"| {size[0]}x{size[1]} | {name} | {seen:.1f} | {summary(render)} "
                   f"| {summary(ideal)} |")
-    rebuild = timed(BodyPose.many, joints)
+    rebuild = timed(BodyPose.many, joints, args.repeats)
     print(f"\nBodyPose.many (the bodies of all {len(joints[0])} people from their joints): "
           f"{summary(rebuild)} ms (median | p90)")
     return 0

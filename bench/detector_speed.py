@@ -7,9 +7,11 @@ foreground points, floor grid, pieces, estimates, tracking and the background up
 time per frame and the process's CPU time per frame (less disturbed by other processes on
 the machine) are given as median and 90th percentile. BLAS runs on one thread (its idle
 worker threads would otherwise spin on the second core after the renderer's calls and be
-counted as the detector's CPU time): the figures are for one core. Prints a Markdown table.
+counted as the detector's CPU time): the figures are for one core. Each figure is the
+median over --repeats passes over the same frames, each with a new detector. Prints a
+Markdown table.
 
-Run: tools/env.sh python3 bench/detector_speed.py [--frames 200] [--people 4 8]
+Run: tools/env.sh python3 bench/detector_speed.py [--frames 200] [--people 4 8] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -26,7 +28,9 @@ import numpy as np  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.depth.camera import Intrinsics  # noqa: E402
 from where_pkg.depth.detector import DetectorConfig, HumanDetector  # noqa: E402
 from where_pkg.depth.render import DepthRenderer, KinectModel, StaticScene  # noqa: E402
@@ -47,8 +51,8 @@ def scene(people: int, seed: int, frames: int) -> dict:
 
 
 def measure(people: int, size: tuple[int, int], frames: int, seed: int,
-            config: DetectorConfig) -> dict:
-    """Per-frame wall and CPU seconds of detect, and people found per frame."""
+            config: DetectorConfig, repeats: int) -> dict:
+    """Per-frame wall and CPU ms of detect (medians over the passes), people found per frame."""
     scenario = scenario_from_dict(scene(people, seed, frames))
     truth = true_geometry(scenario, SENSOR)
     intr = Intrinsics.from_geometry(truth, size)
@@ -57,21 +61,24 @@ def measure(people: int, size: tuple[int, int], frames: int, seed: int,
     world = World(scenario)
     depth = [renderer.render([BodyPose.from_joints(j) for j in world.step().joints])
              for _ in range(frames)]
-    detector = HumanDetector(intr, truth, config, SENSOR)
-    detector.learn_background([renderer.render([]) for _ in range(5)])
-    wall, cpu, found = [], [], []
-    for frame in depth:
-        w0, c0 = time.perf_counter(), time.process_time()
-        out = detector.detect(frame)
-        cpu.append(time.process_time() - c0)
-        wall.append(time.perf_counter() - w0)
-        found.append(len(out))
-    # The first frames warm caches and the tracker up; leave them out.
-    skip = min(10, frames // 10)
-    wall, cpu = np.array(wall[skip:]) * 1e3, np.array(cpu[skip:]) * 1e3
-    return {"wall": (np.median(wall), np.percentile(wall, 90)),
-            "cpu": (np.median(cpu), np.percentile(cpu, 90)),
-            "found": float(np.mean(found)), "step": detector.step}
+    empty = [renderer.render([]) for _ in range(5)]
+    runs = []
+    for _ in range(repeats):
+        detector = HumanDetector(intr, truth, config, SENSOR)
+        detector.learn_background(empty)
+        wall, cpu, found = [], [], []
+        for frame in depth:
+            w0, c0 = time.perf_counter(), time.process_time()
+            out = detector.detect(frame)
+            cpu.append(time.process_time() - c0)
+            wall.append(time.perf_counter() - w0)
+            found.append(len(out))
+        # The first frames warm caches and the tracker up; leave them out.
+        skip = min(10, frames // 10)
+        w, c = spread(np.array(wall[skip:]) * 1e3), spread(np.array(cpu[skip:]) * 1e3)
+        runs.append({"wall": w["median"], "wall_p90": w["p90"], "cpu": c["median"],
+                     "cpu_p90": c["p90"], "found": float(np.mean(found))})
+    return {**median_runs(runs), "step": detector.step}
 
 
 def main(argv=None) -> int:
@@ -82,22 +89,23 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=3, help="scenario and noise seed")
     parser.add_argument("--sample-width", type=int, default=DetectorConfig.sample_width,
                         help="the detector's working-grid columns")
+    add_repeats(parser, "passes over the frames")
     args = parser.parse_args(argv)
     if args.frames < 20 or min(args.people) < 0:
         parser.error("need --frames >= 20 and --people >= 0")
     config = DetectorConfig(sample_width=args.sample_width)
-    print(f"# HumanDetector.detect, {args.frames} frames, seed {args.seed}, "
+    print(f"HumanDetector.detect, {args.frames} frames, seed {args.seed}, "
           f"{platform.python_implementation()} {platform.python_version()}, "
-          f"numpy {np.__version__}, {platform.machine()}\n")
+          f"numpy {np.__version__}, {platform.machine()}; median of {args.repeats} pass(es)\n")
     print("| image | step | walkers | found/frame | wall median ms | wall p90 ms "
           "| CPU median ms | CPU p90 ms |")
     print("|---|---|---|---|---|---|---|---|")
     for size in SIZES:
         for people in args.people:
-            r = measure(people, size, args.frames, args.seed, config)
+            r = measure(people, size, args.frames, args.seed, config, args.repeats)
             print(f"| {size[0]}x{size[1]} | {r['step']} | {people} | {r['found']:.1f} "
-                  f"| {r['wall'][0]:.2f} | {r['wall'][1]:.2f} | {r['cpu'][0]:.2f} "
-                  f"| {r['cpu'][1]:.2f} |", flush=True)
+                  f"| {r['wall']:.2f} | {r['wall_p90']:.2f} | {r['cpu']:.2f} "
+                  f"| {r['cpu_p90']:.2f} |", flush=True)
     return 0
 
 

@@ -1,7 +1,10 @@
 """Fusion core speed: frames/s for a 4-sensor frame of 20 detections, and scaling with the
 number of detections in one frame (a hall of facing sensor rows). Prints a Markdown table.
 
-Run: tools/env.sh python3 bench/fusion_speed.py [--repeats 5]
+Every figure is the median of --repeats runs, each run timing calls for at least 0.3 s
+(0.2 s per hall size); the runs go round all the figures in turn.
+
+Run: tools/env.sh python3 bench/fusion_speed.py [--repeats 5] [--columns 2 4 8 16 32 64]
 """
 from __future__ import annotations
 
@@ -17,7 +20,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_common import add_repeats  # noqa: E402
 from where_pkg.detections import Detection, to_batch  # noqa: E402
 from where_pkg.fusion import Fuser, build_rule  # noqa: E402
 from where_pkg.layout import layout_from_dict, load_layout  # noqa: E402
@@ -62,7 +67,7 @@ def hall_layout(columns: int):
 
 
 def time_calls(call, min_seconds=0.3):
-    """Median seconds per call over batches lasting at least min_seconds."""
+    """Mean seconds per call over a batch of calls lasting at least min_seconds."""
     call()
     count, start = 0, time.perf_counter()
     while time.perf_counter() - start < min_seconds:
@@ -71,57 +76,66 @@ def time_calls(call, min_seconds=0.3):
     return (time.perf_counter() - start) / count
 
 
-def median_of(repeats, fn):
-    return statistics.median(fn() for _ in range(repeats))
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="runs per figure (median)")
+    add_repeats(parser, default=5)
+    parser.add_argument("--columns", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64],
+                        help="hall sizes timed, in sensor pairs (default: 2 4 8 16 32 64)")
     args = parser.parse_args(argv)
+    if min(args.columns) < 1 or len(set(args.columns)) < 2:
+        parser.error("--columns: at least two different hall sizes >= 1")
     rng = np.random.default_rng(7)
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
                 if line.startswith("model name")), platform.processor())
     print(f"machine: {os.cpu_count()} cores, {cpu}; python {platform.python_version()}; "
-          f"numpy {np.__version__}; {time.strftime('%Y-%m-%d')}")
-    print(f"figures: median of {args.repeats} runs\n")
+          f"numpy {np.__version__}; {time.strftime('%Y-%m-%d')};")
+    print(f"figures: median of {args.repeats} run(s)\n")
 
     paper = load_layout(os.path.join(ROOT, "config", "paper.yaml"))
     frame = []
     while len(frame) < 20:
         frame = synthetic_detections(paper, spaced_points(rng, 16, (0.6, 4.4), (-2.4, 2.4)),
                                      rng, limit=20)
-    print("## Four-sensor frame of 20 detections (paper layout)\n")
-    print("| method | core frames/s (psn batch in) | frames/s incl. conversion |")
-    print("|---|---:|---:|")
+    cases = {}      # (table key, method) -> (call, seconds per timing)
     for method in METHODS:
         layout = paper.with_fusion(method)
         rule, batch, fuser = build_rule(layout), to_batch(frame, layout), Fuser(layout)
         # A fresh batch per call: the per-frame canonical order is part of the work.
-        core = median_of(args.repeats,
-                         lambda: time_calls(lambda: rule.fuse(dataclasses.replace(batch))))
-        full = median_of(args.repeats, lambda: time_calls(lambda: fuser.fuse(frame)))
-        print(f"| {method} | {1 / core:,.0f} | {1 / full:,.0f} |")
-
-    print("\n## One frame of n detections (hall: two facing rows of sensors)\n")
-    print("| sensors | detections | " + " | ".join(f"{m} ms" for m in METHODS) + " |")
-    print("|---:|---:|" + "---:|" * len(METHODS))
-    sizes, times = [], {m: [] for m in METHODS}
-    for columns in (2, 4, 8, 16, 32, 64):
+        cases["core", method] = (lambda r=rule, b=batch: r.fuse(dataclasses.replace(b)), 0.3)
+        cases["full", method] = (lambda f=fuser: f.fuse(frame), 0.3)
+    sizes = []
+    for columns in args.columns:
         length = 2.5 * (columns - 1)
         people = spaced_points(rng, int(8.5 * columns), (0.0, length), (0.6, 4.4))
         dets = synthetic_detections(hall_layout(columns), people, rng)
         layout = hall_layout(columns)
-        row = []
         for method in METHODS:
             lay = layout.with_fusion(method)
             rule, batch = build_rule(lay), to_batch(dets, lay)
-            seconds = median_of(args.repeats, lambda: time_calls(
-                lambda: rule.fuse(dataclasses.replace(batch)), 0.2))
-            times[method].append(seconds)
-            row.append(f"{1000 * seconds:.2f}")
+            cases[columns, method] = (lambda r=rule, b=batch: r.fuse(dataclasses.replace(b)),
+                                      0.2)
         sizes.append(len(dets))
-        print(f"| {2 * columns} | {len(dets)} | " + " | ".join(row) + " |")
+    # Rounds over all cases, not the repeats of one case back to back: a burst of load on
+    # the machine then spoils one run of several figures, which the median drops.
+    runs = {key: [] for key in cases}
+    for _ in range(args.repeats):
+        for key, (call, seconds) in cases.items():
+            runs[key].append(time_calls(call, seconds))
+    median = {key: statistics.median(values) for key, values in runs.items()}
+
+    print("### Four-sensor frame of 20 detections (paper layout)\n")
+    print("| method | core frames/s (psn batch in) | frames/s incl. conversion |")
+    print("|---|---:|---:|")
+    for method in METHODS:
+        print(f"| {method} | {1 / median['core', method]:,.0f} | "
+              f"{1 / median['full', method]:,.0f} |")
+    print("\n### One frame of n detections (hall: two facing rows of sensors)\n")
+    print("| sensors | detections | " + " | ".join(f"{m} ms" for m in METHODS) + " |")
+    print("|---:|---:|" + "---:|" * len(METHODS))
+    times = {m: [median[c, m] for c in args.columns] for m in METHODS}
+    for k, columns in enumerate(args.columns):
+        print(f"| {2 * columns} | {sizes[k]} | "
+              + " | ".join(f"{1000 * times[m][k]:.2f}" for m in METHODS) + " |")
     print("\nscaling exponent k in time ~ n^k (least squares on log-log, whole range):")
     for method in METHODS:
         slope = np.polyfit(np.log(sizes), np.log(times[method]), 1)[0]

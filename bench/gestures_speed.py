@@ -6,7 +6,10 @@ people who raise a hand, wave, dwell in the zone and approach id1), all named, w
 joints the depth detector reports (the head; a hand only when it is away from the body:
 more than 0.4 m from the body axis or above the head) in psn, 5 mm noise.
 
+Each figure is the median over --repeats passes over the same frames (a new engine each).
+
 Run: tools/env.sh python3 bench/gestures_speed.py [--people 20] [--seconds 30] [--rate 30]
+         [--repeats 3]
 """
 from __future__ import annotations
 
@@ -20,7 +23,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.gestures import (GestureEngine, PersonRecord, load_evaluators,  # noqa: E402
                                 read_gesture_config)
 from where_pkg.layout import load_layout  # noqa: E402
@@ -83,9 +88,8 @@ def where_messages(all_frames):
     return out
 
 
-def percentiles(ms: np.ndarray) -> str:
-    return (f"median {np.median(ms):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms, "
-            f"max {ms.max():.3f} ms")
+def row(label: str, ms: dict[str, float]) -> str:
+    return f"| {label} | {ms['median']:.3f} | {ms['p99']:.3f} | {ms['max']:.3f} |"
 
 
 def main(argv=None) -> int:
@@ -95,33 +99,47 @@ def main(argv=None) -> int:
     parser.add_argument("--rate", type=float, default=30.0, help="/where frames per second")
     parser.add_argument("--window", type=float, default=3.0, help="engine window, s")
     parser.add_argument("--seed", type=int, default=0)
+    add_repeats(parser, "passes over the frames")
     args = parser.parse_args(argv)
+    skip = int(args.rate)                   # the first second fills the windows
     layout = load_layout(os.path.join(ROOT, "config", "paper.yaml"))
     all_frames = list(frames(args.people, args.seconds, args.rate, args.seed))
-    engine = GestureEngine(load_evaluators(read_gesture_config(), layout), args.window)
-    times, events = [], 0
-    for stamp, records in all_frames:
-        start = time.perf_counter()
-        events += len(engine.update(stamp, records))
-        times.append(time.perf_counter() - start)
-    warm = np.array(times[int(args.rate):]) * 1000.0       # the first second fills windows
-    print(f"# gesture engine, {args.people} people, evaluators {', '.join(engine.active)}; "
-          f"{len(warm)} frames at {args.rate:g} Hz after 1 s of warm-up, window "
-          f"{engine.window:g} s; Python {platform.python_version()}, numpy {np.__version__}")
-    print(f"engine.update per frame: {percentiles(warm)}; {events} events")
+    if len(all_frames) <= skip:
+        parser.error(f"--seconds {args.seconds:g} must be more than the 1 s of warm-up")
+    config = read_gesture_config()
+    runs = []
+    for _ in range(args.repeats):
+        # New evaluators too: they keep per-person state, which a pass must start without.
+        engine = GestureEngine(load_evaluators(config, layout), args.window)
+        times, events = [], 0
+        for stamp, records in all_frames:
+            start = time.perf_counter()
+            events += len(engine.update(stamp, records))
+            times.append(time.perf_counter() - start)
+        runs.append(spread(np.array(times[skip:]) * 1000.0))
+    print(f"gesture engine, {args.people} people, evaluators {', '.join(engine.active)}; "
+          f"{len(all_frames) - skip} frames at {args.rate:g} Hz after 1 s of warm-up, window "
+          f"{engine.window:g} s, {events} events; Python {platform.python_version()}, "
+          f"numpy {np.__version__}; median of {args.repeats} pass(es)\n")
+    print("| ms per frame | median | p99 | max |")
+    print("|---|---:|---:|---:|")
+    print(row("`GestureEngine.update`", median_runs(runs)))
     try:
         messages = where_messages(all_frames)
     except ImportError as err:
-        print(f"(no /where conversion figure: {err})")
+        print(f"\n(no /where conversion figure: {err})")
         return 0
     from where_pkg.ros.convert import records_from_where_msg
 
-    conv = []
-    for msg in messages:
-        start = time.perf_counter()
-        records_from_where_msg(msg)
-        conv.append(time.perf_counter() - start)
-    print(f"records_from_where_msg per frame: {percentiles(np.array(conv) * 1000.0)}")
+    runs = []
+    for _ in range(args.repeats):
+        conv = []
+        for msg in messages:
+            start = time.perf_counter()
+            records_from_where_msg(msg)
+            conv.append(time.perf_counter() - start)
+        runs.append(spread(np.array(conv) * 1000.0))
+    print(row("`/where` message to records (`records_from_where_msg`)", median_runs(runs)))
     return 0
 
 

@@ -8,8 +8,11 @@ the time since its capture stamp.
 Also counts each unit's ``detector`` messages: a unit that falls behind its 30 Hz shows
 here first.
 
+Every figure is the median over --repeats windows of --seconds, one after the other in the
+same launch (starting psn.launch takes longer than a window).
+
 Run: tools/env.sh python3 bench/psn_cpu.py [--seconds 20] [--scenario FILE]
-         [--sim-mode depth|detections] [--depth-size 320x240]
+         [--sim-mode depth|detections] [--depth-size 320x240] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -25,8 +28,12 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 
+from bench_common import add_repeats, master_up, median_runs, wait_for  # noqa: E402
 from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
+
+SETTLE_S = 3.0      # after the first messages: the nodes' start-up transients pass
 
 
 def node_pids() -> dict[str, int]:
@@ -44,17 +51,40 @@ def node_pids() -> dict[str, int]:
     return out
 
 
+def measure(seconds: float, pids: dict[str, int], latency: list[float],
+            unit_frames: dict[str, int]) -> dict[str, float]:
+    """One window of ``seconds``: each node's CPU share, each unit's rate, /where figures."""
+    before = {n: cpu_seconds(p) for n, p in pids.items()}
+    latency.clear()
+    unit_frames.update({sid: 0 for sid in unit_frames})
+    start = time.time()
+    time.sleep(seconds)
+    elapsed = time.time() - start
+    after = {n: cpu_seconds(p) for n, p in pids.items()}
+    ms = np.array(latency) * 1000.0
+    out = {f"rate {sid}": n / elapsed for sid, n in unit_frames.items()}
+    out.update({f"cpu {n}": (after[n] - before[n]) / elapsed for n in pids})
+    out.update({"where_rate": len(ms) / elapsed,
+                "p50": float(np.median(ms)) if len(ms) else float("nan"),
+                "p99": float(np.percentile(ms, 99)) if len(ms) else float("nan")})
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--seconds", type=float, default=20.0,
+                        help="length of one measurement window (default: 20)")
     parser.add_argument("--scenario", default=os.path.join(ROOT, "config", "scenarios",
                                                            "paper_crowd.yaml"))
     parser.add_argument("--sim-mode", choices=("depth", "detections"), default="depth",
                         help="the units' simulation (default: depth, as psn.launch)")
     parser.add_argument("--depth-size", default="320x240",
                         help="sim depth capture resolution WxH (default: 320x240)")
+    add_repeats(parser, "measurement windows, one after the other in one launch")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.depth_size.lower().split("x"))
+    if args.seconds <= 0:
+        parser.error(f"--seconds must be > 0, got {args.seconds}")
     port = free_port()
     os.environ["ROS_MASTER_URI"] = f"http://127.0.0.1:{port}"
     launch = subprocess.Popen(["roslaunch", "-p", str(port), "where_pkg", "psn.launch",
@@ -66,13 +96,14 @@ def main(argv=None) -> int:
         from where_pkg.msg import DetectionArray, WhereArray
         from where_pkg.sim.single import load_named_scenario
 
-        time.sleep(8.0)
+        sensors = load_named_scenario(args.scenario).layout.sensor_ids
+        wait_for(lambda: launch.poll() is not None or master_up(os.environ["ROS_MASTER_URI"]),
+                 f"the master of psn.launch on port {port}")
         rospy.init_node("psn_cpu", disable_signals=True)
         latency = []
         rospy.Subscriber("/where", WhereArray,
                          lambda m: latency.append(time.time() - m.header.stamp.to_sec()),
                          queue_size=500, tcp_nodelay=True)
-        sensors = load_named_scenario(args.scenario).layout.sensor_ids
         unit_frames = {sid: 0 for sid in sensors}
 
         def count(_msg, sid):
@@ -80,30 +111,29 @@ def main(argv=None) -> int:
 
         for sid in sensors:
             rospy.Subscriber(f"/{sid}/detector", DetectionArray, count, sid, queue_size=100)
-        time.sleep(2.0)
+        # Up when every unit and the fusion publish; then a few seconds to settle.
+        wait_for(lambda: launch.poll() is not None or (
+            latency and all(unit_frames.values())), "psn.launch's units and /where", 60.0)
+        if launch.poll() is not None:
+            raise RuntimeError(f"roslaunch psn.launch exited with {launch.returncode}")
+        time.sleep(SETTLE_S)
         pids = node_pids()
-        before = {n: cpu_seconds(p) for n, p in pids.items()}
-        latency.clear()
-        unit_frames.update({sid: 0 for sid in sensors})
-        start = time.time()
-        time.sleep(args.seconds)
-        elapsed = time.time() - start
-        after = {n: cpu_seconds(p) for n, p in pids.items()}
-        ms = np.array(latency) * 1000.0
-        frames = dict(unit_frames)
+        windows = [measure(args.seconds, pids, latency, unit_frames)
+                   for _ in range(args.repeats)]
+        r = median_runs(windows)
         print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; psn.launch with "
               f"{os.path.relpath(args.scenario, ROOT)}, sim_mode {args.sim_mode}"
-              f"{f', {width}x{height}' if args.sim_mode == 'depth' else ''}; "
-              f"{args.seconds:.0f} s")
-        print("detector rates: " + ", ".join(f"{sid} {n / elapsed:.1f} Hz"
-                                             for sid, n in frames.items()))
-        print(f"/where: {len(ms) / elapsed:.1f} Hz; capture stamp to /where received: "
-              f"p50 {np.median(ms):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms\n")
+              f"{f', {width}x{height}' if args.sim_mode == 'depth' else ''}; median of "
+              f"{args.repeats} window(s) of {args.seconds:g} s\n")
+        print("- detector rates: " + ", ".join(f"{sid} {r[f'rate {sid}']:.1f} Hz"
+                                               for sid in sensors))
+        print(f"- /where: {r['where_rate']:.1f} Hz; capture stamp to /where received: "
+              f"p50 {r['p50']:.2f} ms, p99 {r['p99']:.2f} ms\n")
         print("| node | CPU (share of one core) |")
         print("|---|---:|")
         for name in sorted(pids):
             if name not in ("/psn_cpu", "/rosout"):
-                print(f"| {name} | {100 * (after[name] - before[name]) / elapsed:.0f} % |")
+                print(f"| {name} | {100 * r[f'cpu {name}']:.0f} % |")
         return 0
     finally:
         os.killpg(launch.pid, signal.SIGINT)

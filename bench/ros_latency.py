@@ -6,8 +6,10 @@ staggered) to a real where_fusion node and listens to /where. Reported:
   (the node's own figures in /diagnostics, last 300 fusions, median over the run);
 - end to end: capture stamp of the newest detections to /where received by the driver;
 - /where rate; CPU of the node and of the driver (share of one core).
+Every figure is the median over --repeats runs, each with a roscore (on a free port) and a
+where_fusion of its own.
 
-Run: tools/env.sh python3 bench/ros_latency.py [--seconds 20] [--units 4 16]
+Run: tools/env.sh python3 bench/ros_latency.py [--seconds 20] [--units 4 16] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -26,12 +28,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_common import add_repeats, master_up, median_runs, wait_for  # noqa: E402
 from fusion_speed import hall_layout, spaced_points, synthetic_detections  # noqa: E402
 from where_pkg.layout import load_layout  # noqa: E402
 from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
 RATE_HZ = 30.0
 NODE_ARGS = os.environ.get("WHERE_FUSION_ARGS", "_image_rate:=10").split()
+COLUMNS = ("where_rate", "node_p50", "node_p99", "e2e_p50", "e2e_p99", "cpu_node",
+           "cpu_driver")
 
 
 def layout_for(units: int):
@@ -60,7 +65,7 @@ def run(units: int, seconds: float, people: int) -> dict:
     processes = [subprocess.Popen(["roscore", "-p", str(port)], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        time.sleep(3.0)
+        wait_for(lambda: master_up(env["ROS_MASTER_URI"]), f"roscore on port {port}")
         with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as handle:
             yaml.safe_dump(layout.to_dict(), handle)
         subprocess.run(["rosparam", "load", handle.name, "/psn"], env=env, check=True)
@@ -84,9 +89,16 @@ def run(units: int, seconds: float, people: int) -> dict:
                     node_p50.append(values["latency_p50_ms"])
                     node_p99.append(values["latency_p99_ms"])
 
-        rospy.Subscriber("/where", WhereArray, on_where, queue_size=100, tcp_nodelay=True)
+        where_sub = rospy.Subscriber("/where", WhereArray, on_where, queue_size=100,
+                                     tcp_nodelay=True)
         rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag)
-        time.sleep(3.0)   # connections
+        wait_for(lambda: node.poll() is not None or (
+            where_sub.get_num_connections() > 0
+            and all(p.get_num_connections() > 0 for p in pubs.values())),
+            "where_fusion's connections")
+        if node.poll() is not None:
+            raise RuntimeError(f"where_fusion exited with {node.returncode}")
+        time.sleep(0.5)
         slot = 1.0 / (RATE_HZ * units)
         order = list(layout.sensor_ids)
         start = time.time()
@@ -105,7 +117,7 @@ def run(units: int, seconds: float, people: int) -> dict:
         elapsed = time.time() - start
         cpu_node = (cpu_seconds(node.pid) - cpu_node0) / elapsed
         cpu_self = (cpu_seconds(os.getpid()) - cpu_self0) / elapsed
-        time.sleep(1.5)
+        time.sleep(0.5)   # the last /where messages in flight
         rospy.signal_shutdown("done")
         e2e = np.array(end_to_end) * 1000.0
         return {"units": units, "people": crowd, "published": k,
@@ -130,20 +142,27 @@ def main(argv=None) -> int:
     parser.add_argument("--units", type=int, nargs="+", default=[4, 16],
                         help="unit counts (4 = the paper's layout, more = a hall)")
     parser.add_argument("--people", type=int, default=8, help="people per four units")
+    add_repeats(parser, "runs (roscore and node started afresh each time)")
     args = parser.parse_args(argv)
-    print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:.0f} s per run, "
-          f"{RATE_HZ:.0f} Hz per unit")
+    if args.seconds <= 0 or min(args.units) < 2 or any(u % 2 for u in args.units if u != 4):
+        parser.error("need --seconds > 0 and --units 4 or even numbers (a hall of pairs)")
+    print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:g} s per run, "
+          f"{RATE_HZ:.0f} Hz per unit; median of {args.repeats} run(s)\n")
     print("| units | people | /where Hz | node latency p50 ms | node p99 ms | end-to-end p50 ms "
           "| e2e p99 ms | node CPU | driver CPU |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for units in args.units:
-        # Each run in its own process: rospy allows one init_node per process.
-        out = subprocess.run([sys.executable, __file__, "--one", str(units), str(args.seconds),
-                              str(args.people)], capture_output=True, text=True)
-        if out.returncode != 0:
-            print(out.stderr, file=sys.stderr)
-            return 1
-        r = json.loads(out.stdout.strip().splitlines()[-1])
+        runs = []
+        for _ in range(args.repeats):
+            # Each run in its own process: rospy allows one init_node per process.
+            out = subprocess.run([sys.executable, __file__, "--one", str(units),
+                                  str(args.seconds), str(args.people)], capture_output=True,
+                                 text=True)
+            if out.returncode != 0:
+                print(out.stderr, file=sys.stderr)
+                return 1
+            runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        r = {**runs[0], **median_runs([{k: run[k] for k in COLUMNS} for run in runs])}
         print(f"| {r['units']} | {r['people']} | {r['where_rate']:.1f} | {r['node_p50']:.2f} | "
               f"{r['node_p99']:.2f} | {r['e2e_p50']:.2f} | {r['e2e_p99']:.2f} | "
               f"{100 * r['cpu_node']:.0f} % | {100 * r['cpu_driver']:.0f} % |", flush=True)

@@ -4,9 +4,10 @@ The fused humans come from the detection-level simulator (20 random walkers, fus
 layout's rule beforehand, not timed). As in where_fusion, the tracker runs once per unit
 message: each 30 Hz simulated frame becomes one fused set per unit, each with that unit's
 new detections and the others' previous ones, stamped a quarter frame apart (~120 sets/s).
+Each figure is the median over --repeats passes over the stream, each with a new tracker.
 
 Run: tools/env.sh python3 bench/tracking_speed.py [--people 20] [--seconds 30] [--seed 0]
-     [--layout paper_wide_layout.yaml]
+     [--layout paper_wide_layout.yaml] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -20,7 +21,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.fusion import Fuser  # noqa: E402
 from where_pkg.global_tracking import GlobalTracker, global_tracker_config  # noqa: E402
 from where_pkg.sim import Simulation, scenario_from_dict  # noqa: E402
@@ -55,25 +58,31 @@ def main(argv=None) -> int:
     parser.add_argument("--layout", default="paper.yaml",
                         help="layout file (paper.yaml; paper_wide_layout.yaml, the 70-degree "
                              "views, sees more of the people at once)")
+    add_repeats(parser, "passes over the stream")
     args = parser.parse_args(argv)
     stream = fused_stream(args.people, args.seconds, args.seed, args.layout)
-    tracker = GlobalTracker(global_tracker_config({}))
-    times = []
-    for stamp, humans in stream:
-        start = time.perf_counter()
-        tracker.update(stamp, humans)
-        times.append(time.perf_counter() - start)
-    ms = np.array(times[WARMUP:]) * 1e3
+    if len(stream) <= WARMUP:
+        parser.error(f"--seconds {args.seconds:g} gives {len(stream)} fused sets, "
+                     f"need more than the {WARMUP} of warm-up")
+    runs = []
+    for _ in range(args.repeats):
+        tracker = GlobalTracker(global_tracker_config({}))
+        times = []
+        for stamp, humans in stream:
+            start = time.perf_counter()
+            tracker.update(stamp, humans)
+            times.append(time.perf_counter() - start)
+        runs.append(spread(np.array(times[WARMUP:]) * 1e3))
+    ms = median_runs(runs)
     sizes = [len(h) for _, h in stream[WARMUP:]]
-    print(f"# Global tracker speed ({platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()})")
-    print(f"{args.layout}: {args.people} walkers, {len(ms)} fused sets "
-          f"(~{len(stream) / args.seconds:.0f}/s), "
-          f"{np.mean(sizes):.1f} fused humans per set on average, {tracker.count} names")
+    print(f"Global tracker speed ({platform.processor() or platform.machine()}, "
+          f"python {platform.python_version()}): {args.layout}, {args.people} walkers, "
+          f"{len(sizes)} fused sets timed (~{len(stream) / args.seconds:.0f}/s), "
+          f"{np.mean(sizes):.1f} fused humans per set on average, {tracker.count} names; "
+          f"median of {args.repeats} pass(es)\n")
     print("| ms per fused set | median | p99 | max |")
     print("|---|---|---|---|")
-    print(f"| GlobalTracker.update | {np.median(ms):.3f} | {np.percentile(ms, 99):.3f} | "
-          f"{ms.max():.3f} |")
+    print(f"| GlobalTracker.update | {ms['median']:.3f} | {ms['p99']:.3f} | {ms['max']:.3f} |")
     return 0
 
 
