@@ -101,7 +101,9 @@ class OffsetEstimator:
     so that what no pair constrains stays as calibrated.
     """
 
-    RESOLVE_EVERY = 10    # frames between solutions
+    RESOLVE_EVERY = 30    # frames between solutions
+    RESOLVE_EARLY = 10    # ... during the first WARM_UP frames
+    WARM_UP = 300
     PRIOR_WEIGHT = 5.0    # pull of each correction towards 0, in pairs' worth
     LEVER_M = 3.0         # a turn is weighed in the prior as the shift it makes this far out
 
@@ -129,7 +131,9 @@ class OffsetEstimator:
         if len(a):
             self.pending.append((self.frames, a, b, pa, pb))
         self.frames += 1
-        if self.frames % self.RESOLVE_EVERY == 0:
+        # Often while the first corrections build up, then at the steady pace.
+        every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
+        if self.frames % every == 0:
             self._fold()
             self._solve()
 
@@ -300,10 +304,13 @@ class WhereRule:
         the width cut off (a body is about BODY_WIDTH wide), and at least the view margin.
         """
         x0, width = batch.roi[:, 0], batch.roi[:, 2]
-        clipped = (x0 <= 1.0) | (x0 + width >= self.right_edge[batch.sensor])
-        depth = np.maximum(batch.optical[:, 2], 0.1)
-        cut_m = np.maximum(BODY_WIDTH - width * depth / self.fx[batch.sensor], 0.0)
-        return clipped * np.maximum(self.options.view_margin, 0.5 * cut_m)
+        clipped = np.flatnonzero((x0 <= 1.0) | (x0 + width >= self.right_edge[batch.sensor]))
+        bias = np.zeros(len(x0))
+        if len(clipped):
+            depth = np.maximum(batch.optical[clipped, 2], 0.1)
+            seen_m = width[clipped] * depth / self.fx[batch.sensor[clipped]]
+            bias[clipped] = np.maximum(self.options.view_margin, 0.5 * (BODY_WIDTH - seen_m))
+        return bias
 
     def could_see(self, points: np.ndarray, sensors: np.ndarray,
                   slack: np.ndarray | float = 0.0) -> tuple[np.ndarray, ...]:
@@ -355,24 +362,28 @@ class WhereRule:
         bonus = self._remembered_bonus(remembered, i, j)
         d2 = _mahalanobis2(*(xy[i] - xy[j]).T, *(cov[:, i] + cov[:, j]))
         within = d2 - bonus < self.gate
-        # Pairs to learn calibration from are chosen by distance, not by the gate: a sensor
-        # off by more than the expected error is what they must teach.
-        learn = (dist[other] < self.options.calibration_radius if self.options.self_calibration
-                 else within)
+        # Pairs to learn calibration from are chosen by distance, not by the gate (a sensor
+        # off by more than the expected error is what they must teach), and must be
+        # unambiguous (see _unambiguous).
+        learn = np.zeros(len(i), dtype=bool)
+        if self.options.self_calibration:
+            pair_dist = dist[other]
+            close = np.flatnonzero(pair_dist < self.options.calibration_radius)
+            if len(close):
+                learn[close] = self._unambiguous(i[close], j[close], pair_dist[close], sensor,
+                                                 all_i, all_j, dist, other)
         candidate = within | learn
         i, j, within, learn = i[candidate], j[candidate], within[candidate], learn[candidate]
-        pair_dist = dist[other][candidate]
         seen, surely = self.could_see(position[np.concatenate([i, j])],
                                       np.concatenate([sensor[j], sensor[i]]),
                                       bias[np.concatenate([i, j])])
         plausible = seen[:len(i)] & seen[len(i):]
         if self.options.self_calibration:
-            # Learn only where both units surely see the place: in their overlap.
+            # Learn only where both units surely see the place: in their overlap. The pairs
+            # are chosen on corrected positions; the residual is of the calibrated ones.
             learn &= surely[:len(i)] & surely[len(i):]
-            near = other & (dist < self.ISOLATION_RADIUS)
-            nearest = _NearestBySensor(n, len(self.sensor_xy), sensor, all_i[near],
-                                       all_j[near], dist[near])
-            self._learn_offsets(i[learn], j[learn], pair_dist[learn], sensor, centred, nearest)
+            a, b = i[learn], j[learn]
+            self.offsets.add(sensor[a], sensor[b], centred[a], centred[b])
         keep = within & plausible
         pairs = _Pairs(i[keep], j[keep], bonus[candidate][keep])
         labels = component_labels(n, pairs.i, pairs.j)
@@ -394,23 +405,23 @@ class WhereRule:
                             axis=1) / np.maximum(count, 1)[:, None]
         return FusionResult(owner, estimate)
 
-    def _learn_offsets(self, i, j, d, sensor, raw_xy, nearest: "_NearestBySensor") -> None:
-        """Feed the offset estimator the pairs that are surely one person.
+    def _unambiguous(self, i, j, d, sensor, all_i, all_j, dist, other) -> np.ndarray:
+        """Which pairs (i, j), ``d`` apart, are surely one person, to learn calibration from.
 
-        (i, j) are pairs ``d`` apart, within ``calibration_radius``. A pair teaches when each
-        is the other's nearest detection of the other's sensor, and every other detection
-        of those sensors within ISOLATION_RADIUS is at least SEPARATION farther: two people
-        side by side could look like one person seen with an offset, but not with a third
-        detection so much farther. Other sensors' detections do not count (in a ring of
-        sensors everyone is seen by several). The pairs are chosen on corrected positions;
-        the residual is of the calibrated ones.
+        A pair is when each is the other's nearest detection of the other's sensor, and
+        every other detection of those sensors within ISOLATION_RADIUS is at least
+        SEPARATION farther: two people side by side could look like one person seen with an
+        offset, but not with a third detection so much farther. Other sensors' detections
+        do not count (in a ring of sensors everyone is seen by several). ``all_i``,
+        ``all_j``, ``dist``: every close pair of the frame; ``other``: of two sensors.
         """
+        near = other & (dist < self.ISOLATION_RADIUS)
+        nearest = _NearestBySensor(len(sensor), len(self.sensor_xy), sensor, all_i[near],
+                                   all_j[near], dist[near], self.ISOLATION_RADIUS)
         a, b = sensor[i], sensor[j]
         clear = d + self.SEPARATION
-        unique = ((nearest.index(i, b) == j) & (nearest.index(j, a) == i)
-                  & (nearest.second(i, b) >= clear) & (nearest.second(j, a) >= clear))
-        i, j = i[unique], j[unique]
-        self.offsets.add(sensor[i], sensor[j], raw_xy[i], raw_xy[j])
+        return ((nearest.index(i, b) == j) & (nearest.index(j, a) == i)
+                & (nearest.second(i, b) >= clear) & (nearest.second(j, a) >= clear))
 
     def _remembered_bonus(self, remembered, i, j) -> np.ndarray:
         """Cost credit of each candidate pair (i < j) from the association memory."""
@@ -537,11 +548,12 @@ class _NearestBySensor:
     detections among the given edges (p, q, distance), both directions."""
 
     def __init__(self, n: int, n_sensors: int, sensor: np.ndarray, p: np.ndarray,
-                 q: np.ndarray, d: np.ndarray):
+                 q: np.ndarray, d: np.ndarray, radius: float):
         self.n_sensors = n_sensors
         src, dst, dd = np.concatenate([p, q]), np.concatenate([q, p]), np.concatenate([d, d])
         key = src * n_sensors + sensor[dst]
-        order = np.lexsort((dd, key))
+        # One float sort key: the group, then the distance (every d < radius) within it.
+        order = np.argsort(key + dd / (radius * (1.0 + 1e-9)), kind="stable")
         key, dst, dd = key[order], dst[order], dd[order]
         first = np.ones(len(key), dtype=bool)
         first[1:] = key[1:] != key[:-1]
