@@ -103,6 +103,7 @@ class OffsetEstimator:
 
     RESOLVE_EVERY = 30    # frames between solutions
     RESOLVE_EARLY = 10    # ... during the first WARM_UP frames
+    ROBUST_M = 0.2        # residual at which a pair counts half, metres
     WARM_UP = 300
     PRIOR_WEIGHT = 5.0    # pull of each correction towards 0, in pairs' worth
     LEVER_M = 3.0         # a turn is weighed in the prior as the shift it makes this far out
@@ -147,7 +148,11 @@ class OffsetEstimator:
         frame, a, b, pa, pb = (np.concatenate(v) for v in zip(*[
             (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
         self.pending.clear()
-        weight = self.fade ** (self.frames - frame)
+        # Robust: a pair that the current corrections leave far apart is most likely two
+        # people (one seen by each unit only), and weighs little (Cauchy weight).
+        residual = self.correct(pa, a) - self.correct(pb, b)
+        r2 = np.sum(residual ** 2, axis=1)
+        weight = self.fade ** (self.frames - frame) / (1.0 + r2 / self.ROBUST_M ** 2)
         da, db = pa - self.sensor_xy[a], pb - self.sensor_xy[b]
         rows = np.zeros((len(a), 2, 6))    # unknowns: c_a (x, y), t_a, c_b (x, y), t_b
         rows[:, 0, 0], rows[:, 0, 2], rows[:, 0, 3], rows[:, 0, 5] = 1, -da[:, 1], -1, db[:, 1]
@@ -330,7 +335,8 @@ class WhereRule:
         near, far = self.depth_min[sensors], self.depth_max[sensors]
         edge = self.tan_half_hfov[sensors] * np.maximum(z, 0.0)
         could = (z >= near - margin) & (z <= far + margin) & (x <= edge + margin)
-        return could, could & (z >= near) & (z <= far) & (x <= edge)
+        inside = BODY_WIDTH / 2
+        return could, could & (z >= near + inside) & (z <= far - inside) & (x <= edge - inside)
 
     # -- fusion -----------------------------------------------------------------------------
     def fuse(self, batch: DetectionBatch) -> FusionResult:
