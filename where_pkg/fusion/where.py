@@ -103,7 +103,7 @@ class OffsetEstimator:
 
     RESOLVE_EVERY = 30    # frames between solutions
     RESOLVE_EARLY = 10    # ... during the first WARM_UP frames
-    ROBUST_M = 0.2        # residual at which a pair counts half, metres
+    ROBUST_M = 0.2        # least residual at which a pair counts half, metres
     WARM_UP = 300
     PRIOR_WEIGHT = 5.0    # pull of each correction towards 0, in pairs' worth
     LEVER_M = 3.0         # a turn is weighed in the prior as the shift it makes this far out
@@ -148,11 +148,20 @@ class OffsetEstimator:
         frame, a, b, pa, pb = (np.concatenate(v) for v in zip(*[
             (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
         self.pending.clear()
-        # Robust: a pair that the current corrections leave far apart is most likely two
-        # people (one seen by each unit only), and weighs little (Cauchy weight).
+        # Robust: a pair that the current corrections leave much farther apart than its
+        # sensors' other pairs is most likely two people (one seen by each unit only), and
+        # weighs little (Cauchy weight).
         residual = self.correct(pa, a) - self.correct(pb, b)
         r2 = np.sum(residual ** 2, axis=1)
-        weight = self.fade ** (self.frames - frame) / (1.0 + r2 / self.ROBUST_M ** 2)
+        # The scale: ROBUST_M, or the median residual of the sensor pair's pairs in this
+        # batch if larger (a pair of sensors far off before its corrections build up).
+        n = len(self.sensor_xy)
+        pair_key = np.minimum(a, b) * n + np.maximum(a, b)
+        scale2 = np.full(len(a), self.ROBUST_M ** 2)
+        for key in np.unique(pair_key):
+            mine = pair_key == key
+            scale2[mine] = max(self.ROBUST_M ** 2, float(np.median(r2[mine])))
+        weight = self.fade ** (self.frames - frame) / (1.0 + r2 / scale2)
         da, db = pa - self.sensor_xy[a], pb - self.sensor_xy[b]
         rows = np.zeros((len(a), 2, 6))    # unknowns: c_a (x, y), t_a, c_b (x, y), t_b
         rows[:, 0, 0], rows[:, 0, 2], rows[:, 0, 3], rows[:, 0, 5] = 1, -da[:, 1], -1, db[:, 1]
@@ -335,8 +344,7 @@ class WhereRule:
         near, far = self.depth_min[sensors], self.depth_max[sensors]
         edge = self.tan_half_hfov[sensors] * np.maximum(z, 0.0)
         could = (z >= near - margin) & (z <= far + margin) & (x <= edge + margin)
-        inside = BODY_WIDTH / 2
-        return could, could & (z >= near + inside) & (z <= far - inside) & (x <= edge - inside)
+        return could, could & (z >= near) & (z <= far) & (x <= edge)
 
     # -- fusion -----------------------------------------------------------------------------
     def fuse(self, batch: DetectionBatch) -> FusionResult:
