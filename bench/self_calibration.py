@@ -5,10 +5,13 @@ Run: tools/env.sh python3 bench/self_calibration.py
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
 
-from fusion_accuracy import ROOT, Fuser, Scorer, Simulation, load_scenario  # noqa: E402
+from where_pkg.fusion import Fuser  # noqa: E402
 from where_pkg.layout import layout_from_dict  # noqa: E402
+from where_pkg.scoring import Scorer  # noqa: E402
+from where_pkg.sim import Simulation, load_scenario  # noqa: E402
 
 
 def main() -> int:

@@ -218,10 +218,10 @@ figure is the median of several runs of its script (the count is in the script's
 The machines are shared and noisy: compare ratios within one run rather than absolute
 figures across days (the load average at the start and the end of the run is given below).
 
-Accuracy is not measured here: `where_eval` (scenario suites, calibration-error sweeps,
-recorded data) writes [docs/results.md](results.md), and the accuracy probes
-`bench/fusion_accuracy.py`, `bench/depth_crowd.py`, `bench/unit_names.py` and
-`bench/self_calibration.py` are left out of `make bench`."""
+Accuracy is not measured here: `where_eval` measures it (scenario suites, calibration-error
+sweeps, recorded data; results in [docs/results.md](results.md)), and the accuracy probes
+`bench/depth_crowd.py`, `bench/unit_names.py` and `bench/self_calibration.py` are left out
+of `make bench`."""
 
 
 def shown_command(script: str, args: Sequence[str]) -> str:
