@@ -96,3 +96,233 @@ def test_seen_count_is_the_people_some_unit_reported(paper_layout):
     frames = [("id1", 5.0, id1), ("id2", 5.0, id2), ("id3", 5.0, [])]
     assert seen_count(frames, truth, paper_layout) == 2
     assert seen_count([("id1", 6.0, id1)], truth, paper_layout) is None
+
+
+# -- refusals added for bad input, foreign publishers and floods -----------------------------
+@pytest.mark.parametrize("dets, said", [
+    ([det(position=(0.0, 0.0, -1.0))], "position z (forward)"),
+    ([det(position=(0.0, 0.0, 0.0))], "position z (forward)"),
+    ([det(roi=(600.0, 10.0, 80.0, 100.0))], "leaves the 640x480 image"),
+    ([det(roi=(10.0, 400.0, 40.0, 100.0))], "leaves the 640x480 image"),
+    ([det(roi=(-5.0, 10.0, 40.0, 100.0))], "leaves the 640x480 image"),
+])
+def test_refuses_detections_the_calibration_rules_out(live, dets, said):
+    reason = live.accept("id1", "id1", optical_frame("id1"), 10.0, dets, now=10.0)
+    assert reason.startswith("bad_detection:") and said in reason
+    # A box scaled from a smaller capture may round one pixel past the border.
+    assert live.accept("id1", "id1", optical_frame("id1"), 10.0,
+                       [det(roi=(600.0, 0.0, 41.0, 481.0))], now=10.0) is None
+
+
+def test_a_converter_is_called_only_for_a_message_of_the_right_source(live):
+    calls = []
+
+    def convert():
+        calls.append(1)
+        raise ValueError("humans[0] ('p01').position.x: nan")
+
+    assert live.accept("id1", "id9", "id9_optical_frame", 10.0, convert, 10.0).startswith(
+        "unknown_sensor:")
+    assert not calls
+    reason = live.accept("id1", "id1", optical_frame("id1"), 10.0, convert, 10.0)
+    assert reason == "bad_detection: humans[0] ('p01').position.x: nan" and calls == [1]
+    assert live.accept("id1", "id1", optical_frame("id1"), 10.0, lambda: [det()], 10.0) is None
+    assert dict(live.units["id1"].dropped) == {"unknown_sensor": 1, "bad_detection": 1}
+
+
+def test_only_allowed_publishers_are_taken(paper_layout):
+    live = LiveFusion(paper_layout, LiveConfig.from_params(
+        {"allowed_publishers": ["{sensor}/where_unit", "/replay"]}))
+    frame = ("id1", optical_frame("id1"), 10.0, [det()])
+    assert live.accept("id1", *frame, now=10.0, publisher="/id1/where_unit") is None
+    assert live.accept("id1", *frame, now=10.0, publisher="/replay") is None
+    for intruder in ("/id2/where_unit", "/intruder", "id1/where_unit", None):
+        reason = live.accept("id1", *frame, now=10.0, publisher=intruder)
+        assert reason.startswith("publisher:") and repr(intruder) in reason
+    assert live.units["id1"].dropped["publisher"] == 4 and live.units["id1"].received == 2
+    # An intruder's messages do not use up the unit's rate.
+    assert live.units["id1"].incoming_rate(10.0, 2.0) == pytest.approx(1.0)
+    anyone = LiveFusion(paper_layout, LiveConfig())
+    assert anyone.accept("id1", *frame, now=10.0, publisher="/intruder") is None
+
+
+def test_a_flood_is_cut_to_max_rate_and_reported_the_others_untouched(paper_layout):
+    live = LiveFusion(paper_layout, LiveConfig(max_rate=120.0))
+    for k in range(2000):                       # 2 s of id1 at 1 kHz
+        now = 10.0 + k / 1000
+        live.accept("id1", "id1", optical_frame("id1"), now, [det()], now=now)
+        if k % 33 == 0:                         # id2 at 30 Hz meanwhile
+            assert live.accept("id2", "id2", optical_frame("id2"), now, [det("id2")],
+                               now=now) is None
+    id1 = live.units["id1"]
+    # One second's burst, then max_rate: 120 + 2 s x 120.
+    assert id1.received == pytest.approx(360, abs=2)
+    assert id1.dropped["flood"] == 2000 - id1.received
+    health = {h.sensor: h for h in live.health(now=12.0)}
+    assert health["id1"].flooding and health["id1"].incoming_rate == pytest.approx(1000, 1)
+    assert sum(t > 11.0 for t in id1.arrivals) == pytest.approx(120, abs=2)   # the 2nd s
+    assert not health["id2"].flooding and health["id2"].dropped == {}
+    assert live.units["id2"].received == 61
+    # A flooding unit's frames wait for the others' fusions while another unit is live.
+    assert not live.wakes_fusion("id1", 12.0) and live.wakes_fusion("id2", 12.0)
+    assert live.wakes_fusion("id1", 12.6)       # id2 stale by then: id1 is all there is
+    # Quiet again: no longer flooding, the bucket full again.
+    assert not {h.sensor: h for h in live.health(now=14.5)}["id1"].flooding
+    assert live.accept("id1", "id1", optical_frame("id1"), 14.5, [det()], now=14.5) is None
+
+
+def test_no_rate_limit_at_zero(paper_layout):
+    live = LiveFusion(paper_layout, LiveConfig(max_rate=0.0))
+    for k in range(500):
+        live.accept("id1", "id1", optical_frame("id1"), 10.0, [det()], now=10.0 + k * 1e-4)
+    assert live.units["id1"].received == 500
+
+
+@pytest.mark.parametrize("key, value", [
+    ("max_rate", -1), ("max_rate", math.inf), ("max_rate", "fast"), ("max_skew", 0),
+    ("max_skew", math.nan), ("skew_window", -5), ("rate_window", True),
+    ("correct_skew", "yes"), ("correct_skew", 1), ("allowed_publishers", "/id1/where_unit"),
+    ("allowed_publishers", [""]), ("allowed_publishers", ["/a b"]),
+    ("allowed_publishers", [3]), ("allowed_publishers", ["/{unit}/where_unit"]),
+    ("allowed_publishers", ["/{sensor"]),
+])
+def test_bad_admission_parameters_name_the_key(key, value):
+    with pytest.raises(ConfigError, match=f"~{key}"):
+        LiveConfig.from_params({key: value})
+
+
+# -- clock skew: hand-made stamp series ------------------------------------------------------
+PERIOD = 1.0 / 30.0
+UNITS = ("id1", "id2", "id3", "id4")
+
+
+def stamp_series(seconds=3.0, offsets=None, latency=0.008, jitter=0.004, lost=(),
+                 delayed=None, seed=1):
+    """(arrival, unit, capture, stamp) of four 30 Hz units, staggered, sorted by arrival.
+
+    ``offsets``: unit -> s its clock is ahead (a function of the capture time or a number);
+    ``latency`` + uniform ``jitter``: capture to arrival; ``lost``: (unit, frame) never
+    arriving; ``delayed``: (unit, frame) -> extra s in the network.
+    """
+    rng = np.random.default_rng(seed)
+    offsets, delayed = offsets or {}, delayed or {}
+    out = []
+    for u, unit in enumerate(UNITS):
+        offset = offsets.get(unit, 0.0)
+        for k in range(int(seconds * 30)):
+            capture = 100.0 + k * PERIOD + u * PERIOD / 4
+            if (unit, k) in lost:
+                continue
+            skew = offset(capture) if callable(offset) else offset
+            arrival = capture + latency + rng.uniform(0, jitter) + delayed.get((unit, k), 0.0)
+            out.append((arrival, unit, capture, capture + skew))
+    return sorted(out)
+
+
+def run_series(live, series, detections=lambda unit, capture: []):
+    """Feed a series; (arrival, unit, capture, refusal) of each message."""
+    out = []
+    for arrival, unit, capture, stamp in series:
+        out.append((arrival, unit, capture, live.accept(
+            unit, unit, optical_frame(unit), stamp, detections(unit, capture), now=arrival)))
+    return out
+
+
+def skews(live, now):
+    return {h.sensor: (h.skew, h.skewed) for h in live.health(now)}
+
+
+def test_a_unit_clock_off_by_100_ms_is_detected_within_a_few_frames(paper_layout):
+    for offset in (0.1, -0.1):
+        live = LiveFusion(paper_layout)
+        series = stamp_series(offsets={"id2": offset})
+        fed = 0
+        for arrival, unit, capture, stamp in series:
+            live.accept(unit, unit, optical_frame(unit), stamp, [], now=arrival)
+            fed += unit == "id2"
+            if live.units["id2"].skewed:
+                break
+        assert fed <= 6, f"offset {offset}: skew flagged after {fed} of id2's frames"
+        run_series(live, [e for e in series if e[0] > arrival])
+        found = skews(live, series[-1][0])
+        assert found["id2"][0] == pytest.approx(offset, abs=0.005) and found["id2"][1]
+        for unit in ("id1", "id3", "id4"):
+            assert abs(found[unit][0]) < 0.005 and not found[unit][1]
+
+
+def test_skew_estimate_ignores_jitter_a_lost_and_a_late_message(paper_layout):
+    live = LiveFusion(paper_layout)
+    series = stamp_series(offsets={"id3": 0.1}, jitter=0.02,
+                          lost={("id3", 40), ("id3", 41), ("id1", 50)},
+                          delayed={("id3", 60): 0.4, ("id1", 61): 0.4})
+    run_series(live, series)
+    found = skews(live, series[-1][0])
+    assert found["id3"][0] == pytest.approx(0.1, abs=0.01) and found["id3"][1]
+    assert all(abs(found[u][0]) < 0.01 and not found[u][1] for u in ("id1", "id2", "id4"))
+
+
+def test_a_slow_network_delaying_every_unit_is_not_skew(paper_layout):
+    live = LiveFusion(paper_layout)
+    series = stamp_series(latency=0.25, jitter=0.03)
+    run_series(live, series)
+    found = skews(live, series[-1][0]).values()
+    assert all(abs(skew) < 0.01 and not flagged for skew, flagged in found)
+    assert live.stamp_delay(series[-1][0]) == pytest.approx(0.265, abs=0.01)
+
+
+def test_a_clock_step_is_followed_within_half_the_window(paper_layout):
+    live = LiveFusion(paper_layout, LiveConfig(skew_window=2.0))
+    series = stamp_series(seconds=6.0, offsets={"id4": lambda t: 0.1 if t > 102.0 else 0.0})
+    flagged = None
+    for arrival, unit, capture, stamp in series:
+        live.accept(unit, unit, optical_frame(unit), stamp, [], now=arrival)
+        if flagged is None and live.units["id4"].skewed:
+            flagged = capture
+    assert flagged is not None and 102.0 < flagged <= 102.0 + 1.0 + 2 * PERIOD
+    assert live.units["id4"].skew == pytest.approx(0.1, abs=0.005)
+
+
+def test_a_unit_far_ahead_is_taken_once_its_skew_is_known(paper_layout):
+    for correct in (True, False):
+        live = LiveFusion(paper_layout, LiveConfig(max_future=0.5, correct_skew=correct))
+        fed = run_series(live, stamp_series(offsets={"id1": 0.8}))
+        refused = [r for _, unit, _, r in fed if unit == "id1" and r is not None]
+        assert all(r.startswith("future_stamp") for r in refused)
+        if correct:
+            assert len(refused) < 6     # until the skew is known
+            unit = live.units["id1"]
+            assert unit.stamp == pytest.approx(unit.raw_stamp - 0.8, abs=0.005)
+        else:
+            assert live.units["id1"].received == 0
+
+
+def walker(t):
+    """A person walking along +x at 1.4 m/s through id1's and id3's facing overlap."""
+    return np.array([1.5 + 1.4 * (t - 100.0), 1.5, 1.0])
+
+
+def test_corrected_stamps_keep_walking_people_where_the_stamp_says(paper_layout):
+    """id3's clock 100 ms ahead. Uncorrected, /where's stamp (the newest frame's) is 100 ms
+    later than the frames it fuses: at 1.4 m/s, the people are 14 cm behind where they were
+    at that stamp. Corrected, within the frames' own stagger (a frame period, 4.7 cm)."""
+    layout = paper_layout.with_fusion("distance")     # position: the kept detection's
+
+    def seen(unit, capture):
+        if unit not in ("id1", "id3"):
+            return []
+        optical = layout.geometry(unit).to_optical(walker(capture))
+        roi = (300.0, 100.0, 60.0 if unit == "id1" else 50.0, 200.0)   # id1's kept
+        return [Detection(unit, "p01", tuple(float(v) for v in optical), roi)]
+
+    series = stamp_series(seconds=1.4, offsets={"id3": 0.1})
+    for correct, low, high in ((True, 0.0, 0.05), (False, 0.09, 0.2)):
+        live = LiveFusion(layout, LiveConfig(correct_skew=correct))
+        errors = []
+        for arrival, unit, capture, refusal in run_series(live, series, seen):
+            assert refusal is None
+            stamp, humans, used = live.fuse(now=arrival)
+            if arrival > 100.5 and len(humans) == 1:
+                errors.append(np.linalg.norm(np.array(humans[0].position[:2])
+                                             - walker(stamp)[:2]))
+        assert len(errors) > 60
+        assert low <= np.percentile(errors, 95) < high, (correct, np.percentile(errors, 95))

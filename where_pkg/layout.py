@@ -288,7 +288,7 @@ def _parse_fusion(raw: Any, source: str) -> FusionConfig:
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{where}: must be a mapping, got {raw!r}")
     method = raw.get("method", "where")
-    if method not in RULES:
+    if not isinstance(method, str) or method not in RULES:
         raise ConfigError(f"{where}.method: unknown method {method!r} (known: {sorted(RULES)})")
     threshold = raw.get("distance_threshold", 0.5)
     if (isinstance(threshold, bool) or not isinstance(threshold, (int, float))

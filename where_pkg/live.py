@@ -1,15 +1,22 @@
 """Live fusion of a running PSN: the latest frame of every live unit, checked and fused.
 
-ROS-free: the fusion node feeds it messages already converted to core data and asks it for
-the fused set and for each unit's health. Times are seconds (floats) on one clock.
+ROS-free: the fusion node feeds it messages (already converted to core data, or a function
+that converts them) and asks it for the fused set and for each unit's health. Times are
+seconds (floats) on one clock, the fusion host's. A message is refused whole, for one reason
+counted against the unit whose topic it came on: a publisher not allowed, a flood beyond
+``max_rate``, a sensor or frame that is not that unit's, a bad or future stamp, a malformed
+detection. Each unit's clock offset from the others is estimated from its stamps and their
+arrival, reported, and (``correct_skew``) taken out of its stamps before anything uses them.
 """
 from __future__ import annotations
 
 import collections
 import logging
 import math
+import re
+import statistics
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Callable, Mapping, Sequence, Union
 
 import numpy as np
 
@@ -20,9 +27,27 @@ from .layout import ConfigError, Layout
 
 log = logging.getLogger(__name__)
 
-#: Reasons a unit's message is refused, as counted in diagnostics.
-REASONS = ("unknown_sensor", "wrong_topic", "frame_id", "future_stamp", "bad_stamp",
-           "bad_detection", "duplicate_name")
+#: Reasons a unit's message is refused, as counted in diagnostics, in the order checked.
+REASONS = ("publisher", "flood", "unknown_sensor", "wrong_topic", "frame_id", "bad_stamp",
+           "future_stamp", "bad_detection", "duplicate_name")
+
+#: Seconds of messages a unit may send at once beyond ``max_rate`` (the token bucket's size).
+BURST_S = 1.0
+#: (arrival - stamp) samples a unit needs before its clock can be called skewed.
+MIN_SKEW_SAMPLES = 5
+#: Most samples kept per unit (30 Hz over a 5 s window is 150).
+MAX_SKEW_SAMPLES = 256
+#: A unit is no longer called skewed once its offset is below this share of ``max_skew``:
+#: the hysteresis keeps an offset near the limit from switching the correction on and off.
+SKEW_RELEASE = 0.5
+#: Largest stamp a message can carry (uint32 seconds).
+MAX_STAMP = float(2 ** 32)
+#: One ROS graph name of a node, ``{sensor}`` standing for each unit's id.
+_NODE_NAME = re.compile(r"^/?[A-Za-z{][\w/{}]*$")
+
+#: What ``accept`` takes as a frame's detections: them, or a function that converts the
+#: message into them and raises ValueError (DetectionError) naming a malformed field.
+Detections = Union[Sequence[Detection], Callable[[], Sequence[Detection]]]
 
 
 def optical_frame(sensor: str) -> str:
@@ -35,26 +60,118 @@ def body_frame(sensor: str) -> str:
     return f"{sensor}_link"
 
 
+def _seconds(params: Mapping, key: str, default: float, where: str, zero: bool = False
+             ) -> float:
+    value = params.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+        what = "a number >= 0" if zero else "a positive number"
+        raise ConfigError(f"{where}{key}: must be {what} of seconds, got {value!r}")
+    return float(value)
+
+
+def publisher_names(value: Any, where: str = "~") -> tuple[str, ...]:
+    """The ``allowed_publishers`` list as absolute node names (``unit`` -> ``/unit``);
+    ConfigError naming the key and the entry unless a list of node names, each optionally
+    with ``{sensor}`` (each unit's id)."""
+    key = f"{where}allowed_publishers"
+    if value is None:
+        return ()
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"{key}: must be a list of node names, got {value!r}")
+    out = []
+    for i, name in enumerate(value):
+        if not isinstance(name, str) or not _NODE_NAME.match(name):
+            raise ConfigError(f"{key}[{i}]: must be a node name such as /id1/where_unit or "
+                              f"/{{sensor}}/where_unit, got {name!r}")
+        try:
+            name.format(sensor="id")
+        except (KeyError, IndexError, ValueError) as err:
+            raise ConfigError(f"{key}[{i}]: only {{sensor}} may be substituted, got "
+                              f"{name!r} ({err})") from err
+        out.append(name if name.startswith("/") else "/" + name)
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class LiveConfig:
-    """How the live fusion treats time: a silent unit's age limit, the future tolerance."""
+    """How the live fusion treats time and admission: a silent unit's age limit, the future
+    tolerance, the rate limit, the clock-skew limit and who may publish."""
 
-    max_age: float = 0.5        # s: a unit whose last frame is older is left out (stale)
-    max_future: float = 0.5     # s: a stamp this far ahead of now is refused
+    max_age: float = 0.5        # s: a unit whose last frame arrived longer ago is left out
+    max_future: float = 0.5     # s: a (skew-corrected) stamp this far ahead of now is refused
     rate_window: float = 2.0    # s: the span over which a unit's rate is measured
+    max_rate: float = 120.0     # Hz per unit: messages beyond it are dropped (0: no limit)
+    max_skew: float = 0.05      # s: a unit whose clock is further off the others' is skewed
+    skew_window: float = 5.0    # s: the (arrival - stamp) samples behind the skew estimate
+    correct_skew: bool = True   # take a skewed unit's offset out of its stamps
+    #: node names allowed to publish on the units' topics ({sensor}: the unit); () = anyone
+    allowed_publishers: tuple[str, ...] = ()
 
     @classmethod
-    def from_params(cls, params: dict, where: str = "~") -> "LiveConfig":
-        values = {}
-        for key, default in (("max_age", cls.max_age), ("max_future", cls.max_future),
-                             ("rate_window", cls.rate_window)):
-            value = params.get(key, default)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value <= 0:
-                raise ConfigError(f"{where}{key}: must be a positive number of seconds, "
-                                  f"got {value!r}")
-            values[key] = float(value)
+    def from_params(cls, params: Mapping, where: str = "~") -> "LiveConfig":
+        """The config from the node's parameters (missing keys: defaults); ConfigError
+        naming the key and the value."""
+        values: dict[str, Any] = {
+            key: _seconds(params, key, getattr(cls, key), where)
+            for key in ("max_age", "max_future", "rate_window", "max_skew", "skew_window")}
+        rate = params.get("max_rate", cls.max_rate)
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) \
+                or not math.isfinite(rate) or rate < 0:
+            raise ConfigError(f"{where}max_rate: must be a number of Hz >= 0 (0: no limit), "
+                              f"got {rate!r}")
+        values["max_rate"] = float(rate)
+        correct = params.get("correct_skew", cls.correct_skew)
+        if not isinstance(correct, bool):
+            raise ConfigError(f"{where}correct_skew: must be true or false, got {correct!r}")
+        values["correct_skew"] = correct
+        values["allowed_publishers"] = publisher_names(params.get("allowed_publishers"), where)
         return cls(**values)
+
+
+class StampDelay:
+    """A unit's running (arrival - stamp): the median over the last ``window`` seconds.
+
+    The median, not the mean: a message held up in the network or a stamp gone wrong once
+    moves it by one sample's rank, not by its size; a lost message is simply not a sample.
+    """
+
+    def __init__(self, window: float):
+        self.window = window
+        self.arrivals: collections.deque = collections.deque(maxlen=MAX_SKEW_SAMPLES)
+        self.delays: collections.deque = collections.deque(maxlen=MAX_SKEW_SAMPLES)
+        self.value: float | None = None
+
+    def add(self, arrival: float, stamp: float) -> None:
+        self.arrivals.append(arrival)
+        self.delays.append(arrival - stamp)
+        while self.arrivals[0] < arrival - self.window:
+            self.arrivals.popleft()
+            self.delays.popleft()
+        self.value = statistics.median(self.delays)
+
+    def current(self, now: float) -> float | None:
+        """The estimate, None without a sample in the last window."""
+        if not self.arrivals or now - self.arrivals[-1] > self.window:
+            return None
+        return self.value
+
+    def __len__(self) -> int:
+        return len(self.delays)
+
+
+def consensus_delay(delays: Sequence[float]) -> float | None:
+    """The (arrival - stamp) of a unit whose clock agrees with the PSN's: the lower median
+    of the units' delays, at least 0.
+
+    A median, so that one unit's clock, ahead or behind, does not move it (of two units, the
+    smaller delay is taken: a slower path only adds delay); at least 0, since no frame
+    arrives before it was captured: units whose stamps are all ahead of the fusion host are
+    ahead of it. A slow network delays every unit alike and moves only this, not the skews.
+    """
+    if not delays:
+        return None
+    return max(statistics.median_low(delays), 0.0)
 
 
 @dataclass
@@ -62,20 +179,46 @@ class UnitState:
     """What the fusion knows of one unit."""
 
     sensor: str
+    skew_window: float = LiveConfig.skew_window
     detections: tuple[Detection, ...] = ()
-    stamp: float | None = None        # capture time of the latest accepted frame
+    stamp: float | None = None        # capture time of the latest accepted frame, corrected
+    raw_stamp: float | None = None    # the same as the unit stamped it
     arrival: float | None = None      # when it arrived
     received: int = 0
     dropped: collections.Counter = field(default_factory=collections.Counter)
-    arrivals: collections.deque = field(default_factory=collections.deque)
+    arrivals: collections.deque = field(default_factory=collections.deque)   # accepted
+    incoming: collections.deque = field(default_factory=collections.deque)   # admitted
+    tokens: float | None = None       # the rate limit's bucket (None: full)
+    token_time: float | None = None
+    last_flood: float | None = None   # when a message was last dropped as a flood
+    delay: StampDelay = field(init=False)
+    skew: float = 0.0                 # s its clock is ahead of the others' (estimate)
+    skewed: bool = False              # |skew| beyond max_skew (with hysteresis)
+
+    def __post_init__(self):
+        self.delay = StampDelay(self.skew_window)
 
     def rate(self, now: float, window: float) -> float:
-        while self.arrivals and now - self.arrivals[0] > window:
-            self.arrivals.popleft()
+        """Accepted frames per second over the last ``window`` s."""
+        _trim(self.arrivals, now, window)
         return len(self.arrivals) / window
+
+    def incoming_rate(self, now: float, window: float) -> float:
+        """Messages per second from allowed publishers, dropped or not."""
+        _trim(self.incoming, now, window)
+        return len(self.incoming) / window
 
     def age(self, now: float) -> float | None:
         return None if self.arrival is None else now - self.arrival
+
+    def correction(self, correct: bool) -> float:
+        """Seconds to add to this unit's stamps: minus its skew while it is skewed."""
+        return -self.skew if correct and self.skewed else 0.0
+
+
+def _trim(times: collections.deque, now: float, window: float) -> None:
+    while times and now - times[0] > window:
+        times.popleft()
 
 
 @dataclass(frozen=True)
@@ -88,6 +231,11 @@ class UnitHealth:
     age: float | None
     received: int
     dropped: dict
+    incoming_rate: float = 0.0        # Hz of messages from allowed publishers
+    flooding: bool = False            # a message was dropped as a flood within rate_window
+    skew: float | None = None         # s its clock is ahead of the others' (None: unknown)
+    skewed: bool = False
+    delay: float | None = None        # s, median arrival - stamp
 
 
 class LiveFusion:
@@ -97,12 +245,38 @@ class LiveFusion:
         self.layout = layout
         self.config = config or LiveConfig()
         self.fuser = Fuser(layout)
-        self.units = {sid: UnitState(sid) for sid in layout.sensor_ids}
+        self.units = {sid: UnitState(sid, self.config.skew_window) for sid in layout.sensor_ids}
+        self.allowed = {sid: frozenset(n.format(sensor=sid)
+                                       for n in self.config.allowed_publishers)
+                        for sid in layout.sensor_ids}
 
-    def refuse(self, unit: str, sensor: str, frame_id: str, stamp: float,
-               detections: Sequence[Detection], now: float) -> str | None:
-        """Why a message that came on ``unit``'s topic and names ``sensor`` cannot be used
-        (a REASONS entry, a colon, the detail), or None."""
+    # -- checks --------------------------------------------------------------------------
+    def _refuse_publisher(self, unit: UnitState, publisher: str | None, now: float
+                          ) -> str | None:
+        """The allow-list, then the rate limit (a token bucket of BURST_S x max_rate
+        messages, refilled at max_rate): a flood costs a check, never a conversion."""
+        allowed = self.allowed[unit.sensor]
+        if allowed and publisher not in allowed:
+            return (f"publisher: {publisher!r} is not allowed on {unit.sensor!r}'s topic "
+                    f"(allowed_publishers: {sorted(allowed)})")
+        unit.incoming.append(now)
+        _trim(unit.incoming, now, self.config.rate_window)
+        rate = self.config.max_rate
+        if rate <= 0:
+            return None
+        if unit.tokens is None:
+            unit.tokens, unit.token_time = rate * BURST_S, now
+        unit.tokens = min(rate * BURST_S,
+                          unit.tokens + max(now - unit.token_time, 0.0) * rate)
+        unit.token_time = now
+        if unit.tokens < 1.0:
+            unit.last_flood = now
+            return f"flood: more than {rate:g} messages/s"
+        unit.tokens -= 1.0
+        return None
+
+    def _refuse_source(self, unit: str, sensor: str, frame_id: str, stamp: float
+                       ) -> str | None:
         if sensor not in self.units:
             return f"unknown_sensor: {sensor!r} is not in the calibration"
         if sensor != unit:
@@ -110,56 +284,150 @@ class LiveFusion:
         if frame_id != optical_frame(sensor):
             return (f"frame_id: {frame_id!r} does not match sensor {sensor!r} "
                     f"(expected {optical_frame(sensor)!r})")
-        if not math.isfinite(stamp) or stamp <= 0:
+        if not isinstance(stamp, (int, float)) or not 0 < stamp < MAX_STAMP:
             return f"bad_stamp: {stamp!r}"
-        if stamp - now > self.config.max_future:
-            return f"future_stamp: {stamp - now:.3f} s ahead of now"
-        names = set()
+        return None
+
+    def _refuse_time(self, unit: UnitState, stamp: float, now: float) -> str | None:
+        corrected = stamp + unit.correction(self.config.correct_skew)
+        if corrected <= 0:
+            return f"bad_stamp: {stamp!r} corrected for clock skew is {corrected!r}"
+        if corrected - now > self.config.max_future:
+            skew = f" (corrected by {corrected - stamp:+.3f} s)" if corrected != stamp else ""
+            return f"future_stamp: {corrected - now:.3f} s ahead of now{skew}"
+        return None
+
+    def _refuse_detections(self, sensor: str, detections: Sequence[Detection]) -> str | None:
+        width, height = self.layout.sensors[sensor].image_size
         for det in detections:
             if det.sensor != sensor:
                 return f"bad_detection: human names sensor {det.sensor!r} in {sensor!r}'s frame"
-            if det.name in names:
-                return f"duplicate_name: {det.name!r} twice in one frame"
-            names.add(det.name)
             try:
                 validate_detection(det, self.layout)
             except DetectionError as err:
                 return f"bad_detection: {err}"
+            if not det.position[2] > 0.0:
+                return (f"bad_detection: {sensor}/{det.name}: position z (forward) must be > 0 "
+                        f"m (in front of the sensor), got {det.position[2]!r}")
+            x, y, w, h = det.roi
+            # One pixel of slack: boxes scaled from a smaller capture resolution round up.
+            if x < 0 or y < 0 or x + w > width + 1 or y + h > height + 1:
+                return (f"bad_detection: {sensor}/{det.name}: roi {list(det.roi)} leaves the "
+                        f"{width}x{height} image (image_size)")
+        names = set()
+        for det in detections:
+            if det.name in names:
+                return f"duplicate_name: {det.name!r} twice in one frame"
+            names.add(det.name)
         return None
 
-    def accept(self, unit_id: str, sensor: str, frame_id: str, stamp: float,
+    def refuse(self, unit: str, sensor: str, frame_id: str, stamp: float,
                detections: Sequence[Detection], now: float) -> str | None:
-        """Take a frame that came on ``unit_id``'s topic; returns the refusal (counted
-        against that unit) or None when taken."""
+        """Why a message that came on ``unit``'s topic and names ``sensor`` cannot be used
+        (a REASONS entry, a colon, the detail), or None. Changes nothing (no rate limit, no
+        skew sample): ``accept`` is what the node calls."""
+        reason = self._refuse_source(unit, sensor, frame_id, stamp)
+        return reason or self._refuse_time(self.units[unit], stamp, now) or \
+            self._refuse_detections(sensor, detections)
+
+    # -- taking frames -------------------------------------------------------------------
+    def accept(self, unit_id: str, sensor: str, frame_id: str, stamp: float,
+               detections: Detections, now: float, publisher: str | None = None
+               ) -> str | None:
+        """Take a frame that came on ``unit_id``'s topic at ``now``; returns the refusal
+        (counted against that unit) or None when taken.
+
+        ``detections`` may be a function converting the message (raising ValueError naming
+        the bad field): it is only called for a message from an allowed publisher, within
+        the rate, of the right sensor and frame with a usable stamp. ``publisher`` (the
+        node that sent it) is checked against ``allowed_publishers``. A message of the right
+        sensor and frame with a usable stamp is a clock sample even if refused later.
+        """
         unit = self.units[unit_id]
-        reason = self.refuse(unit_id, sensor, frame_id, stamp, detections, now)
+        reason = self._refuse_publisher(unit, publisher, now) or \
+            self._refuse_source(unit_id, sensor, frame_id, stamp)
+        if reason is None:
+            self._clock_sample(unit, stamp, now)
+            reason = self._refuse_time(unit, stamp, now)
+        if reason is None and callable(detections):
+            try:
+                detections = detections()
+            except ValueError as err:
+                reason = f"bad_detection: {err}"
+        if reason is None:
+            reason = self._refuse_detections(sensor, detections)
         if reason is not None:
-            unit.dropped[reason.split(":", 1)[0]] += 1
-            return reason
+            return self.drop(unit_id, reason)
         unit.detections = tuple(detections)
-        unit.stamp, unit.arrival = stamp, now
+        unit.raw_stamp, unit.arrival = stamp, now
+        unit.stamp = stamp + unit.correction(self.config.correct_skew)
         unit.received += 1
         unit.arrivals.append(now)
+        _trim(unit.arrivals, now, self.config.rate_window)
         return None
 
+    def drop(self, unit_id: str, reason: str) -> str:
+        """Count a refusal (``reason``: a REASONS entry, a colon, the detail) against
+        ``unit_id``; returns it."""
+        self.units[unit_id].dropped[reason.split(":", 1)[0]] += 1
+        return reason
+
+    def wakes_fusion(self, unit_id: str, now: float) -> bool:
+        """Whether a frame just taken from ``unit_id`` should start a fusion: not while the
+        unit floods and another unit is live (its frame is fused with theirs), so that a
+        flood cannot multiply the fusion's work and delay the other units' frames."""
+        unit = self.units[unit_id]
+        if unit.last_flood is None or now - unit.last_flood > self.config.rate_window:
+            return True
+        return not any(u is not unit for u in self.live_units(now))
+
+    # -- clocks --------------------------------------------------------------------------
+    def _clock_sample(self, unit: UnitState, stamp: float, now: float) -> None:
+        unit.delay.add(now, stamp)
+        reference = self.stamp_delay(now)
+        unit.skew = 0.0 if reference is None else reference - unit.delay.value
+        limit = self.config.max_skew
+        if unit.skewed:
+            unit.skewed = abs(unit.skew) >= SKEW_RELEASE * limit
+        else:
+            unit.skewed = abs(unit.skew) > limit and len(unit.delay) >= MIN_SKEW_SAMPLES
+
+    def stamp_delay(self, now: float) -> float | None:
+        """The PSN's (arrival - stamp) now (consensus_delay of the units heard from within
+        ``skew_window``): network and processing latency, if the clocks agree."""
+        delays = [d for d in (u.delay.current(now) for u in self.units.values())
+                  if d is not None]
+        return consensus_delay(delays)
+
+    # -- fusing --------------------------------------------------------------------------
     def live_units(self, now: float) -> list[UnitState]:
         return [u for u in self.units.values()
                 if u.arrival is not None and now - u.arrival <= self.config.max_age]
 
+    def frames(self, now: float) -> tuple[float | None, list[Detection], list[str]]:
+        """(newest corrected stamp, detections, ids) of the live units' latest frames: what
+        ``fuse`` fuses, taken apart so that a caller can fuse outside its lock."""
+        live = self.live_units(now)
+        stamp = max((u.stamp for u in live), default=None)
+        return stamp, [d for u in live for d in u.detections], [u.sensor for u in live]
+
     def fuse(self, now: float) -> tuple[float | None, list[FusedHuman], list[str]]:
         """(stamp of the newest frame used, fused humans, ids of the units used)."""
-        live = self.live_units(now)
-        detections = [d for u in live for d in u.detections]
-        stamp = max((u.stamp for u in live), default=None)
-        return stamp, self.fuser.fuse(detections), [u.sensor for u in live]
+        stamp, detections, used = self.frames(now)
+        return stamp, self.fuser.fuse(detections), used
 
     def health(self, now: float) -> list[UnitHealth]:
         out = []
+        window = self.config.rate_window
         for unit in self.units.values():
             age = unit.age(now)
+            delay = unit.delay.current(now)
+            flooding = unit.last_flood is not None and now - unit.last_flood <= window
             out.append(UnitHealth(unit.sensor, age is not None and age <= self.config.max_age,
-                                  unit.rate(now, self.config.rate_window), age, unit.received,
-                                  dict(unit.dropped)))
+                                  unit.rate(now, window), age, unit.received,
+                                  dict(unit.dropped), unit.incoming_rate(now, window),
+                                  flooding, None if delay is None else unit.skew,
+                                  unit.skewed and delay is not None, delay))
         return out
 
 

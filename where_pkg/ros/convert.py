@@ -13,7 +13,7 @@ from geometry_msgs.msg import Point, Vector3
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 
 from where_pkg.depth.camera import Intrinsics
-from where_pkg.detections import Detection, FusedHuman
+from where_pkg.detections import Detection, DetectionError, FusedHuman
 from where_pkg.gestures import GestureEvent, PersonRecord
 from where_pkg.msg import (DetectionArray, FusedHuman as FusedHumanMsg, Gesture, Human,
                            WhereArray)
@@ -21,25 +21,43 @@ from where_pkg.sim.records import TruthPerson
 from where_pkg.sim.single import people_from_detections
 
 
+def _message(cls, **fields):
+    """A message of type ``cls`` with every one of its fields given.
+
+    Built without genpy's generic ``__init__``, which takes a third of the time of a fusion
+    step in building /where (a few messages per person, hundreds of /where a second): a
+    TypeError names a field left out (the message could not be serialized), an
+    AttributeError an unknown one.
+    """
+    msg = cls.__new__(cls)
+    for key, value in fields.items():
+        setattr(msg, key, value)
+    if len(fields) != len(cls.__slots__):
+        missing = sorted(set(cls.__slots__) - set(fields))
+        raise TypeError(f"{cls.__name__}: fields {missing} not given")
+    return msg
+
+
 def _point(values) -> Point:
-    x, y, z = (float(v) for v in values)
-    return Point(x=x, y=y, z=z)
+    x, y, z = values
+    return _message(Point, x=float(x), y=float(y), z=float(z))
 
 
 def roi_to_msg(roi: Sequence[float]) -> RegionOfInterest:
     """(x, y, w, h) pixels to RegionOfInterest, clipped at 0 (the message is unsigned)."""
     x, y, w, h = (max(0, int(round(v))) for v in roi)
-    return RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h)
+    return _message(RegionOfInterest, x_offset=x, y_offset=y, height=h, width=w,
+                    do_rectify=False)
 
 
 def human_to_msg(det: Detection, position=None, joints=None) -> Human:
     """A detection as a Human; ``position`` and ``joints`` override its own (e.g. the psn
     ones on /where)."""
-    return Human(name=det.name, sensor=det.sensor,
-                 position=_point(det.position if position is None else position),
-                 roi=roi_to_msg(det.roi), confidence=float(det.confidence),
-                 joints=[_point(j) for j in (det.joints if joints is None else joints)],
-                 joint_names=list(det.joint_names))
+    return _message(Human, name=det.name, sensor=det.sensor,
+                    position=_point(det.position if position is None else position),
+                    roi=roi_to_msg(det.roi), confidence=float(det.confidence),
+                    joints=[_point(j) for j in (det.joints if joints is None else joints)],
+                    joint_names=list(det.joint_names))
 
 
 def human_from_msg(msg: Human, sensor: str | None = None) -> Detection:
@@ -60,9 +78,78 @@ def detections_to_msg(sensor: str, frame_id: str, stamp, detections: Sequence[De
     return msg
 
 
+#: Most humans one DetectionArray may hold: more is a corrupt or hostile message, not a crowd.
+MAX_HUMANS = 1000
+#: Largest coordinate (metres) a position or joint may have: farther is a corrupt message (and
+#: squared distances stay far from overflow).
+MAX_METRES = 1000.0
+#: Longest human or joint name, characters.
+MAX_NAME = 64
+
+
+def _name_problem(name: str) -> str | None:
+    if name and len(name) <= MAX_NAME and name.isprintable():
+        return None
+    if not name:
+        return "must not be empty"
+    if len(name) > MAX_NAME:
+        return f"longer than {MAX_NAME} characters ({len(name)})"
+    return f"has unprintable characters: {name!r}"
+
+
+def _point_problem(point: Sequence[float]) -> str | None:
+    x, y, z = point
+    # One chained comparison per axis: NaN fails it as an infinity or a huge value does.
+    if -MAX_METRES <= x <= MAX_METRES and -MAX_METRES <= y <= MAX_METRES \
+            and -MAX_METRES <= z <= MAX_METRES:
+        return None
+    axis, value = next((a, v) for a, v in zip("xyz", point)
+                       if not -MAX_METRES <= v <= MAX_METRES)
+    return f".{axis}: {value!r} (need a finite number of metres within {MAX_METRES:g})"
+
+
+def detection_problem(det: Detection) -> str | None:
+    """What is wrong with one Human of a DetectionArray, read into ``det`` (the field, named
+    as in the message, and its value), or None. Only what holds for every Human (finite,
+    bounded, consistent, named): what depends on the calibration and the unit (its sensor, a
+    box inside its image, a point in front of it) is where_pkg.live's to check."""
+    problem = _name_problem(det.name)
+    if problem:
+        return f"name {problem}"
+    problem = _point_problem(det.position)
+    if problem:
+        return f"position{problem}"
+    if not 0.0 <= det.confidence <= 1.0:     # NaN fails too
+        return f"confidence: {det.confidence!r} (need 0..1)"
+    if len(det.joints) != len(det.joint_names):
+        return f"joints: {len(det.joints)} points but {len(det.joint_names)} joint_names"
+    for k, (point, name) in enumerate(zip(det.joints, det.joint_names)):
+        problem = _name_problem(name)
+        if problem:
+            return f"joint_names[{k}] {problem}"
+        problem = _point_problem(point)
+        if problem:
+            return f"joints[{k}] ({name}){problem}"
+    if len(set(det.joint_names)) != len(det.joint_names):
+        return f"joint_names: a name given twice in {list(det.joint_names)}"
+    return None
+
+
 def detections_from_msg(msg: DetectionArray) -> list[Detection]:
-    """The detections of a DetectionArray, each of the array's sensor."""
-    return [human_from_msg(h, msg.sensor) for h in msg.humans]
+    """The detections of a DetectionArray, each of the sensor it names (the array's when it
+    names none: a human of another sensor is kept so, for the fusion to refuse);
+    DetectionError naming the human, the field and its value for a message that cannot
+    describe people (a NaN or huge coordinate, a confidence outside 0..1, joints without
+    names, an empty name, too many humans)."""
+    if len(msg.humans) > MAX_HUMANS:
+        raise DetectionError(f"humans: {len(msg.humans)} entries, at most {MAX_HUMANS}")
+    out = [human_from_msg(human, human.sensor or msg.sensor) for human in msg.humans]
+    for i, det in enumerate(out):
+        problem = detection_problem(det)
+        if problem:
+            named = f" ({det.name!r})" if _name_problem(det.name) is None else ""
+            raise DetectionError(f"humans[{i}]{named}.{problem}")
+    return out
 
 
 def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str = "psn",
@@ -79,11 +166,13 @@ def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str
         kept = human.kept
         if kept.joints and not human.joints:     # none in psn: none rather than optical ones
             kept = replace(kept, joints=(), joint_names=())
-        vx, vy, vz = (float(v) for v in human.velocity)
-        out.humans.append(FusedHumanMsg(name=human.name, velocity=Vector3(x=vx, y=vy, z=vz),
-                                        human=human_to_msg(kept, human.position,
-                                                           human.joints or None),
-                                        merged=merged))
+        vx, vy, vz = human.velocity
+        out.humans.append(_message(FusedHumanMsg, name=human.name,
+                                   velocity=_message(Vector3, x=float(vx), y=float(vy),
+                                                     z=float(vz)),
+                                   human=human_to_msg(kept, human.position,
+                                                      human.joints or None),
+                                   merged=merged))
     return out
 
 

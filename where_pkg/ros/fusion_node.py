@@ -6,35 +6,68 @@
     ``~method`` (str, the layout's ``fusion.method``): fusion rule (where, paper, distance).
     ``~threshold`` (float, the layout's ``fusion.distance_threshold``): Td, metres.
     ``~max_age`` (float, 0.5): a unit silent longer than this (s) is left out and stale.
-    ``~max_future`` (float, 0.5): a stamp further ahead of now (s) is refused.
+    ``~max_future`` (float, 0.5): a stamp (corrected for clock skew) further ahead of now
+    (s) is refused.
+    ``~rate_window`` (float, 2.0): seconds over which each unit's rate is measured.
+    ``~max_rate`` (float, 120): most messages per second taken from one unit (a token
+    bucket holding one second's worth); more are dropped and counted as ``flood``, and the
+    unit is reported "flooding" (WARN). 0: no limit.
+    ``~max_skew`` (float, 0.05): a unit whose clock is more than this (s) off the other
+    units' (estimated from its stamps against their arrival, median over ``~skew_window``)
+    is reported (WARN) and, with ``~correct_skew``, its stamps are shifted by the estimate
+    before anything uses them (docs/method.md, "Clock skew").
+    ``~skew_window`` (float, 5.0): seconds of stamps behind each unit's skew estimate.
+    ``~correct_skew`` (bool, true): correct skewed units' stamps (false: only report).
+    ``~allowed_publishers`` (list of str, []): node names allowed to publish on the units'
+    topics (checked against each message's connection header ``callerid``; ``{sensor}``
+    stands for the unit's id, e.g. ``/{sensor}/where_unit``; a name without a leading
+    ``/`` is taken from the root). Empty: anyone (ROS 1 has no authentication; see
+    docs/deploy.md). Messages of other publishers are dropped and counted as ``publisher``.
     ``~detector_topic`` (str, ``/{sensor}/detector``): each unit's topic, ``{sensor}``
     replaced by its id.
     ``~image_rate`` (float, 10): most Hz of ``/where/image`` (0: never).
     ``~markers_rate`` (float, 10): most Hz of ``/where/markers``.
-    ``~image_width`` (int, 640): pixels of the top view.
+    ``~image_width`` (int, 640): pixels of the top view (64..4096).
     ``~tracking`` (dict, {}): settings of the global tracker that names each fused human
     (where_pkg.global_tracking.GlobalTrackerConfig: ``gate`` m, ``gate_growth`` m/s,
     ``birth_frames``, ``death_s`` s, ``accel`` m/s per sqrt(s) (process noise), ``noise`` m
     (measurement noise), ``max_speed``, ``detect_prob``, ``new_density``, ``unit_swap``,
-    ``merge_error``); validated at start (a bad key or value: exit 2 naming it).
+    ``merge_error``).
+    Every parameter is validated at start: an unknown key or a bad value stops the node
+    with exit code 2 and a message naming it.
 :ROS Subscribers:
-    each unit's ``detector`` (where_pkg/DetectionArray).
+    each unit's ``detector`` (where_pkg/DetectionArray). A message is used whole or dropped
+    whole: from a publisher not allowed, beyond ``~max_rate``, naming another or an unknown
+    sensor or another frame, with a bad or future stamp, or with a malformed human (a NaN,
+    infinite or huge coordinate, a confidence outside 0..1, joints without names, an empty or
+    repeated name, a box outside the image, a point behind the sensor). Drops are counted per
+    unit and reason and logged (at most once per 5 s per unit and reason, naming the field
+    and value).
 :ROS Publishers:
-    ``where`` (where_pkg/WhereArray; fused each time new frames arrived, each human with
-    its global name w01, w02, ... ("" until its track is confirmed) and velocity),
+    ``where`` (where_pkg/WhereArray; fused each time new frames arrived (a flooding unit's
+    frames wait for the next other unit's while any is live), each human with
+    its global name w01, w02, ... ("" until its track is confirmed) and velocity; stamped
+    with the newest skew-corrected capture time fused),
     ``where/markers`` (visualization_msgs/MarkerArray: people, their global names, the kept
     unit detection, each named person's trail over the last 3 s, each sensor's view),
     ``where/image`` (sensor_msgs/Image, rgb8 top view: kept humans green with the number of
     their global name, redundant ones yellow), ``/diagnostics``
-    (diagnostic_msgs/DiagnosticArray, per unit: rate, age, received, dropped by reason,
-    fusion latency), and the calibration on tf (static: psn -> <id>_link ->
-    <id>_optical_frame).
+    (diagnostic_msgs/DiagnosticArray, per unit: rate, incoming rate, age, received, dropped
+    in all and by reason (``dropped_<reason>``), clock skew estimate ``clock_skew_s`` (its
+    clock ahead of the others', s) and ``stamp_delay_s`` (median arrival - stamp); level
+    ERROR never heard from, WARN stale, flooding or skewed; and for the fusion: latency,
+    fusions, ``stamp_delay_s`` of the PSN, fusion errors), and the calibration on tf
+    (static: psn -> <id>_link -> <id>_optical_frame).
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import sys
 import threading
 import time
+import traceback
+from typing import Any, Mapping
 
 import numpy as np
 import rospy
@@ -48,7 +81,7 @@ from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
                                        global_tracker_config, name_number)
 from where_pkg.layout import ConfigError
-from where_pkg.live import LiveConfig, LiveFusion, body_frame, optical_frame
+from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.render import TopView, view_wedge
 from where_pkg.ros.common import exit_on_help, layout_from_param
@@ -56,6 +89,7 @@ from where_pkg.ros.convert import detections_from_msg, where_to_msg
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
 TRAIL_S = 3.0          # seconds of each named person's positions drawn as a trail
+LOG_PERIOD = 5.0       # s: most one log line per unit and refusal reason in this time
 
 
 def calibration_transforms(layout, stamp) -> list[TransformStamped]:
@@ -76,19 +110,66 @@ def calibration_transforms(layout, stamp) -> list[TransformStamped]:
     return out
 
 
+class FusionCore:
+    """What the node does with messages, without publishing: admission and conversion of
+    unit messages into the live fusion, and one fusion step (rule, global tracker, trails,
+    the /where message). No master needed; the node locks around ``take`` and ``frames``
+    and runs ``fuse`` on its fusion thread."""
+
+    def __init__(self, layout, live_config: LiveConfig,
+                 tracking: GlobalTrackerConfig = GlobalTrackerConfig()):
+        self.layout = layout
+        self.live = LiveFusion(layout, live_config)
+        self.tracker = GlobalTracker(tracking)
+        self.trails = Trails(TRAIL_S)
+        self.method = layout.fusion.method
+        self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
+
+    def take(self, unit: str, msg: DetectionArray, now: float) -> str | None:
+        """Check and keep a message that came on ``unit``'s topic at ``now``; the refusal
+        (counted) or None."""
+        header = getattr(msg, "_connection_header", None) or {}
+        reason = self.live.accept(unit, msg.sensor, msg.header.frame_id,
+                                  msg.header.stamp.to_sec(), lambda: detections_from_msg(msg),
+                                  now, publisher=header.get("callerid"))
+        if reason is None:
+            self.received[unit] = {(unit, h.name): h for h in msg.humans}
+        return reason
+
+    def frames(self, now: float):
+        """(stamp, detections, received humans) of the live units' latest frames."""
+        stamp, detections, used = self.live.frames(now)
+        received = {}
+        for sid in used:
+            received.update(self.received.get(sid, {}))
+        return stamp, detections, received
+
+    def fuse(self, now: float, stamp: float | None, detections, received
+             ) -> tuple[list, WhereArray]:
+        """Fuse ``frames``' result: the named humans and the /where message."""
+        humans = self.live.fuser.fuse(detections)
+        # The tracker and trails belong to the fusion thread: no lock held while naming.
+        stamp = now if stamp is None else stamp
+        humans = self.tracker.update(stamp, humans)
+        self.trails.update(stamp, humans, self.tracker.active_names)
+        return humans, where_to_msg(humans, rospy.Time.from_sec(stamp), self.method,
+                                    self.layout.frame_id, received)
+
+
 class FusionNode:
-    """Holds the live fusion, its publishers and subscribers; callbacks stay short."""
+    """Holds the fusion core, its publishers and subscribers; callbacks stay short."""
 
     def __init__(self, layout, live_config: LiveConfig, params: dict):
         self.layout = layout
-        self.live = LiveFusion(layout, live_config)
-        self.tracker = GlobalTracker(params.get("tracking", GlobalTrackerConfig()))
-        self.trails = Trails(TRAIL_S)
+        self.core = FusionCore(layout, live_config,
+                               params.get("tracking", GlobalTrackerConfig()))
+        self.live = self.core.live
         self.method = layout.fusion.method
         self.latencies: list[float] = []
-        self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
-        self.changed = threading.Condition()   # guards live, received, waiting_since
+        self.changed = threading.Condition()   # guards core's units, waiting_since, logged
         self.waiting_since: float | None = None   # first unfused arrival (perf_counter)
+        self.logged: dict[tuple[str, str], list] = {}   # (unit, reason) -> [time, unlogged]
+        self.fusion_errors = 0
         self.markers_period = 1.0 / params["markers_rate"]
         self.last_markers = 0.0
         self.where_pub = rospy.Publisher("where", WhereArray, queue_size=10)
@@ -100,6 +181,7 @@ class FusionNode:
         self.last_image = 0.0
         self.tf = tf2_ros.StaticTransformBroadcaster()
         self.tf.sendTransform(calibration_transforms(layout, rospy.Time.now()))
+        # One small queue per unit: a unit that floods fills its own, not the others'.
         self.subs = [rospy.Subscriber(params["detector_topic"].format(sensor=sid),
                                       DetectionArray, self.on_detections, callback_args=sid,
                                       queue_size=5, tcp_nodelay=True)
@@ -113,22 +195,36 @@ class FusionNode:
     def on_detections(self, msg: DetectionArray, unit: str) -> None:
         """Check and keep a unit's frame, and wake the fusion thread."""
         arrived = time.perf_counter()
-        detections = detections_from_msg(msg)
         with self.changed:
-            reason = self.live.accept(unit, msg.sensor, msg.header.frame_id,
-                                      msg.header.stamp.to_sec(), detections, rospy.get_time())
+            now = rospy.get_time()
+            reason = self.core.take(unit, msg, now)
             if reason is None:
-                self.received[unit] = {(unit, h.name): h for h in msg.humans}
-                if self.waiting_since is None:
-                    self.waiting_since = arrived
-                self.changed.notify()
-        if reason is not None:
-            rospy.logwarn_throttle(5.0, "where_fusion: dropped a message on %s's topic: %s",
-                                   unit, reason)
+                if self.live.wakes_fusion(unit, now):
+                    if self.waiting_since is None:
+                        self.waiting_since = arrived
+                    self.changed.notify()
+                return
+            report = self.refusal_report(unit, reason, arrived)
+        if report:
+            rospy.logwarn("where_fusion: dropped a message on %s's topic: %s", unit, report)
+
+    def refusal_report(self, unit: str, reason: str, now: float) -> str | None:
+        """What to log of a dropped message: at most one line every LOG_PERIOD s per unit and
+        reason, with the number dropped since (a flood of bad messages must not flood the
+        log too); None to stay quiet."""
+        kind = reason.split(":", 1)[0]
+        entry = self.logged.setdefault((unit, kind), [-math.inf, 0])
+        if now - entry[0] < LOG_PERIOD:
+            entry[1] += 1
+            return None
+        more = f" ({entry[1]} more since the last report)" if entry[1] else ""
+        entry[0], entry[1] = now, 0
+        return reason[:300] + more
 
     def fuse_forever(self) -> None:
         """Fuse whenever new frames arrived: at once when idle; under load, one fusion takes
-        every frame that came in during the previous one (no fixed-rate lag, no backlog)."""
+        every frame that came in during the previous one (no fixed-rate lag, no backlog).
+        Callbacks only wait for the copy of the latest frames, not for the fusion."""
         while not rospy.is_shutdown():
             with self.changed:
                 while self.waiting_since is None:
@@ -136,25 +232,31 @@ class FusionNode:
                         return
                 arrived, self.waiting_since = self.waiting_since, None
                 now = rospy.get_time()
-                stamp, humans, used = self.live.fuse(now)
-                received = {}
-                for sid in used:
-                    received.update(self.received.get(sid, {}))
-            # The tracker and trails belong to this thread: no lock held while naming.
-            stamp = now if stamp is None else stamp
-            humans = self.tracker.update(stamp, humans)
-            self.trails.update(stamp, humans, self.tracker.active_names)
-            out = where_to_msg(humans, rospy.Time.from_sec(stamp), self.method,
-                               self.layout.frame_id, received)
-            self.where_pub.publish(out)
-            self.latencies.append(time.perf_counter() - arrived)
-            del self.latencies[:-LATENCY_WINDOW]
-            if now - self.last_markers >= self.markers_period:
-                self.last_markers = now
-                self.publish_markers(humans, out.header.stamp)
-            if self.view is not None and now - self.last_image >= self.image_period:
-                self.last_image = now
-                self.publish_image(humans, out.header.stamp)
+                stamp, detections, received = self.core.frames(now)
+            try:
+                self.fuse_and_publish(arrived, now, stamp, detections, received)
+            except Exception:   # noqa: BLE001 (reported, counted, shown as ERROR)
+                # Admission refuses whatever is known to make a fusion fail; should something
+                # still get through, the thread must not die with /where silent: report it
+                # (diagnostics ERROR, the traceback in the log) and fuse the next frames.
+                self.fusion_errors += 1
+                rospy.logerr_throttle(LOG_PERIOD, "where_fusion: fusion failed (%d so far):\n%s",
+                                      self.fusion_errors, traceback.format_exc())
+
+    def fuse_and_publish(self, arrived: float, now: float, stamp, detections, received
+                         ) -> None:
+        """One fusion of the frames taken under the lock: /where, and markers and the top
+        view when due."""
+        humans, out = self.core.fuse(now, stamp, detections, received)
+        self.where_pub.publish(out)
+        self.latencies.append(time.perf_counter() - arrived)
+        del self.latencies[:-LATENCY_WINDOW]
+        if now - self.last_markers >= self.markers_period:
+            self.last_markers = now
+            self.publish_markers(humans, out.header.stamp)
+        if self.view is not None and now - self.last_image >= self.image_period:
+            self.last_image = now
+            self.publish_image(humans, out.header.stamp)
 
     def publish_markers(self, humans, stamp) -> None:
         markers = MarkerArray()
@@ -179,8 +281,9 @@ class FusionNode:
             label.color.r = label.color.g = label.color.b = label.color.a = 1.0
             label.text = f"{human.name or '?'}: {human.kept.sensor}/{human.kept.name}"
             markers.markers += [body, label]
-        for name in self.trails.points:
-            number, points = name_number(name), self.trails[name]
+        trails = self.core.trails
+        for name in trails.points:
+            number, points = name_number(name), trails[name]
             if number is None or len(points) < 2:
                 continue
             trail = Marker(ns="trails", id=number, type=Marker.LINE_STRIP, action=Marker.ADD)
@@ -215,57 +318,120 @@ class FusionNode:
         now = rospy.get_time()
         with self.changed:
             health = self.live.health(now)
+            delay = self.live.stamp_delay(now)
         out = DiagnosticArray()
         out.header.stamp = rospy.Time.now()
+        out.status = [unit_status(unit, self.live.config) for unit in health]
         latency = np.array(self.latencies) * 1000.0
-        for unit in health:
-            status = DiagnosticStatus(name=f"where_fusion: unit {unit.sensor}",
-                                      hardware_id=unit.sensor)
-            if unit.age is None:
-                status.level, status.message = DiagnosticStatus.ERROR, "never heard from"
-            elif not unit.live:
-                status.level = DiagnosticStatus.WARN
-                status.message = f"stale: silent for {unit.age:.1f} s, left out of fusion"
-            else:
-                status.level, status.message = DiagnosticStatus.OK, "live"
-            values = {"rate_hz": f"{unit.rate:.1f}",
-                      "age_s": "inf" if unit.age is None else f"{unit.age:.3f}",
-                      "received": str(unit.received),
-                      "dropped": str(sum(unit.dropped.values()))}
-            values.update({f"dropped_{k}": str(v) for k, v in sorted(unit.dropped.items())})
-            status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-            out.status.append(status)
         fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
                                   message=f"method {self.method}")
+        values = {"fusion_errors": str(self.fusion_errors),
+                  "stamp_delay_s": "unknown" if delay is None else f"{delay:.4f}"}
         if len(latency):
-            fusion.values = [KeyValue(key="latency_p50_ms", value=f"{np.median(latency):.3f}"),
-                             KeyValue(key="latency_p99_ms",
-                                      value=f"{np.percentile(latency, 99):.3f}"),
-                             KeyValue(key="fusions", value=str(len(latency)))]
+            values.update({"latency_p50_ms": f"{np.median(latency):.3f}",
+                           "latency_p99_ms": f"{np.percentile(latency, 99):.3f}",
+                           "fusions": str(len(latency))})
+        if self.fusion_errors:
+            fusion.level = DiagnosticStatus.ERROR
+            fusion.message += f"; {self.fusion_errors} fusions failed (see the log)"
+        fusion.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         out.status.append(fusion)
         self.diag_pub.publish(out)
 
 
-def read_params() -> dict:
-    """The node's private parameters, with defaults, checked."""
-    params = rospy.get_param("~", {})
-    out = {"layout_ns": params.get("layout_ns", "/psn"), "method": params.get("method") or None,
-           "threshold": params.get("threshold"),
-           "detector_topic": params.get("detector_topic", "/{sensor}/detector"),
-           "image_rate": params.get("image_rate", 10.0),
-           "markers_rate": params.get("markers_rate", 10.0),
-           "image_width": params.get("image_width", 640),
-           "tracking": global_tracker_config(params.get("tracking"), "~tracking")}
-    if "{sensor}" not in str(out["detector_topic"]):
-        raise ConfigError(f"~detector_topic: must contain {{sensor}}, got "
-                          f"{out['detector_topic']!r}")
-    for key, low in (("image_rate", 0.0), ("image_width", 64), ("markers_rate", 0.1)):
+def unit_status(unit: UnitHealth, config: LiveConfig) -> DiagnosticStatus:
+    """One unit's /diagnostics entry: ERROR never heard from; WARN stale, flooding or with a
+    skewed clock (all that apply, in the message); OK live."""
+    status = DiagnosticStatus(name=f"where_fusion: unit {unit.sensor}",
+                              hardware_id=unit.sensor, level=DiagnosticStatus.OK)
+    notes = []
+    if unit.age is None:
+        status.level = DiagnosticStatus.ERROR
+        notes.append("never heard from")
+    elif not unit.live:
+        status.level = DiagnosticStatus.WARN
+        notes.append(f"stale: silent for {unit.age:.1f} s, left out of fusion")
+    else:
+        notes.append("live")
+    if unit.flooding:
+        status.level = max(status.level, DiagnosticStatus.WARN)
+        notes.append(f"flooding at {unit.incoming_rate:.0f} Hz (over ~max_rate "
+                     f"{config.max_rate:g} Hz dropped)")
+    if unit.skewed:
+        status.level = max(status.level, DiagnosticStatus.WARN)
+        side = "ahead of" if unit.skew > 0 else "behind"
+        fix = "stamps corrected" if config.correct_skew else "not corrected"
+        notes.append(f"clock {abs(unit.skew) * 1000:.0f} ms {side} the other units' "
+                     f"(~max_skew {config.max_skew:g} s; {fix})")
+    if unit.dropped and unit.age is None:
+        notes.append(f"{sum(unit.dropped.values())} messages refused")
+    status.message = "; ".join(notes)
+    values = {"rate_hz": f"{unit.rate:.1f}",
+              "incoming_hz": f"{unit.incoming_rate:.1f}",
+              "age_s": "inf" if unit.age is None else f"{unit.age:.3f}",
+              "received": str(unit.received),
+              "dropped": str(sum(unit.dropped.values())),
+              "clock_skew_s": "unknown" if unit.skew is None else f"{unit.skew:+.4f}",
+              "stamp_delay_s": "unknown" if unit.delay is None else f"{unit.delay:.4f}"}
+    values.update({f"dropped_{k}": str(v) for k, v in sorted(unit.dropped.items())})
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return status
+
+
+#: The node's private parameters besides LiveConfig's, with their defaults.
+NODE_DEFAULTS = {"layout_ns": "/psn", "method": None, "threshold": None,
+                 "detector_topic": "/{sensor}/detector", "image_rate": 10.0,
+                 "markers_rate": 10.0, "image_width": 640, "tracking": None}
+#: Every private parameter the node reads.
+PARAM_KEYS = frozenset(NODE_DEFAULTS) | {f.name for f in dataclasses.fields(LiveConfig)}
+
+
+def params_from_dict(params: Mapping[str, Any]) -> dict:
+    """The node's settings from its private parameters (``rospy.get_param('~')``), with
+    defaults; ConfigError naming the key (``~key``) and the value. The layout's method and
+    threshold are checked when the layout is read (``Layout.with_fusion``)."""
+    if not isinstance(params, Mapping):
+        raise ConfigError(f"~: private parameters must be a mapping, got {params!r}")
+    unknown = sorted(str(k) for k in params if k not in PARAM_KEYS)
+    if unknown:
+        raise ConfigError(f"~{unknown[0]}: unknown parameter (known: {sorted(PARAM_KEYS)})")
+    out = {k: params.get(k, d) for k, d in NODE_DEFAULTS.items()}
+    if not isinstance(out["layout_ns"], str) or not out["layout_ns"].strip():
+        raise ConfigError(f"~layout_ns: must be a parameter namespace such as /psn, got "
+                          f"{out['layout_ns']!r}")
+    out["method"] = out["method"] or None
+    if out["method"] is not None and not isinstance(out["method"], str):
+        raise ConfigError(f"~method: must be a fusion method name, got {out['method']!r}")
+    threshold = out["threshold"]
+    if threshold is not None and (isinstance(threshold, bool)
+                                  or not isinstance(threshold, (int, float))):
+        raise ConfigError(f"~threshold: must be a number of metres, got {threshold!r}")
+    topic = out["detector_topic"]
+    if not isinstance(topic, str) or "{sensor}" not in topic:
+        raise ConfigError(f"~detector_topic: must contain {{sensor}}, got {topic!r}")
+    try:
+        topic.format(sensor="id1")
+    except (KeyError, IndexError, ValueError) as err:
+        raise ConfigError(f"~detector_topic: only {{sensor}} may be substituted, got "
+                          f"{topic!r} ({err})") from err
+    for key, low, high in (("image_rate", 0.0, 1000.0), ("markers_rate", 0.1, 1000.0),
+                           ("image_width", 64, 4096)):
         value = out[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < low:
-            raise ConfigError(f"~{key}: must be a number >= {low}, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not low <= value <= high:      # NaN fails too
+            raise ConfigError(f"~{key}: must be a number in [{low}, {high}], got {value!r}")
+    if not float(out["image_width"]).is_integer():
+        raise ConfigError(f"~image_width: must be a whole number of pixels, got "
+                          f"{out['image_width']!r}")
     out["image_width"] = int(out["image_width"])
+    out["tracking"] = global_tracker_config(out["tracking"], "~tracking")
     out["live"] = LiveConfig.from_params(params)
     return out
+
+
+def read_params() -> dict:
+    """The node's private parameters, with defaults, checked (``params_from_dict``)."""
+    return params_from_dict(rospy.get_param("~", {}))
 
 
 def main(argv=None) -> int:
