@@ -22,14 +22,14 @@ import tempfile
 import time
 
 import numpy as np
-import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_common import add_repeats, master_up, median_runs, wait_for  # noqa: E402
+from bench_common import add_repeats, median_runs, wait_for  # noqa: E402
 from fusion_speed import hall_layout, spaced_points, synthetic_detections  # noqa: E402
+from soak import fusion_system  # noqa: E402
 from where_pkg.layout import load_layout  # noqa: E402
 from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
@@ -62,17 +62,9 @@ def run(units: int, seconds: float, people: int) -> dict:
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
     os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
-    processes = [subprocess.Popen(["roscore", "-p", str(port)], env=env,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        wait_for(lambda: master_up(env["ROS_MASTER_URI"]), f"roscore on port {port}")
-        with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as handle:
-            yaml.safe_dump(layout.to_dict(), handle)
-        subprocess.run(["rosparam", "load", handle.name, "/psn"], env=env, check=True)
-        os.unlink(handle.name)
-        node = subprocess.Popen(["rosrun", "where_pkg", "where_fusion", *NODE_ARGS],
-                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        processes.append(node)
+    with tempfile.TemporaryDirectory() as tmp, fusion_system(
+            layout, ["rosrun", "where_pkg", "where_fusion", *NODE_ARGS], env,
+            os.path.join(tmp, "where_fusion.out")) as node:
         rospy.init_node("latency_driver", anonymous=True, disable_signals=True)
         pubs = {sid: rospy.Publisher(f"/{sid}/detector", DetectionArray, queue_size=10,
                                      tcp_nodelay=True) for sid in layout.sensor_ids}
@@ -126,14 +118,6 @@ def run(units: int, seconds: float, people: int) -> dict:
                 "node_p99": float(np.median(node_p99)) if node_p99 else float("nan"),
                 "e2e_p50": float(np.median(e2e)), "e2e_p99": float(np.percentile(e2e, 99)),
                 "cpu_node": cpu_node, "cpu_driver": cpu_self}
-    finally:
-        for process in reversed(processes):
-            process.terminate()
-        for process in processes:
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
 
 
 def main(argv=None) -> int:

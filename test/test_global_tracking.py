@@ -1,4 +1,5 @@
 """Global names on /where: the tracker after the fusion rule, its config, the ID metrics."""
+import dataclasses
 import math
 import os
 
@@ -334,3 +335,27 @@ def test_crossing_pairs_keep_their_names():
     print(f"crossings: {sum(judged)} of {len(judged)} kept names ({len(results)} runs)")
     assert len(judged) >= 20
     assert sum(judged) >= 0.95 * len(judged)
+
+
+# -- bounded state (bench/soak.py) ------------------------------------------------------
+def test_trails_keep_a_point_per_step_however_often_fused():
+    trails = Trails(span_s=1.0, step_s=0.05)
+    for k in range(600):                        # 300 fusions a second for 2 s
+        t = k / 300
+        trails.update(t, [dataclasses.replace(human(t, 0.0), name="w01")], {"w01"})
+    stamps = [s for s, _, _ in trails.points["w01"]]
+    assert trails["w01"][-1] == (pytest.approx(599 / 300), 0.0)   # ends at the newest
+    assert len(stamps) <= 2 * 1.0 / 0.05 + 2                       # not 300 a second
+    assert stamps[0] >= 599 / 300 - 1.0 - 1e-9                      # still span_s long
+    assert all(b - a >= 0.05 - 1e-9 for a, b in zip(stamps, stamps[2:]))
+
+
+def test_unit_names_nobody_carried_for_death_s_are_forgotten():
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=1, death_s=1.0))
+    for k in range(30):                         # unit id1 names the walker p01 ...
+        tracker.update(k / 30, [human(k / 30, 0.0, ("id1", "p01"))])
+    for k in range(30, 120):                    # ... then p02 (it lost and found them)
+        named = tracker.update(k / 30, [human(k / 30, 0.0, ("id1", "p02"))])
+    assert [h.name for h in named] == ["w01"]
+    assert ("id1", "p01") not in tracker.owner and ("id1", "p01") not in tracker.key_seen
+    assert tracker.owner[("id1", "p02")] == tracker.ids[0]

@@ -24,7 +24,9 @@ for the kept detection's unit name (the human *is* the kept detection: its posit
 and joints); for a merged detection's, ``(1 - unit_swap) / (unit_swap + merge_error)``, as
 the fusion rule may have merged someone else's detection (two people close together). Units
 are independent trackers, so the ratios of several shared names multiply. A unit name
-belongs to one track: the last that was given it. A track that is unseen this frame keeps
+belongs to one track: the last that was given it; it is forgotten once no human has carried
+it for ``death_s`` (the unit lost that person long ago, and a unit that reuses names would
+give it to someone new). A track that is unseen this frame keeps
 its unit names (when a fusion merges two people into one human, the one whose detection
 was not kept coasts and must find its unit names again when the two part), so one person
 occluded in one view while another view still sees them keeps their name, and so do two
@@ -155,6 +157,11 @@ class GlobalTracker:
         self.hits = np.zeros(0, dtype=int)
         #: unit name -> id of the track that owns it.
         self.owner: dict[UnitKey, int] = {}
+        #: unit name -> stamp of the last frame a human carried it. Units rename people
+        #: all the time (twenty new names a second in a 16-unit hall): without forgetting, the
+        #: names of long-lived tracks would pile up for as long as the tracker runs.
+        self.key_seen: dict[UnitKey, float] = {}
+        self._next_forget = -math.inf
         self._next_id = 0
         noise = config.noise ** 2
         speed = (0.5 * config.max_speed) ** 2   # a new track's velocity: up to walking speed
@@ -205,10 +212,7 @@ class GlobalTracker:
         now = stamp if self.stamp is None else max(stamp, self.stamp)
         self.stamp = now
         if dt > 0.0 and len(self.names):
-            f, q = _motion(dt, self.config.accel)
-            # einsum, not @: tiny products, and @ may wake BLAS threads.
-            self.state = np.einsum("ij,tj->ti", f, self.state)
-            self.cov = np.einsum("ij,tjk,lk->til", f, self.cov, f) + q
+            self.state, self.cov = _predict(self.state, self.cov, dt, self.config.accel)
         self._drop(now - self.last_seen <= self.config.death_s)
         keys = [_unit_keys(h) for h in humans]
         named = np.array([bool(name) for name in self.names], dtype=bool)
@@ -229,7 +233,7 @@ class GlobalTracker:
         new = np.flatnonzero(track_of < 0)
         track_of[new] = len(self.names) + np.arange(len(new))
         self._add(points[new], now)
-        self._own(keys, track_of, np.concatenate([seen, np.ones(len(new), dtype=bool)]))
+        self._own(keys, track_of, np.concatenate([seen, np.ones(len(new), dtype=bool)]), now)
         # A tentative track missed once has most likely been a false or split detection.
         keep = np.concatenate([seen | named, np.ones(len(new), dtype=bool)])
         out = []
@@ -292,17 +296,25 @@ class GlobalTracker:
             self.state[rows], self.cov[rows], points, self.config.noise, self.config.max_speed)
 
     def _own(self, keys: list[tuple[UnitKey, ...]], track_of: np.ndarray,
-             seen: np.ndarray) -> None:
+             seen: np.ndarray, now: float) -> None:
         """Give each human's unit names to its track, but leave those of a track unseen this
-        frame with it (its detection was merged into someone else's human)."""
+        frame with it (its detection was merged into someone else's human); forget the
+        names no human carried for ``death_s`` (checked once every ``death_s``)."""
         index = {tid: k for k, tid in enumerate(self.ids)}
         for human_keys, t in zip(keys, track_of.tolist()):
             tid = self.ids[t]
             for key in human_keys:
+                self.key_seen[key] = now
                 current = self.owner.get(key)
                 if current is not None and current != tid and not seen[index[current]]:
                     continue
                 self.owner[key] = tid
+        if now >= self._next_forget:
+            self._next_forget = now + self.config.death_s
+            stale = [key for key, t in self.key_seen.items() if now - t > self.config.death_s]
+            for key in stale:
+                del self.key_seen[key]
+                self.owner.pop(key, None)
 
     def _add(self, points: np.ndarray, now: float) -> None:
         k = len(points)
@@ -350,6 +362,24 @@ def _motion(dt: float, accel: float) -> tuple[np.ndarray, np.ndarray]:
     return f, q
 
 
+def _predict(state: np.ndarray, cov: np.ndarray, dt: float, accel: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Tracks ((T, 4) state, (T, 4, 4) covariance) predicted ``dt`` ahead: ``F x`` and
+    ``F P F^T + Q`` of :func:`_motion`.
+
+    F is the identity plus ``dt`` from velocity to position, so the products are two row
+    and two column updates: the fusion node predicts on every fusion (hundreds a second),
+    where a general three-operand einsum cost more than the rest of the prediction.
+    """
+    _, q = _motion(dt, accel)
+    state = state.copy()
+    state[:, :2] += dt * state[:, 2:]
+    cov = cov.copy()
+    cov[:, :2, :] += dt * cov[:, 2:, :]          # F P
+    cov[:, :, :2] += dt * cov[:, :, 2:]          # (F P) F^T
+    return state, cov + q
+
+
 def _unit_keys(human: FusedHuman) -> tuple[UnitKey, ...]:
     """The (sensor, unit name) of every detection a fused human stands for."""
     return ((human.kept.sensor, human.kept.name),
@@ -357,22 +387,37 @@ def _unit_keys(human: FusedHuman) -> tuple[UnitKey, ...]:
 
 
 class Trails:
-    """Each named person's recent floor positions (for /where/markers), ``span_s`` long."""
+    """Each named person's recent floor positions (for /where/markers), ``span_s`` long,
+    one point per ``step_s`` at most (and the latest position).
 
-    def __init__(self, span_s: float = 3.0):
+    The fusion node fuses on every unit message, hundreds of times a second under load; a
+    point per fusion made the trail markers (one message point per trail point, built 10
+    times a second) cost more than the fusion itself, and grow with the fusion rate.
+    """
+
+    def __init__(self, span_s: float = 3.0, step_s: float = 0.05):
         self.span_s = span_s
+        self.step_s = step_s
         self.points: dict[str, collections.deque] = {}
 
     def update(self, stamp: float, humans: Iterable[FusedHuman],
                alive: Iterable[str]) -> list[str]:
         """Add this frame's named humans; forget what is older than ``span_s`` and the names
-        not in ``alive`` (ended tracks). Returns the names forgotten."""
+        not in ``alive`` (ended tracks). Returns the names forgotten.
+
+        A point less than ``step_s`` after the one before the latest replaces the latest:
+        the trail ends at the newest position, its older points ``step_s`` apart or so.
+        """
         for human in humans:
             if human.name:
                 trail = self.points.setdefault(human.name, collections.deque())
                 if trail and stamp < trail[-1][0]:
                     continue          # an older frame fused late: keep the trail in time order
-                trail.append((stamp, human.position[0], human.position[1]))
+                point = (stamp, human.position[0], human.position[1])
+                if len(trail) >= 2 and stamp - trail[-2][0] < self.step_s:
+                    trail[-1] = point
+                else:
+                    trail.append(point)
         alive = set(alive)
         ended = [name for name in self.points if name not in alive]
         for name in ended:
