@@ -7,6 +7,8 @@ positive pitch looks down.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Columns are the optical axes (x right, y down, z forward) written in the body frame.
@@ -23,6 +25,22 @@ def rotation_rpy(roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarra
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     return rz @ ry @ rx
+
+
+def rpy_from_rotation(rot: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (degrees) of a body-to-psn rotation, so that
+    ``rotation_rpy(*rpy)`` gives it back (R = Rz(yaw) Ry(pitch) Rx(roll)).
+
+    A body looking straight up or down has only yaw -/+ roll defined; it is all put in yaw.
+    """
+    rot = np.asarray(rot, dtype=float)
+    pitch = math.asin(float(np.clip(-rot[2, 0], -1.0, 1.0)))
+    if abs(rot[2, 0]) < 1.0 - 1e-9:
+        roll = math.atan2(rot[2, 1], rot[2, 2])
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+    else:
+        roll, yaw = 0.0, math.atan2(-rot[0, 1], rot[1, 1])
+    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
 
 
 def rotation_to_quaternion(rot: np.ndarray) -> tuple[float, float, float, float]:

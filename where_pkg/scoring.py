@@ -92,12 +92,7 @@ def score_frame(fused: Sequence[FusedHuman], truth: TruthFrame,
         a = np.array([h.position[:2] for h in fused], dtype=float)
         b = np.array([p.floor[:2] for p in seen], dtype=float)
         dist = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)
-        # Gated pairs cost more than all feasible ones together: the assignment first
-        # maximises the number of matches, then minimises their distance.
-        big = gate * (n_fused + n_truth) + 1.0
-        rows, cols = linear_sum_assignment(np.where(dist <= gate, dist, big))
-        ok = dist[rows, cols] <= gate
-        rows, cols = rows[ok], cols[ok]
+        rows, cols = gated_matches(dist, gate)
         n_matches = len(rows)
         squared = float(np.sum(dist[rows, cols] ** 2))
     if truth.sources:
@@ -106,6 +101,19 @@ def score_frame(fused: Sequence[FusedHuman], truth: TruthFrame,
         merges, duplicates = geometric_errors(dist, rows, cols, gate)
     return FrameScore(n_truth, n_fused, n_matches, n_truth - n_matches, n_fused - n_matches,
                       merges, duplicates, squared)
+
+
+def gated_matches(dist: np.ndarray, gate: float,
+                  inclusive: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """One-to-one matches (rows, cols) of a distance matrix within ``gate`` (``<=``, or ``<``
+    when not ``inclusive``): the most matches first, then the least total distance."""
+    feasible = dist <= gate if inclusive else dist < gate
+    # Gated pairs cost more than all feasible ones together: the assignment first maximises
+    # the number of matches, then minimises their distance.
+    big = gate * (dist.shape[0] + dist.shape[1]) + 1.0
+    rows, cols = linear_sum_assignment(np.where(feasible, dist, big))
+    ok = feasible[rows, cols]
+    return rows[ok], cols[ok]
 
 
 def provenance_errors(fused: Sequence[FusedHuman],

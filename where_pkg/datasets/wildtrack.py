@@ -38,7 +38,7 @@ import numpy as np
 
 from ..depth.camera import Intrinsics
 from ..detections import Detection
-from ..geometry import OPTICAL_TO_BODY, SensorGeometry
+from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
 from ..layout import ConfigError, Layout, layout_from_dict
 from ..sim import SimFrame, Simulation, TruthPerson
 from ..sim.observe import ObservationModel, Observer
@@ -483,22 +483,6 @@ def rotation_vector(rot: np.ndarray) -> np.ndarray:
     if float(k @ axis) < 0.0:
         k = -k
     return k / np.linalg.norm(k) * theta
-
-
-def rpy_from_rotation(rot: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw (degrees) of a body-to-psn rotation, so that
-    ``geometry.rotation_rpy(*rpy)`` gives it back (R = Rz(yaw) Ry(pitch) Rx(roll)).
-
-    A body looking straight up or down has only yaw -/+ roll defined; it is all put in yaw.
-    """
-    rot = np.asarray(rot, dtype=float)
-    pitch = math.asin(float(np.clip(-rot[2, 0], -1.0, 1.0)))
-    if abs(rot[2, 0]) < 1.0 - 1e-9:
-        roll = math.atan2(rot[2, 1], rot[2, 2])
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-    else:
-        roll, yaw = 0.0, math.atan2(-rot[0, 1], rot[1, 1])
-    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
 
 
 def distort(points: np.ndarray, coefficients: np.ndarray) -> np.ndarray:

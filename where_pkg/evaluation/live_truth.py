@@ -19,12 +19,12 @@ import math
 from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ..detections import Detection
 from ..geometry import SensorGeometry
 from ..layout import Layout
 from ..live import LiveConfig, floor_distances
+from ..scoring import gated_matches
 from ..sim.records import TruthFrame, TruthPerson
 
 #: Farthest (floor plane, metres) a unit's detection may be from a true person to report them;
@@ -48,13 +48,8 @@ def match_people(detections: Sequence[Detection], people: Sequence[TruthPerson],
     if not detections or not people:
         return out
     dist = floor_distances(detections, geometry, [p.floor[:2] for p in people])
-    # Gated pairs cost more than all feasible ones together: the most matches first, then the
-    # shortest distances.
-    big = match_m * (dist.shape[0] + dist.shape[1]) + 1.0
-    rows, cols = linear_sum_assignment(np.where(dist < match_m, dist, big))
-    for r, c in zip(rows, cols):
-        if dist[r, c] < match_m:
-            out[r] = people[c].id
+    for r, c in zip(*gated_matches(dist, match_m, inclusive=False)):
+        out[r] = people[c].id
     return out
 
 

@@ -10,7 +10,7 @@ import multiprocessing
 import os
 import sys
 import time
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from ..fusion import Fuser
 from ..global_tracking import GlobalTracker, GlobalTrackerConfig
@@ -94,8 +94,3 @@ class ProgressBar:
             self.last_tenth = done * 10 // max(total, 1)
             self.stream.write(line + "\n")
         self.stream.flush()
-
-
-def iter_rows(rows: Iterable[dict], **match) -> list[dict]:
-    """The rows whose fields equal ``match``."""
-    return [r for r in rows if all(r.get(k) == v for k, v in match.items())]
