@@ -3,7 +3,7 @@ by cause, and the end-to-end /where count figures.
 
 Every sensor of a scenario's layout is rendered (simulated Kinect v1) and run through its
 :class:`~where_pkg.depth.unit.DepthUnit`; the units' detections are fused with the WHERE
-rule (``surface_offset`` 0: the units report body centres). Per unit and frame, each person
+rule (each sensor's ``measurement``: the units report body centres). Per unit and frame, each person
 the unit sees (visibility v >= 0.4: visible pixels over the pixels of their whole body alone
 and without an image border, torso within range; see
 :class:`~where_pkg.depth.recording.VisibilityJudge`) is
@@ -118,7 +118,8 @@ def run(name: str, duration: float, size: tuple[int, int]) -> dict:
     d = lay.to_dict()
     d["fusion"] = {**d["fusion"], "method": "where"}
     d["fusion"].setdefault("where", {})
-    d["fusion"]["where"] = {**d["fusion"]["where"], "surface_offset": 0.0}
+    for body in d["sensors"].values():
+        body["measurement"] = {"point": "centre"}
     fuser = Fuser(layout_from_dict(d))
     cams = [(s, SimDepthCamera(sc, s, lay, size)) for s in lay.sensor_ids]
     units = {s: DepthUnit(s, lay.geometry(s), c.intrinsics) for s, c in cams}

@@ -269,8 +269,8 @@ LAYOUT_PATHS = [("frame_id",), ("sensors",), ("sensors", "id1"), ("pairs",), ("f
                 ("fusion", "method"), ("fusion", "where"), ("fusion", "paper"),
                 ("fusion", "distance"), ("fusion", "distance_threshold")] + [
     ("sensors", "id2", key) for key in ("position", "orientation", "fov", "range",
-                                        "image_size", "rate")] + [
-    ("fusion", "where", key) for key in ("gate", "calibration_error", "surface_offset",
+                                        "image_size", "measurement", "rate")] + [
+    ("fusion", "where", key) for key in ("gate", "calibration_error", "position_noise",
                                          "max_distance", "memory_frames", "chunk_size",
                                          "self_calibration", "view_margin")]
 

@@ -198,7 +198,7 @@ def test_score_every_method(study, request):
         assert score.mean_true == pytest.approx(np.mean(s.true_counts))
         assert score.exact == pytest.approx(1.0 - (score.over + score.under) / score.frames)
     assert scores["where"].exact >= 0.95
-    assert s.layout.fusion.options["where"]["surface_offset"] == 0.0
+    assert {sensor.measurement.point for sensor in s.layout.sensors.values()} == {"centre"}
 
 
 # -- bad files -------------------------------------------------------------------------------

@@ -448,7 +448,7 @@ def test_launch_files_parse(tmp_path):
     assert {n.name for n in master.nodes} == {"world", "where_fusion"}
     assert master.params["/where_fusion/max_rate"].value == FUSION_PARAMS["max_rate"]
     assert master.params["/sim/scenario"].value == SCENARIO
-    assert "/psn/fusion/where/surface_offset" not in master.params
+    assert "/psn/fusion/where/gate" not in master.params
     assert "/psn/sensors/id4/position" in master.params
     machines = load("psn_machines.launch")
     hosts = {n.namespace.strip("/") or n.name: n.machine_name for n in machines.nodes}

@@ -6,15 +6,14 @@ import pytest
 
 from where_pkg.detections import Detection
 from where_pkg.fusion import Fuser
-from where_pkg.fusion.where import WhereOptions
-from where_pkg.layout import layout_from_dict
+from where_pkg.layout import DEFAULT_SURFACE_OFFSET, layout_from_dict
 
 ROI_BIG, ROI_SMALL = (100, 50, 80, 300), (100, 50, 60, 200)
 
 
-#: Depth detectors report a person's near surface: this far in front of the centre (the
-#: where rule's default surface_offset).
-SURFACE = WhereOptions().surface_offset
+#: Depth detectors that report a person's near surface: this far in front of the centre
+#: (what a sensor's ``measurement: {point: surface}`` stands for unless it says).
+SURFACE = DEFAULT_SURFACE_OFFSET
 
 
 def seen(layout, sensor, name, psn, roi=ROI_SMALL, surface=0.0):
@@ -31,7 +30,8 @@ def seen(layout, sensor, name, psn, roi=ROI_SMALL, surface=0.0):
 def centre_reporting(layout, method):
     """The layout with ``method``; where is told the units report body centres."""
     data = layout.with_fusion(method).to_dict()
-    data["fusion"]["where"] = {"surface_offset": 0.0}
+    for body in data["sensors"].values():
+        body["measurement"] = {"point": "centre"}
     return layout_from_dict(data)
 
 
@@ -117,9 +117,22 @@ def test_distance_baseline_is_transitive_and_strict(paper_layout):
 
 
 # -- where ----------------------------------------------------------------------------------
-SIDE_BY_SIDE = layout_from_dict({"sensors": {
-    "a": {"position": [0.0, 0.25, 1.0], "orientation": [0, 0, 0]},
-    "b": {"position": [0.0, -0.25, 1.0], "orientation": [0, 0, 0]}}})
+SIDE_BY_SIDE_SENSORS = {"a": {"position": [0.0, 0.25, 1.0], "orientation": [0, 0, 0]},
+                        "b": {"position": [0.0, -0.25, 1.0], "orientation": [0, 0, 0]}}
+SIDE_BY_SIDE = layout_from_dict({"sensors": SIDE_BY_SIDE_SENSORS})
+
+
+def test_where_keeps_two_people_in_line_between_facing_units(paper_layout):
+    # Each hides the other from the unit behind them, so each unit's absence of the other is
+    # explained: a pair 0.3-0.55 m apart on the axis is no lesson for the calibration
+    # learning (which would pull the two units together, then merge them).
+    fuser = Fuser(centre_reporting(paper_layout, "where"))
+    for step in range(300):
+        gap = 0.425 + 0.125 * np.sin(step / 10)
+        humans = fuser.fuse([seen(paper_layout, "id1", "p01", [2.5 - gap / 2, 1.5, 1.0]),
+                             seen(paper_layout, "id3", "p02", [2.5 + gap / 2, 1.5, 1.0])])
+        assert len(humans) == 2, step
+    assert fuser.rule.report()["id1"]["pairs"] == 0
 
 
 def test_where_gate_grows_with_range():
@@ -165,10 +178,14 @@ def test_where_partial_view_at_image_border_widens_gate():
 
 def test_where_puts_near_surface_detections_back_on_the_body(paper_layout):
     # Facing depth units see opposite sides of one person: their reports are ~0.2 m apart
-    # along the line between them, plus calibration error. where knows the offset.
+    # along the line between them, plus calibration error. Units that declare it are moved
+    # back onto the body.
     a = seen(paper_layout, "id1", "p01", [2.5, 1.5, 1.0], ROI_BIG, surface=SURFACE)
     b = seen(paper_layout, "id3", "p01", [2.65, 1.6, 1.0], surface=SURFACE)
-    assert len(Fuser(paper_layout.with_fusion("where")).fuse([a, b])) == 1
+    data = paper_layout.with_fusion("where").to_dict()
+    for body in data["sensors"].values():
+        body["measurement"] = {"point": "surface"}
+    assert len(Fuser(layout_from_dict(data)).fuse([a, b])) == 1
     # Told the units report centres, the same 0.45 m looks like two people.
     assert len(fuse(paper_layout, "where", [a, b])) == 2
 

@@ -29,12 +29,50 @@ PAIR_CONFIGURATIONS = (PARALLEL, FACING)
 #: Pairs whose floor-plane headings differ by at most this are parallel, the rest facing.
 PARALLEL_MAX_HEADING_DIFF_DEG = 45.0
 
-_SENSOR_KEYS = {"position", "orientation", "fov", "range", "image_size", "device", "oni", "rate"}
+_SENSOR_KEYS = {"position", "orientation", "fov", "range", "image_size", "measurement", "device",
+                "oni", "rate"}
+_MEASUREMENT_KEYS = {"point", "offset", "noise"}
+
+#: What a unit's reported position is: the body's centre, or the near surface it sees.
+CENTRE = "centre"
+SURFACE = "surface"
+MEASURED_POINTS = (CENTRE, SURFACE)
+#: How far a near-surface report lies in front of the body centre, unless stated, metres.
+DEFAULT_SURFACE_OFFSET = 0.10
 _TOP_KEYS = {"frame_id", "sensors", "pairs", "fusion"}
 
 
 class ConfigError(ValueError):
     """A layout file or parameter set that cannot be used; the message names key and value."""
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What a unit reports: which point of a person, and (where known) how noisily.
+
+    ``point`` is ``centre`` (skeleton trackers, this package's depth detector, floor points
+    under a box) or ``surface`` (a detector that reports the near surface it sees, ``offset``
+    metres in front of the centre along the ray). ``noise`` is the sigma of a report on the
+    floor plane, metres; None leaves it to the fusion's prior. Both are priors: ``where``
+    learns each unit's real bias and noise from the stream.
+    """
+
+    point: str = CENTRE
+    offset: float = 0.0
+    noise: float | None = None
+
+    @property
+    def surface_offset(self) -> float:
+        """How far in front of the body centre a report lies, metres (0 for ``centre``)."""
+        return self.offset if self.point == SURFACE else 0.0
+
+    def to_dict(self) -> dict:
+        out: dict = {"point": self.point}
+        if self.point == SURFACE:
+            out["offset"] = self.offset
+        if self.noise is not None:
+            out["noise"] = self.noise
+        return out
 
 
 @dataclass(frozen=True)
@@ -48,6 +86,7 @@ class SensorConfig:
     range: tuple[float, float] = DEFAULT_RANGE
     image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE
     extra: Mapping[str, Any] = field(default_factory=dict)
+    measurement: Measurement = field(default_factory=Measurement)
 
     def geometry(self) -> SensorGeometry:
         return SensorGeometry(self.position, self.orientation, self.fov, self.range,
@@ -57,6 +96,8 @@ class SensorConfig:
         out = {"position": list(self.position), "orientation": list(self.orientation),
                "fov": list(self.fov), "range": list(self.range),
                "image_size": list(self.image_size)}
+        if self.measurement != Measurement():
+            out["measurement"] = self.measurement.to_dict()
         out.update(self.extra)
         return out
 
@@ -245,10 +286,43 @@ def _parse_sensor(sid: str, body: Any, where: str) -> SensorConfig:
     if not all(s >= 1 and float(s).is_integer() for s in size):
         raise ConfigError(f"{where}.image_size: need two positive whole pixel counts, "
                           f"got {list(size)}")
+    measurement = parse_measurement(body.get("measurement", {}), f"{where}.measurement")
     extra = {k: body[k] for k in body if k not in ("position", "orientation", "fov", "range",
-                                                   "image_size")}
+                                                   "image_size", "measurement")}
     return SensorConfig(sid, position, orientation, fov, depth_range,
-                        (int(size[0]), int(size[1])), extra)
+                        (int(size[0]), int(size[1])), extra, measurement)
+
+
+def parse_measurement(raw: Any, where: str) -> Measurement:
+    """A sensor's ``measurement`` block: ``{point: centre|surface, offset: m, noise: m}``."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{where}: must be a mapping {{point: centre|surface, offset: m, "
+                          f"noise: m}}, got {raw!r}")
+    unknown = set(raw) - _MEASUREMENT_KEYS
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} "
+                          f"(known: {sorted(_MEASUREMENT_KEYS)})")
+    point = raw.get("point", CENTRE)
+    if point not in MEASURED_POINTS:
+        raise ConfigError(f"{where}.point: must be one of {list(MEASURED_POINTS)}, got {point!r}")
+    if "offset" in raw and point != SURFACE:
+        raise ConfigError(f"{where}.offset: only a 'surface' report has an offset "
+                          f"(point is {point!r}), got {raw['offset']!r}")
+    offset = _metres(raw.get("offset", DEFAULT_SURFACE_OFFSET if point == SURFACE else 0.0),
+                     f"{where}.offset", upper=1.0)
+    noise = raw.get("noise")
+    if noise is not None:
+        noise = _metres(noise, f"{where}.noise", upper=5.0)
+        if noise <= 0.0:
+            raise ConfigError(f"{where}.noise: must be > 0 m (or left out), got {noise!r}")
+    return Measurement(point, offset, noise)
+
+
+def _metres(value: Any, where: str, upper: float) -> float:
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not math.isfinite(value) or not 0.0 <= value <= upper):
+        raise ConfigError(f"{where}: must be a number of metres in [0, {upper}], got {value!r}")
+    return float(value)
 
 
 def _parse_pairs(raw: Any, sensors: Mapping[str, SensorConfig], source: str) -> dict:

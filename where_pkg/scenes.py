@@ -24,7 +24,7 @@ BODY_WIDTH = 0.45
 #: How far in front of a person's centre (towards the sensor, along the floor) the units
 #: of a scene report them, unless the scene file says (``surface_offset``): 0, as the
 #: paper's skeleton-tracking units report the body centre; a depth detector that sees the
-#: near surface would be ~0.1 m. The scene's where rule is told the same value.
+#: near surface would be ~0.1 m. The scene's sensors declare it (``measurement``).
 SURFACE_OFFSET = 0.0
 
 
@@ -97,7 +97,9 @@ def load_scene(path: str) -> Scene:
     if isinstance(surface, bool) or not isinstance(surface, (int, float)) or surface < 0:
         raise ConfigError(f"{path}: surface_offset must be a number >= 0 metres, got {surface!r}")
     data_layout = layout.to_dict()
-    data_layout["fusion"].setdefault("where", {})["surface_offset"] = float(surface)
+    for body in data_layout["sensors"].values():
+        body.setdefault("measurement", {"point": "surface", "offset": float(surface)}
+                        if surface > 0 else {"point": "centre"})
     layout = layout_from_dict(data_layout, source=layout.source)
     detections, source_of = scene_detections(layout, people, offsets, path, float(surface))
     return Scene(str(data.get("description", "")), layout, people, detections, source_of,

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from typing import IO, Sequence
@@ -34,6 +35,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "(default: the config's fusion.distance_threshold)")
     parser.add_argument("-o", "--output", default="-", help="output file (default: stdout)")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    parser.add_argument("--report", metavar="FILE",
+                        help="also write what the rule learnt of each unit (where: pairs, "
+                             "offsets, bias, noise along and across its rays) as JSON to FILE "
+                             "(- for stderr); the summary on stderr gives it in short anyway")
     return parser
 
 
@@ -55,11 +60,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"where_fuse: cannot write {args.output}: {err.strerror}", file=sys.stderr)
         return 2
     name = "<stdin>" if args.input == "-" else args.input
+    fuser = Fuser(layout)
     with source, sink:
-        frames, bad = fuse_stream(Fuser(layout), source, sink, name, quiet=args.quiet)
+        frames, bad = fuse_stream(fuser, source, sink, name, quiet=args.quiet)
+    learnt = fuser.report()
     if not args.quiet:
         print(f"where_fuse: {frames} frames fused with '{layout.fusion.method}', "
               f"{bad} malformed", file=sys.stderr)
+        for sensor, values in learnt.items():
+            print(f"where_fuse: learnt {sensor}: {values['pairs']} pairs, shift "
+                  f"{values['shift_m']} m, turn {values['turn_deg']} deg, bias "
+                  f"{values['bias_m']} m, noise {values['sigma_along_m']} m along / "
+                  f"{values['sigma_across_m']} m across at {values['range_m']} m", file=sys.stderr)
+    if args.report:
+        text = json.dumps(learnt, indent=2, sort_keys=True)
+        if args.report == "-":
+            print(text, file=sys.stderr)
+        else:
+            try:
+                with open(args.report, "w", encoding="utf-8") as handle:
+                    handle.write(text + "\n")
+            except OSError as err:
+                print(f"where_fuse: cannot write {args.report}: {err.strerror}", file=sys.stderr)
+                return 2
     return 0
 
 

@@ -414,13 +414,15 @@ def _estimate_layout(table: _Table, order: list[str], ref_ip: str, config: int,
     ids_sorted = sorted(poses)
     data = {"sensors": {sid: {"position": list(p.position), "orientation": list(p.orientation),
                               "fov": list(FOV), "range": list(DEPTH_RANGE),
-                              "image_size": list(IMAGE_SIZE)} for sid, p in poses.items()},
+                              "image_size": list(IMAGE_SIZE),
+                              # Skeleton torsos are body centres.
+                              "measurement": {"point": "centre"}}
+                        for sid, p in poses.items()},
             # The pair follows the nominal setup, so every study of one Kinect_Config gets
             # the same paper rule whatever its estimated turn (34-49 deg for 45).
             "pairs": [{"sensors": [a, b], "configuration": nominal_pair}
                       for i, a in enumerate(ids_sorted) for b in ids_sorted[i + 1:]],
-            # Skeleton torsos are body centres: no near-surface offset for the where rule.
-            "fusion": {"method": "where", "where": {"surface_offset": 0.0}}}
+            "fusion": {"method": "where"}}
     return layout_from_dict(data, source=path), poses, mapping
 
 
@@ -682,7 +684,7 @@ def score_study(study: Study, methods: Sequence[str] = ("where", "paper", "dista
     """Fuse every frame of the study with each method, in order, and score its counts.
 
     The study's layout already tells the ``where`` rule that skeleton torsos are body
-    centres (``surface_offset`` 0); each method gets a fresh fuser (stream state).
+    centres (each sensor's ``measurement``); each method gets a fresh fuser (stream state).
     """
     scores = {}
     for method in methods:

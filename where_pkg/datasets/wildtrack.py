@@ -19,8 +19,8 @@ The cameras become the sensors of a layout (psn = the dataset's world in metres,
 each annotated box a detection of its camera: the floor point under the box's bottom centre,
 raised to torso height, with depth-like noise (:class:`DetectionNoise`). The annotated
 floor points are the ground truth. These are camera annotations, not depth-sensor output:
-the detections are body centres (the layout's ``where`` rule is told so, ``surface_offset:
-0``) and their noise is the model's, not the cameras'.
+the detections are body centres (each sensor's ``measurement`` says so) and their noise is
+the model's, not the cameras'; the ``where`` rule is not told it, and learns it.
 """
 from __future__ import annotations
 
@@ -442,10 +442,10 @@ def _layout(root: Path, cams: Sequence[Camera], flip: np.ndarray, size: tuple[in
             "position": [float(v) for v in flip @ cam.centre],
             "orientation": list(rpy_from_rotation(optical_to_psn @ OPTICAL_TO_BODY.T)),
             "fov": [float(v) for v in fov], "range": [float(v) for v in depth],
-            "image_size": [int(size[0]), int(size[1])]}
-    # Body-centre detections: no near-surface offset; the where rule's depth noise the model's.
-    fusion = {"method": "where",
-              "where": {"surface_offset": 0.0, "depth_noise": float(noise.depth)}}
+            "image_size": [int(size[0]), int(size[1])],
+            # A box's foot point lies under the body centre.
+            "measurement": {"point": "centre"}}
+    fusion = {"method": "where"}
     try:
         return layout_from_dict({"sensors": sensors, "fusion": fusion},
                                 source=f"{root}/calibrations")

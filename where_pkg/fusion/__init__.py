@@ -61,3 +61,9 @@ class Fuser:
 
     def reset(self) -> None:
         self.rule.reset()
+
+    def report(self) -> dict[str, dict]:
+        """What the rule learnt of each unit, by sensor id (empty for rules that learn
+        nothing)."""
+        report = getattr(self.rule, "report", None)
+        return report() if report is not None else {}

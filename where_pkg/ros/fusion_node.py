@@ -319,9 +319,11 @@ class FusionNode:
         with self.changed:
             health = self.live.health(now)
             delay = self.live.stamp_delay(now)
+            learnt = self.live.fuser.report()
         out = DiagnosticArray()
         out.header.stamp = rospy.Time.now()
-        out.status = [unit_status(unit, self.live.config) for unit in health]
+        out.status = [unit_status(unit, self.live.config, learnt.get(unit.sensor))
+                      for unit in health]
         latency = np.array(self.latencies) * 1000.0
         fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
                                   message=f"method {self.method}")
@@ -339,9 +341,11 @@ class FusionNode:
         self.diag_pub.publish(out)
 
 
-def unit_status(unit: UnitHealth, config: LiveConfig) -> DiagnosticStatus:
+def unit_status(unit: UnitHealth, config: LiveConfig,
+                learnt: dict | None = None) -> DiagnosticStatus:
     """One unit's /diagnostics entry: ERROR never heard from; WARN stale, flooding or with a
-    skewed clock (all that apply, in the message); OK live."""
+    skewed clock (all that apply, in the message); OK live. ``learnt``: what the fusion rule
+    learnt of the unit (``where``: its offsets and noise), as ``learnt_*`` values."""
     status = DiagnosticStatus(name=f"where_fusion: unit {unit.sensor}",
                               hardware_id=unit.sensor, level=DiagnosticStatus.OK)
     notes = []
@@ -374,6 +378,7 @@ def unit_status(unit: UnitHealth, config: LiveConfig) -> DiagnosticStatus:
               "clock_skew_s": "unknown" if unit.skew is None else f"{unit.skew:+.4f}",
               "stamp_delay_s": "unknown" if unit.delay is None else f"{unit.delay:.4f}"}
     values.update({f"dropped_{k}": str(v) for k, v in sorted(unit.dropped.items())})
+    values.update({f"learnt_{k}": str(v) for k, v in (learnt or {}).items()})
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
     return status
 

@@ -1,0 +1,27 @@
+"""``where``: the paper's rules generalised to any layout and to units it was not told about
+(docs/method.md explains each step).
+
+- Which sensor could have seen a person comes from each sensor's frustum, made soft by the
+  position error: one person must lie in the views of every unit that saw them (the
+  paper's angle rule, eqs. 1-3, for any poses). Two people in line, each hidden by the
+  other from the far unit, teach the learning nothing.
+- A person is seen at most once per sensor: detections are grouped sensor by sensor with a
+  global (Hungarian) assignment against the groups so far (assignment.py).
+- The gate follows each unit's error on the floor plane, along and across its rays as the
+  range grows, learnt online from pairs that are surely one person (errors.py), with each
+  unit's calibration offset and near-surface bias (calibration.py); the configured values
+  and the sensors' declared ``measurement`` are the priors.
+- Units name their tracks; an association of two unit tracks that held over past frames
+  lowers their cost now (memory.py).
+"""
+from ..common import options_from_mapping
+from ..registry import RuleSpec, register
+from .options import CalibrationError, WhereOptions
+from .rule import WhereRule
+
+__all__ = ["CalibrationError", "WhereOptions", "WhereRule"]
+
+register(RuleSpec("where", WhereRule,
+                  lambda raw, where: options_from_mapping(WhereOptions, raw, where),
+                  "ours: soft frustum visibility, learnt error model, one detection "
+                  "per sensor, global assignment, stream evidence"))

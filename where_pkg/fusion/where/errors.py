@@ -1,0 +1,197 @@
+"""Each unit's error model, learnt online: noise along and across its rays as range grows.
+
+A unit's reports scatter about the person by an amount no layout states well: a Kinect's
+depth noise grows with depth squared, a floor point from a camera box's foot with range
+squared, a skeleton jumps, a box is wrong. The fusion's gate must follow each unit's real
+scatter, so it is learnt from the pairs of detections that are surely one person.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import nnls
+
+#: Powers of (range / the sensor's far range) whose sum, weighted, is the variance.
+ALONG_POWERS = (0, 2, 4)
+ACROSS_POWERS = (0, 2)
+
+
+def _basis(scaled: np.ndarray, powers) -> np.ndarray:
+    return np.stack([scaled ** p for p in powers], axis=-1)
+
+
+class ErrorModel:
+    """Per sensor, the variance of a report along its ray and across it, each a non-negative
+    combination of powers of the range, learnt from pairs of one person's detections.
+
+    A pair (a, b) with residual e has E[e e^T] = Sigma_a + Sigma_b. Each sensor's part is
+    taken as e e^T less the other's current model, projected on its own ray and across it,
+    and fitted by least squares (non-negative) over the pairs of the last ``window`` frames
+    (fading), solved every few frames. With three or more sensors each one's share is
+    identified; with two, the prior decides how the sum is split. The configured noise is a
+    prior worth PRIOR_PAIRS pairs spread over the sensor's range. Heavy tails (a skeleton
+    jump, a wrong box, two people taken for one) must not blow the model up: a pair's
+    e e^T is capped at CAP in Mahalanobis^2 units of the current model, which costs a
+    Gaussian 1 % of its variance.
+    """
+
+    RESOLVE_EVERY = 30
+    RESOLVE_EARLY = 10
+    WARM_UP = 300
+    PRIOR_PAIRS = 20.0
+    CAP = 9.21                   # chi-square(2) 99 % quantile
+    #: Least variance in any direction, m^2. Two people stand at least ~0.35 m apart, and a
+    #: gate of 3.5 sigma of a pair cannot separate them better for being tighter than half
+    #: that; tighter only turns the rare large error of precise units (a skeleton jump)
+    #: into a duplicate.
+    FLOOR = 0.05 ** 2
+    PRIOR_RANGES = 5             # ranges over the depth range at which the prior is set
+    #: The tail: reports that stand far off (a jump, a wrong box) are a share of a unit's
+    #: reports, learnt as the share of its pairs beyond CAP ...
+    TAIL_PRIOR, TAIL_PRIOR_PAIRS = 0.02, 50.0
+    TAIL_LEAST, TAIL_MOST = 0.002, 0.3
+    #: ... and scattered by a broad Gaussian of this sigma (learnt from them), metres.
+    TAIL_SIGMA, TAIL_SIGMA_MOST = 0.25, 0.5
+
+    def __init__(self, prior_along: np.ndarray, prior_across: np.ndarray,
+                 near: np.ndarray, far: np.ndarray, window: int, min_pairs: int):
+        """``prior_along`` (S, 3) and ``prior_across`` (S, 2): coefficients of the prior
+        variance on ALONG_POWERS / ACROSS_POWERS of range in metres; ``near``, ``far``: each
+        sensor's depth range."""
+        self.scale = np.maximum(far, 1.0)
+        self.fade = 1.0 - 1.0 / window
+        self.min_pairs = min_pairs
+        # Coefficients on powers of range / scale.
+        self.prior = [np.asarray(prior_along) * self.scale[:, None] ** np.array(ALONG_POWERS),
+                      np.asarray(prior_across) * self.scale[:, None] ** np.array(ACROSS_POWERS)]
+        self.theta = [p.copy() for p in self.prior]
+        self.prior_normal, self.prior_rhs = [], []
+        for powers, prior in zip((ALONG_POWERS, ACROSS_POWERS), self.prior):
+            scaled = np.linspace(near, far, self.PRIOR_RANGES, axis=1) / self.scale[:, None]
+            rows = _basis(scaled, powers)                                  # (S, R, P)
+            target = np.einsum("srp,sp->sr", rows, prior)
+            w = self.PRIOR_PAIRS / self.PRIOR_RANGES
+            self.prior_normal.append(w * np.einsum("srp,srq->spq", rows, rows))
+            self.prior_rhs.append(w * np.einsum("srp,sr->sp", rows, target))
+        self.normal = [np.zeros_like(m) for m in self.prior_normal]
+        self.rhs = [np.zeros_like(v) for v in self.prior_rhs]
+        self.pairs = np.zeros(len(far))
+        self.range_sum = np.zeros(len(far))
+        # Faded counts of pairs, of pairs beyond CAP and of their squared size (per axis).
+        self.tail_counts = np.zeros((3, len(far)))
+        self.tail_share = np.full(len(far), self.TAIL_PRIOR)
+        self.tail_variance = np.full(len(far), self.TAIL_SIGMA ** 2)
+        self.frames = self.folded = 0
+        self.pending: list[tuple] = []
+
+    # -- the model --------------------------------------------------------------------------
+    def variances(self, sensor: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) variance along and across the ray of reports of ``sensor`` at floor range
+        ``rng`` (metres)."""
+        scaled = rng / self.scale[sensor]
+        out = []
+        for theta, prior, powers in zip(self.theta, self.prior, (ALONG_POWERS, ACROSS_POWERS)):
+            basis = _basis(scaled, powers)
+            learnt = np.einsum("np,np->n", basis, theta[sensor])
+            # Only ever wider than the prior: the pairs it learns from are chosen by
+            # distance and by being unambiguous, which favours the small errors, so a
+            # learnt spread below the stated one is not trusted (and a gate tighter than
+            # the stated noise separates people no better).
+            out.append(np.maximum(learnt, np.einsum("np,np->n", basis, prior[sensor])))
+        return np.maximum(out[0], self.FLOOR), np.maximum(out[1], self.FLOOR)
+
+    def covariance(self, sensor: np.ndarray, ray: np.ndarray, r2: np.ndarray,
+                   extra_across: np.ndarray | float = 0.0) -> np.ndarray:
+        """(3, N) floor-plane covariance (xx, xy, yy) of reports along ``ray`` (N, 2, from
+        the sensor), ``extra_across`` (variance) added across the ray."""
+        along, across = self.variances(sensor, np.sqrt(r2))
+        across = across + extra_across
+        coef = (along - across) / r2
+        rx, ry = ray[:, 0], ray[:, 1]
+        return np.stack([across + coef * rx * rx, coef * rx * ry, across + coef * ry * ry])
+
+    def tail(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(share, variance per axis) of the broad part of pairs of sensors a[k], b[k]."""
+        share = 1.0 - (1.0 - self.tail_share[a]) * (1.0 - self.tail_share[b])
+        return share, self.tail_variance[a] + self.tail_variance[b]
+
+    def sigma(self, sensor: int, rng: float) -> tuple[float, float]:
+        """Sigma along and across the ray of one sensor's reports at range ``rng``, metres."""
+        along, across = self.variances(np.array([sensor]), np.array([rng]))
+        return float(np.sqrt(along[0])), float(np.sqrt(across[0]))
+
+    def typical_range(self, sensor: int) -> float:
+        """Mean floor range of the sensor's learning pairs (half its far range before any)."""
+        if self.pairs[sensor] <= 0:
+            return 0.5 * float(self.scale[sensor])
+        return float(self.range_sum[sensor] / self.pairs[sensor])
+
+    # -- learning ---------------------------------------------------------------------------
+    def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray, ray_a: np.ndarray,
+            ray_b: np.ndarray) -> None:
+        """Keep one frame's pairs: sensors a[k] and b[k] saw one person ``residual[k]`` (2,)
+        apart, along rays ray_a[k], ray_b[k] (from each sensor to its report)."""
+        if len(a):
+            self.pending.append((self.frames, a, b, residual, ray_a, ray_b))
+        self.frames += 1
+        every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
+        if self.frames % every == 0:
+            self._fold()
+            self._solve()
+
+    def _fold(self) -> None:
+        fade = self.fade ** (self.frames - self.folded)
+        for k in range(2):
+            self.normal[k] *= fade
+            self.rhs[k] *= fade
+        self.tail_counts *= fade
+        self.folded = self.frames
+        if not self.pending:
+            return
+        frame, a, b, e, ray_a, ray_b = (np.concatenate(v) for v in zip(*[
+            (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
+        self.pending.clear()
+        r2a = np.maximum(np.sum(ray_a ** 2, axis=1), 0.01)
+        r2b = np.maximum(np.sum(ray_b ** 2, axis=1), 0.01)
+        cov_a = self.covariance(a, ray_a, r2a)
+        cov_b = self.covariance(b, ray_b, r2b)
+        total = cov_a + cov_b
+        d2 = ((total[2] * e[:, 0] ** 2 - 2 * total[1] * e[:, 0] * e[:, 1]
+               + total[0] * e[:, 1] ** 2) / (total[0] * total[2] - total[1] ** 2))
+        capped = np.minimum(1.0, self.CAP / np.maximum(d2, 1e-12))
+        moment = np.stack([e[:, 0] ** 2, e[:, 0] * e[:, 1], e[:, 1] ** 2]) * capped
+        age = self.fade ** (self.frames - frame)
+        beyond = (d2 > self.CAP) * age
+        size = 0.5 * np.sum(e ** 2, axis=1) * beyond
+        for mine in (a, b):
+            np.add.at(self.tail_counts[0], mine, age)
+            np.add.at(self.tail_counts[1], mine, beyond)
+            np.add.at(self.tail_counts[2], mine, size)
+        for mine, other, ray, r2 in ((a, cov_b, ray_a, r2a), (b, cov_a, ray_b, r2b)):
+            share = moment - other
+            ux, uy = ray[:, 0] / np.sqrt(r2), ray[:, 1] / np.sqrt(r2)
+            along = share[0] * ux * ux + 2 * share[1] * ux * uy + share[2] * uy * uy
+            across = share[0] * uy * uy - 2 * share[1] * ux * uy + share[2] * ux * ux
+            scaled = np.sqrt(r2) / self.scale[mine]
+            for k, (powers, target) in enumerate(((ALONG_POWERS, along),
+                                                  (ACROSS_POWERS, across))):
+                rows = _basis(scaled, powers)
+                np.add.at(self.normal[k], mine, age[:, None, None]
+                          * np.einsum("np,nq->npq", rows, rows))
+                np.add.at(self.rhs[k], mine, (age * target)[:, None] * rows)
+            np.add.at(self.pairs, mine, 1)
+            np.add.at(self.range_sum, mine, np.sqrt(r2))
+
+    def _solve(self) -> None:
+        total, beyond, size = self.tail_counts
+        self.tail_share = np.clip((beyond + self.TAIL_PRIOR * self.TAIL_PRIOR_PAIRS)
+                                  / (total + self.TAIL_PRIOR_PAIRS),
+                                  self.TAIL_LEAST, self.TAIL_MOST)
+        # Each unit's share of a pair's broad scatter: half of it.
+        self.tail_variance = np.minimum(
+            (0.5 * size + self.TAIL_SIGMA ** 2 * 5.0) / (beyond + 5.0), self.TAIL_SIGMA_MOST ** 2)
+        for k in range(2):
+            normal = self.normal[k] + self.prior_normal[k]
+            rhs = self.rhs[k] + self.prior_rhs[k]
+            for s in np.flatnonzero(self.pairs >= self.min_pairs):
+                lower = np.linalg.cholesky(normal[s])
+                self.theta[k][s] = nnls(lower.T, np.linalg.solve(lower, rhs[s]))[0]

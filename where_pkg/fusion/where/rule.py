@@ -1,0 +1,213 @@
+"""The ``where`` rule: each step of docs/method.md, over the parts of this package."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...detections import DetectionBatch
+from ...layout import SURFACE, Layout
+from ..common import FusionResult, close_pairs, component_labels, owners_from_labels, \
+    sorted_by_rank
+from .assignment import Pairs, assign, chunks, mahalanobis2
+from .calibration import NearestBySensor, OffsetEstimator, consensus_pairs, unambiguous
+from .errors import ErrorModel
+from .memory import AssociationMemory, multi_member_groups
+from .options import ISOLATION_RADIUS, WhereOptions
+from .visibility import SensorViews, log_probability
+
+
+class WhereRule:
+    """The generalised WHERE fusion; keeps state (stream evidence, learnt errors) between
+    frames."""
+
+    def __init__(self, layout: Layout, options: WhereOptions | None = None):
+        self.layout = layout
+        self.options = o = options or WhereOptions()
+        self.gate = o.gate_value
+        translation = o.calibration_error.translation
+        rotation = math.radians(o.calibration_error.rotation)
+        self.views = SensorViews(layout, o.view_margin, translation, rotation)
+        self.sensor_xy = layout.stacked_position[:, :2]
+        measurements = [layout.sensors[sid].measurement for sid in layout.sensor_ids]
+        #: How far each sensor's reports lie in front of the body centre, as declared.
+        self.surface_offset = np.array([m.surface_offset for m in measurements])
+        noise = np.array([o.position_noise if m.noise is None else m.noise
+                          for m in measurements])
+        surface = np.array([o.surface_sigma if m.point == SURFACE else 0.0
+                            for m in measurements])
+        # The prior error model: report noise and calibration translation in every
+        # direction, the near-surface offset's spread and depth noise (z^2) along the ray,
+        # calibration rotation (times the range) across it.
+        base = noise ** 2 + translation ** 2
+        zeros = np.zeros(len(noise))
+        self.prior_along = np.stack([base + surface ** 2, zeros,
+                                     np.full(len(noise), o.depth_noise ** 2)], axis=1)
+        self.prior_across = np.stack([base, np.full(len(noise), rotation ** 2)], axis=1)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the stream: association memory, learnt offsets and error model."""
+        o = self.options
+        self.memory = AssociationMemory(o.memory_frames)
+        self.offsets = OffsetEstimator(self.sensor_xy, o.calibration_window,
+                                       o.calibration_min_pairs)
+        self.errors = ErrorModel(self.prior_along, self.prior_across, self.views.depth_min,
+                                 self.views.depth_max, o.calibration_window,
+                                 o.calibration_min_pairs)
+
+    # -- fusion -----------------------------------------------------------------------------
+    def fuse(self, batch: DetectionBatch) -> FusionResult:
+        n = len(batch)
+        if n == 0:
+            self.memory.update([], [], {})
+            return FusionResult(np.zeros(0, dtype=np.intp))
+        o = self.options
+        sensor = batch.sensor
+        position, centred, ray, r2, cut_sigma = self._centres(batch)
+        xy = position[:, :2]
+        cov = self.errors.covariance(sensor, ray, r2, cut_sigma ** 2)
+        keys = [(d.sensor, d.name) for d in batch.detections]
+        remembered = self.memory.pairs(keys)
+        # Pairs that could be one person: other sensors, within the error gate less the
+        # credit of a remembered association and the view evidence.
+        all_i, all_j, dist = close_pairs(xy, o.max_distance)
+        other = sensor[all_i] != sensor[all_j]
+        i, j, pair_dist = all_i[other], all_j[other], dist[other]
+        bonus = self.memory.bonus(remembered, i, j, o.memory_bonus)
+        d2 = self._robust_d2(i, j, xy, cov, sensor)
+        reach = d2 - bonus < self.gate
+        i, j, d2, bonus, pair_dist = i[reach], j[reach], d2[reach], bonus[reach], pair_dist[reach]
+        evidence, hidden = self._view_evidence(i, j, position, cov, sensor)
+        within = d2 - bonus - evidence < self.gate
+        pairs = Pairs(i[within], j[within], bonus[within], evidence[within])
+        labels = component_labels(n, pairs.i, pairs.j)
+        # A lone detection, or two of different sensors that only have each other, need no
+        # assignment; larger groups of candidates are solved sensor by sensor.
+        crowded = np.bincount(labels)[labels] >= 3
+        if crowded.any():
+            fresh = labels.max() + 1
+            for chunk in chunks(np.flatnonzero(crowded), labels, xy, o.chunk_size):
+                chunk = sorted_by_rank(chunk, batch.rank)
+                local = assign(chunk, labels[chunk], sensor, xy, cov, pairs, n, batch.rank,
+                               len(self.sensor_xy), self.gate)
+                labels[chunk] = local + fresh
+                fresh += int(local.max()) + 1
+        self.memory.update(keys, multi_member_groups(labels), remembered)
+        if o.self_calibration or o.learn_errors:
+            self._learn(i, j, pair_dist, hidden, labels, position, centred, sensor)
+        owner = owners_from_labels(labels, batch.order)
+        # The person's position: the mean of the group's centred, corrected detections.
+        count = np.bincount(owner, minlength=n)
+        estimate = np.stack([np.bincount(owner, position[:, k], minlength=n) for k in range(3)],
+                            axis=1) / np.maximum(count, 1)[:, None]
+        return FusionResult(owner, estimate)
+
+    def _robust_d2(self, i, j, xy, cov, sensor) -> np.ndarray:
+        """Pairs' cost: -2 ln of their residual's likelihood (less its constant) under each
+        unit's learnt error model, a Gaussian with a broad tail (jumps, wrong boxes): a
+        large residual costs less than the Gaussian alone says, never less than the tail."""
+        delta = xy[i] - xy[j]
+        total = cov[:, i] + cov[:, j]
+        core = mahalanobis2(*delta.T, *total)
+        share, wide = self.errors.tail(sensor[i], sensor[j])
+        wide = wide + 0.5 * (total[0] + total[2])
+        det = total[0] * total[2] - total[1] ** 2
+        log_tail = (np.log(share) + 0.5 * np.log(det) - np.log(wide)
+                    - 0.5 * np.sum(delta ** 2, axis=1) / wide)
+        return -2.0 * np.logaddexp(np.log1p(-share) - 0.5 * core, log_tail)
+
+    def _centres(self, batch: DetectionBatch):
+        """Where each detection puts the person's centre: moved back along the ray by the
+        declared near-surface offset, outwards when its box is cut by the image border,
+        then corrected by its sensor's learnt offsets. Returns (position (N, 3), the
+        uncorrected floor points, ray from the sensor, its length^2, border sigma)."""
+        sensor = batch.sensor
+        position = batch.position.copy()
+        ray = position[:, :2] - self.sensor_xy[sensor]
+        r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
+        position[:, :2] += ray * (self.surface_offset[sensor] / np.sqrt(r2))[:, None]
+        shift, cut_sigma = self.views.border_cut(batch)
+        position[:, :2] += shift
+        centred = position[:, :2].copy()
+        if self.options.self_calibration:
+            position[:, :2] = self.offsets.correct(centred, sensor)
+        ray = position[:, :2] - self.sensor_xy[sensor]
+        r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
+        return position, centred, ray, r2, cut_sigma
+
+    def _view_evidence(self, i, j, position, cov, sensor):
+        """Evidence for pairs (i, j) being one person, from who could see whom, in
+        Mahalanobis^2 units (never for, only against): 2 ln of the likelihood ratio's view
+        terms. One person at the fused point must lie in both views; two people at i and
+        at j must each lie in their own unit's view. Returns (evidence, hidden): hidden
+        where each of the pair would be hidden from the other's unit by a nearer detection
+        of that unit (two people in line between facing units: each unit's absence of the
+        other is explained, so the pair is no lesson for the learning).
+        """
+        if not len(i):
+            return np.zeros(0), np.zeros(0, dtype=bool)
+        a, b = sensor[i], sensor[j]
+        var_i = 0.5 * (cov[0, i] + cov[2, i])
+        var_j = 0.5 * (cov[0, j] + cov[2, j])
+        w = var_j / (var_i + var_j)
+        fused = position[i] * w[:, None] + position[j] * (1.0 - w)[:, None]
+        fused_sigma = np.sqrt(var_i * var_j / (var_i + var_j))
+        p = self.views.probability
+        both = (log_probability(p(fused, a, fused_sigma))
+                + log_probability(p(fused, b, fused_sigma))
+                - log_probability(p(position[i], a, np.sqrt(var_i)))
+                - log_probability(p(position[j], b, np.sqrt(var_j))))
+        xy = position[:, :2]
+        hidden = (self.views.occluded(position[i], b, xy, sensor)
+                  & self.views.occluded(position[j], a, xy, sensor))
+        return 2.0 * np.minimum(both, 0.0), hidden
+
+    # -- learning ---------------------------------------------------------------------------
+    def _learn(self, i, j, pair_dist, hidden, labels, position, centred, sensor) -> None:
+        """Teach the offsets and the error model from this frame's pairs that are surely
+        one person: unambiguous lone pairs in both units' overlap, and detections that join
+        a consensus of three or more units."""
+        o = self.options
+        close = (pair_dist < o.calibration_radius) & ~hidden
+        li, lj, ld = i[close], j[close], pair_dist[close]
+        if len(li):
+            near = ld < ISOLATION_RADIUS
+            lone = NearestBySensor(len(labels), len(self.sensor_xy), sensor, li[near],
+                                   lj[near], ld[near], ISOLATION_RADIUS)
+            keep = unambiguous(lone, li, lj, ld, sensor)
+            li, lj = li[keep], lj[keep]
+            _, surely = self.views.could_see(position[np.concatenate([li, lj])],
+                                             np.concatenate([sensor[lj], sensor[li]]))
+            overlap = surely[:len(li)] & surely[len(li):]
+            li, lj = li[overlap], lj[overlap]
+        ci, cj = consensus_pairs(labels, sensor, position[:, :2], o.calibration_radius)
+        a, b = np.concatenate([li, ci]), np.concatenate([lj, cj])
+        if o.self_calibration:
+            self.offsets.add(sensor[a], sensor[b], centred[a], centred[b])
+        if o.learn_errors:
+            xy, origin = position[:, :2], self.sensor_xy[sensor]
+            self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
+                            xy[b] - origin[b])
+
+    # -- what it learnt ---------------------------------------------------------------------
+    def report(self) -> dict[str, dict]:
+        """What the rule has learnt of each unit, by sensor id (for diagnostics and
+        ``where_fuse --report``): the pairs it learnt from, its offsets, and its noise at
+        the typical range of its pairs."""
+        out = {}
+        trusted = self.offsets.trusted
+        for k, sid in enumerate(self.layout.sensor_ids):
+            rng = self.errors.typical_range(k)
+            along, across = self.errors.sigma(k, rng)
+            out[sid] = {
+                "pairs": int(self.offsets.pairs[k]),
+                "corrected": bool(trusted[k]),
+                "shift_m": [round(float(v), 3) for v in self.offsets.shift[k]],
+                "turn_deg": round(math.degrees(float(self.offsets.turn[k])), 2),
+                "bias_m": round(float(self.offsets.bias[k]), 3),
+                "range_m": round(rng, 2),
+                "sigma_along_m": round(along, 3),
+                "sigma_across_m": round(across, 3),
+            }
+        return out

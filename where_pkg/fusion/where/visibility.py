@@ -1,0 +1,149 @@
+"""Who could see whom: each sensor's frustum, boxes cut by the image border, occlusion.
+
+These give the view evidence of a pair of detections: the paper's angle rule (a person is
+seen only by the sensors whose view holds them), made soft by the position error; and who
+is hidden from a unit by someone nearer to it (which explains why it reports nobody there).
+"""
+from __future__ import annotations
+
+
+import numpy as np
+from scipy.special import ndtr
+
+from ...detections import DetectionBatch
+from ...layout import Layout
+
+#: Width of a person's body seen from any side, metres (shoulders to arms, about).
+BODY_WIDTH = 0.45
+#: A person hides what lies this much farther behind them, metres ...
+OCCLUDER_DEPTH = 0.3
+#: ... and within this distance of the line of sight through them, metres.
+OCCLUDER_HALF_WIDTH = 0.25
+#: Most query x detection entries the occlusion test builds at once.
+DENSE_OCCLUSION = 200_000
+#: Least probability used in logarithms.
+LEAST_PROBABILITY = 1e-4
+
+
+class SensorViews:
+    """The layout's frustums as arrays, for vectorised view tests."""
+
+    def __init__(self, layout: Layout, view_margin: float, translation_sigma: float,
+                 rotation_sigma_rad: float):
+        geos = layout.geometries
+        self.position = layout.stacked_position
+        self.sensor_xy = self.position[:, :2]
+        self.tan_half_hfov = np.array([g.tan_half_fov[0] for g in geos])
+        self.cos_half_hfov = np.cos(np.arctan(self.tan_half_hfov))
+        self.depth_min = np.array([g.depth_range[0] for g in geos])
+        self.depth_max = np.array([g.depth_range[1] for g in geos])
+        self.right_edge = np.array([g.image_size[0] - 1.0 for g in geos])
+        self.fx = np.array([g.fx for g in geos])
+        # Optical x and z axes in psn, per sensor: a point's optical x = optical_x . (p - t).
+        self.optical_x = layout.stacked_rotation[:, :, 0]
+        self.optical_z = layout.stacked_rotation[:, :, 2]
+        lateral = self.optical_x[:, :2]
+        self.lateral = lateral / np.maximum(np.linalg.norm(lateral, axis=1), 1e-9)[:, None]
+        self.view_margin = view_margin
+        self.translation_sigma = translation_sigma
+        self.rotation_sigma = rotation_sigma_rad
+        self.margin_base = view_margin + 2.0 * translation_sigma
+        self.margin_per_metre = 2.0 * rotation_sigma_rad
+
+    def border_cut(self, batch: DetectionBatch) -> tuple[np.ndarray, np.ndarray]:
+        """How each detection's box is cut by the left or right image border.
+
+        Returns (shift (N, 2), sigma (N,)): a cut box shows part of the person, and a
+        detector centres what it sees, so the person's centre lies outwards, towards the
+        cut, by half the width hidden (a body is about BODY_WIDTH wide; the width seen is
+        the box's at the detection's depth); sigma is how far that may be off, across the
+        ray. Zero for whole boxes, and for boxes cut on both sides.
+        """
+        x0, width = batch.roi[:, 0], batch.roi[:, 2]
+        sensor = batch.sensor
+        left, right = x0 <= 1.0, x0 + width >= self.right_edge[sensor]
+        cut = np.flatnonzero(left ^ right)
+        shift = np.zeros((len(x0), 2))
+        sigma = np.zeros(len(x0))
+        if len(cut):
+            depth = np.maximum(batch.optical[cut, 2], 0.1)
+            seen_m = width[cut] * depth / self.fx[sensor[cut]]
+            hidden = np.maximum(BODY_WIDTH - seen_m, 0.0)
+            outwards = np.where(left[cut], -1.0, 1.0)
+            shift[cut] = (0.5 * hidden * outwards)[:, None] * self.lateral[sensor[cut]]
+            sigma[cut] = 0.25 * hidden + 0.5 * self.view_margin
+        return shift, sigma
+
+    def _frustum(self, points: np.ndarray, sensors: np.ndarray):
+        rel = points - self.position[sensors]
+        x = np.abs((self.optical_x[sensors] * rel).sum(1))
+        z = (self.optical_z[sensors] * rel).sum(1)
+        rng = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
+        return x, z, rng
+
+    def could_see(self, points: np.ndarray, sensors: np.ndarray,
+                  slack: np.ndarray | float = 0.0) -> tuple[np.ndarray, ...]:
+        """Could sensor ``sensors[k]`` have seen a person at psn point ``points[k]``?
+
+        Returns (could, surely): in the frustum (horizontal angle, depth range) widened by
+        the view margin, twice the calibration error at that range and ``slack[k]``; and in
+        the frustum itself. The vertical angle is not tested: a person spans floor to head
+        height, so the centre may be out of the vertical view.
+        """
+        x, z, rng = self._frustum(points, sensors)
+        margin = self.margin_base + self.margin_per_metre * rng + slack
+        near, far = self.depth_min[sensors], self.depth_max[sensors]
+        edge = self.tan_half_hfov[sensors] * np.maximum(z, 0.0)
+        could = (z >= near - margin) & (z <= far + margin) & (x <= edge + margin)
+        return could, could & (z >= near) & (z <= far) & (x <= edge)
+
+    def probability(self, points: np.ndarray, sensors: np.ndarray,
+                    sigma: np.ndarray) -> np.ndarray:
+        """(N,) chance that a person at ``points[k]`` (psn, known to ``sigma[k]`` metres)
+        lies in the view of ``sensors[k]``, with the calibration error of the frustum
+        itself, counting a centre up to the view margin outside as seen (part of the body
+        is)."""
+        x, z, rng = self._frustum(points, sensors)
+        spread = np.sqrt(sigma ** 2 + self.translation_sigma ** 2
+                         + (self.rotation_sigma * rng) ** 2)
+        side = (self.tan_half_hfov[sensors] * z - x) * self.cos_half_hfov[sensors]
+        margin = self.view_margin
+        return (ndtr((side + margin) / spread)
+                * ndtr((z - self.depth_min[sensors] + margin) / spread)
+                * ndtr((self.depth_max[sensors] - z + margin) / spread))
+
+    def occluded(self, points: np.ndarray, sensors: np.ndarray, xy: np.ndarray,
+                 sensor_of: np.ndarray) -> np.ndarray:
+        """(M,) whether a person at floor point ``points[k]`` would be hidden from
+        ``sensors[k]`` by one of that sensor's own detections (``xy``, ``sensor_of``): one
+        OCCLUDER_DEPTH nearer, within OCCLUDER_HALF_WIDTH of the line of sight."""
+        out = np.zeros(len(points), dtype=bool)
+        if not len(points):
+            return out
+        if len(points) * len(xy) <= DENSE_OCCLUSION:
+            return self._occluded(points, sensors, xy, sensor_of)
+        for s in np.unique(sensors):
+            mine, theirs = sensors == s, sensor_of == s
+            out[mine] = self._occluded(points[mine], sensors[mine], xy[theirs],
+                                       sensor_of[theirs])
+        return out
+
+    def _occluded(self, points, sensors, xy, sensor_of) -> np.ndarray:
+        origin = self.sensor_xy[sensors]
+        sight = points[:, :2] - origin
+        reach = np.maximum(np.linalg.norm(sight, axis=1), 1e-9)
+        unit = sight / reach[:, None]
+        rel = xy[None, :, :] - origin[:, None, :]                      # (M, N, 2)
+        along = rel[..., 0] * unit[:, None, 0] + rel[..., 1] * unit[:, None, 1]
+        off = np.abs(rel[..., 0] * unit[:, None, 1] - rel[..., 1] * unit[:, None, 0])
+        hides = ((sensor_of[None, :] == sensors[:, None]) & (along > 0.0)
+                 & (along < reach[:, None] - OCCLUDER_DEPTH) & (off < OCCLUDER_HALF_WIDTH))
+        return hides.any(axis=1)
+
+
+def log_probability(p: np.ndarray) -> np.ndarray:
+    """ln p, with p kept off zero."""
+    return np.log(np.maximum(p, LEAST_PROBABILITY))
+
+
+__all__ = ["BODY_WIDTH", "SensorViews", "log_probability"]
