@@ -46,14 +46,21 @@ class WhereRule:
         self.prior_across = np.stack([base, np.full(len(noise), rotation ** 2)], axis=1)
         self.reset()
 
+    #: Frames between those the offsets and the error model learn from: consecutive frames
+    #: of a stream tell nearly the same, and learning from each would cost a third of the
+    #: fusion time.
+    LEARN_EVERY = 3
+
     def reset(self) -> None:
         """Forget the stream: association memory, learnt offsets and error model."""
         o = self.options
+        self.frame = 0
         self.memory = AssociationMemory(o.memory_frames)
-        self.offsets = OffsetEstimator(self.sensor_xy, o.calibration_window,
+        window = max(1, o.calibration_window // self.LEARN_EVERY)   # in frames learnt from
+        self.offsets = OffsetEstimator(self.sensor_xy, window,
                                        o.calibration_min_pairs)
         self.errors = ErrorModel(self.prior_along, self.prior_across, self.views.depth_min,
-                                 self.views.depth_max, o.calibration_window,
+                                 self.views.depth_max, window,
                                  o.calibration_min_pairs)
 
     # -- fusion -----------------------------------------------------------------------------
@@ -94,7 +101,8 @@ class WhereRule:
                 labels[chunk] = local + fresh
                 fresh += int(local.max()) + 1
         self.memory.update(keys, multi_member_groups(labels), remembered)
-        if o.self_calibration or o.learn_errors:
+        self.frame += 1
+        if (o.self_calibration or o.learn_errors) and self.frame % self.LEARN_EVERY == 0:
             self._learn(i, j, pair_dist, hidden, labels, position, centred, sensor)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
