@@ -1,5 +1,5 @@
 # where_pkg: `make demo` runs the main job, `make test` every test; both set up first.
-.PHONY: setup demo demo-offline test bench eval lint clean
+.PHONY: setup demo demo-offline test bench eval eval-shift lint clean
 
 setup:
 	@tools/setup.sh
@@ -22,6 +22,10 @@ bench: setup
 # Accuracy: the default where_eval suite, tables on stdout, CSV and plots in eval_out/.
 eval: setup
 	@tools/env.sh where_eval run
+
+# Domain shift: every method on errors it does not assume (config/eval/shift.yaml).
+eval-shift: setup
+	@tools/env.sh where_eval run shift
 
 lint:
 	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts tools/bench.py

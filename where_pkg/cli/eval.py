@@ -26,7 +26,9 @@ def _add_run(sub) -> None:
     from ..evaluation.suite import DEFAULT_SUITE
     p = sub.add_parser("run", help="score a suite of simulated scenarios",
                        description="Simulate every run of a suite, fuse the same frames with "
-                                   "every method, score them, and report.")
+                                   "every method, score them, and report. Methods: the "
+                                   "fusion rules, and where_oracle (where told the "
+                                   "scenario's true error model, simulation only).")
     p.add_argument("suite", nargs="?", default=DEFAULT_SUITE,
                    help="suite file (default: config/eval/default.yaml; names are also "
                         "looked up in config/eval/)")

@@ -8,6 +8,8 @@ import time
 from contextlib import ExitStack
 from typing import IO, Sequence
 
+import yaml
+
 from ..layout import ConfigError
 from ..sim import Simulation, detections_to_json, load_scenario, truth_to_json
 
@@ -34,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     parser.add_argument("--duration", type=float, metavar="S",
                         help="seconds to simulate (default: the scenario's)")
+    parser.add_argument("--layout-out", metavar="FILE",
+                        help="also write the layout simulated with (its sensors' measurement "
+                             "declared unless the scenario says declare: false), for where_fuse")
     parser.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
     return parser
 
@@ -52,6 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     else stack.enter_context(open(args.output, "w", encoding="utf-8")))
             truth = (stack.enter_context(open(args.truth, "w", encoding="utf-8"))
                      if args.truth else None)
+            if args.layout_out:
+                with open(args.layout_out, "w", encoding="utf-8") as handle:
+                    write_layout(scenario, handle)
         except OSError as err:
             print(f"where_sim: cannot write {err.filename}: {err.strerror}", file=sys.stderr)
             return 2
@@ -66,6 +74,12 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{scenario.n_people} people by {len(scenario.layout.sensor_ids)} units "
               f"in {time.monotonic() - started:.1f} s", file=sys.stderr)
     return 0
+
+
+def write_layout(scenario, stream: IO[str]) -> None:
+    """The scenario's layout as YAML (``where_fuse --config`` reads it)."""
+    stream.write(f"# The layout where_sim simulated {scenario.source} with.\n")
+    yaml.safe_dump(scenario.layout.to_dict(), stream, sort_keys=False)
 
 
 def run(sim: Simulation, sink: IO[str], truth: IO[str] | None, quiet: bool = False) -> int:

@@ -101,10 +101,14 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
     truth_path = os.path.join(folder, "truth.jsonl")
     with open(truth_path, "w", encoding="utf-8") as stream:
         write_truth(truth, stream)
-    calibration = layout.to_dict()
+    # As written: the measurement the scenario declares is its detection-level model's, not
+    # the depth detector's.
+    calibration = scenario.written_layout.to_dict()
     for sid in layout.sensor_ids:
         calibration["sensors"][sid]["oni"] = f"{sid}.oni"
         calibration["sensors"][sid]["rate"] = float(scenario.rate)
+        # Played back, each unit runs the depth detector, which reports body centres.
+        calibration["sensors"][sid]["measurement"] = {"point": "centre"}
     layout_path = os.path.join(folder, "layout.yaml")
     with open(layout_path, "w", encoding="utf-8") as stream:
         stream.write(f"# The calibration of {scenario.source}, each sensor playing its "

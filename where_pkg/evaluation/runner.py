@@ -14,9 +14,10 @@ from typing import Callable, Mapping, Sequence
 
 from ..fusion import Fuser
 from ..global_tracking import GlobalTracker, GlobalTrackerConfig
-from ..layout import Layout
-from ..sim import SimFrame, Simulation
+from ..layout import ConfigError, Layout
+from ..sim import Scenario, SimFrame, Simulation
 from .metrics import RunScorer
+from .oracle import ORACLE, oracle_layout
 from .suite import Run, Suite
 
 
@@ -27,17 +28,31 @@ def score_run(run: Run, methods: Sequence[str], gate: float,
     identity = {"group": run.group, "case": run.case, "x": run.x, "seed": run.seed,
                 "people": scenario.n_people}
     return score_frames(scenario.layout, Simulation(scenario).run(), methods, gate, tracking,
-                        identity)
+                        identity, scenario)
+
+
+def fusion_layout(layout: Layout, method: str, scenario: Scenario | None = None) -> Layout:
+    """The layout a method fuses with: ``layout`` with that rule, or for ``where_oracle``
+    the scenario's true error model (ConfigError without a scenario)."""
+    if method == ORACLE:
+        if scenario is None:
+            raise ConfigError(f"method {ORACLE!r}: needs the simulated scenario's error model; "
+                              f"only 'where_eval run' has one")
+        return oracle_layout(scenario)
+    return layout.with_fusion(method)
 
 
 def score_frames(layout: Layout, frames: Sequence[SimFrame], methods: Sequence[str],
                  gate: float, tracking: GlobalTrackerConfig = GlobalTrackerConfig(),
-                 identity: Mapping | None = None) -> list[dict]:
+                 identity: Mapping | None = None,
+                 scenario: Scenario | None = None) -> list[dict]:
     """Fuse, name and score the same frames with each method: one row per method, the
-    ``identity`` fields first."""
+    ``identity`` fields first. ``scenario`` (the frames' simulation) is needed by
+    ``where_oracle`` only."""
     rows = []
     for method in methods:
-        fuser, tracker = Fuser(layout.with_fusion(method)), GlobalTracker(tracking)
+        fuser = Fuser(fusion_layout(layout, method, scenario))
+        tracker = GlobalTracker(tracking)
         scorer = RunScorer(gate)
         for frame in frames:
             scorer.add(tracker.update(frame.stamp, fuser.fuse(frame.detections)), frame)

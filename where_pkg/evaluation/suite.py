@@ -3,7 +3,9 @@
 A suite is a YAML file, so anyone can add one (config/eval/ holds ours)::
 
     description: free text
-    methods: [where, paper, distance]   # default: every registered rule
+    methods: [where, paper, distance]   # default: every registered rule; also
+                                        # where_oracle: where told the scenario's true
+                                        # error model (evaluation/oracle.py)
     seeds: [1, 2]                       # each run once per seed
     duration: 20                        # seconds per run (overrides the scenarios')
     gate: 0.5                           # floor-plane match gate, metres
@@ -35,6 +37,7 @@ from ..global_tracking import GlobalTrackerConfig, global_tracker_config
 from ..layout import CONFIG_DIR, ConfigError, find_file, read_yaml
 from ..scoring import DEFAULT_GATE
 from ..sim import Scenario, scenario_from_dict
+from .oracle import EVAL_METHODS
 
 #: Where suites and their scenario files are looked up besides the suite's own folder.
 EVAL_DIR = os.path.join(CONFIG_DIR, "eval")
@@ -113,8 +116,9 @@ def load_suite(path: str, seeds: Sequence[int] | None = None,
     folder = os.path.dirname(os.path.abspath(path))
     methods = tuple(_list(data.get("methods", default_methods()), "methods", where))
     for m in methods:
-        if m not in RULES:
-            raise ConfigError(f"{where}: methods: unknown method {m!r} (known: {sorted(RULES)})")
+        if m not in RULES and m not in EVAL_METHODS:
+            raise ConfigError(f"{where}: methods: unknown method {m!r} "
+                              f"(known: {sorted(RULES) + list(EVAL_METHODS)})")
     seeds = tuple(seeds if seeds is not None else _list(data.get("seeds", [1]), "seeds", where))
     for s in seeds:
         if not isinstance(s, int) or isinstance(s, bool) or s < 0:

@@ -18,7 +18,7 @@ from .people import BodyModel, Crowd, MotionModel, Room, ScriptedPerson
 from .records import (RecordError, SimFrame, TruthFrame, TruthPerson, detections_to_json,
                       read_detections, read_truth, truth_to_json, write_detections,
                       write_truth)
-from .scenario import Scenario, load_scenario, room_from_views, scenario_from_dict
+from .scenario import SHIFT_STREAM, Scenario, load_scenario, room_from_views, scenario_from_dict
 
 __all__ = ["BodyModel", "CalibrationNoise", "MotionModel", "ObservationModel", "RecordError",
            "Room", "Scenario", "ScriptedPerson", "SimFrame", "Simulation", "TruthFrame",
@@ -30,9 +30,11 @@ __all__ = ["BodyModel", "CalibrationNoise", "MotionModel", "ObservationModel", "
 class Simulation:
     """A scenario run: frames of unit detections with their ground truth.
 
-    The seed fixes everything. Calibration error, walking, detection and false positives
-    draw from separate streams of it, so changing e.g. the miss rate leaves the walks and
-    the sensors' true poses as they were. ``frames()`` starts the run afresh each call.
+    The seed fixes everything. Calibration error, walking, detection, false positives and
+    the domain-shift knobs (position noise, outliers, camera pixel noise) draw from separate
+    streams of it, so changing e.g. the miss rate leaves the walks and the sensors' true
+    poses as they were. ``frames()`` starts the run afresh each call. A ``snapshot``
+    scenario places everyone afresh every frame and its units keep no names.
 
     Parameters
     ----------
@@ -44,6 +46,7 @@ class Simulation:
         self.layout = scenario.layout
         streams = np.random.SeedSequence(scenario.seed).spawn(4)
         self._streams = streams[1:]
+        self._shift = np.random.SeedSequence(scenario.seed, spawn_key=(SHIFT_STREAM,))
         #: Each sensor's true pose (calibration perturbed by the scenario's error), by id.
         self.true_geometries: dict[str, SensorGeometry] = scenario.calibration.true_geometries(
             self.layout, np.random.default_rng(streams[0]))
@@ -58,13 +61,17 @@ class Simulation:
         sc = self.scenario
         walk, detect, ghosts = (np.random.default_rng(s) for s in self._streams)
         crowd = Crowd(sc.room, sc.walkers, sc.scripted, sc.body, sc.motion, walk)
-        observer = Observer(self.true_geometries, sc.observation, detect, ghosts)
+        calibrated = {sid: self.layout.geometry(sid) for sid in self.layout.sensor_ids}
+        observer = Observer(self.true_geometries, sc.observation, detect, ghosts,
+                            np.random.default_rng(self._shift), calibrated, sc.snapshot)
         ids = [f"h{i + 1:02d}" for i in range(len(crowd))]
         dt = 1.0 / sc.rate
         skew = ClockSkew(self.layout.sensor_ids, sc.clock_skew, sc.rate)
         for k in range(sc.n_frames):
             stamp = k / sc.rate
-            if k:
+            if k and sc.snapshot:
+                crowd.scatter(stamp)
+            elif k:
                 crowd.step(stamp, dt)
             torso = crowd.torso()
             detections, persons, seen_by = skew.delay(*observer.observe(

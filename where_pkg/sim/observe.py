@@ -3,6 +3,12 @@
 Every unit observes with its *true* pose (the calibrated pose perturbed once per run) and
 reports in its own optical frame, so fusing with the calibration shows the calibration
 error, as with real sensors.
+
+Two kinds of unit: a ``depth`` unit (a Kinect-like person detector) reports the torso centre
+it measures, with depth and lateral noise and the near-surface bias; a ``camera`` unit
+reports the floor point under the person, the bottom-centre pixel of the person's box
+back-projected onto the floor through the pose it *believes* (its calibration), so its
+error grows with range and shows the calibration error through the image.
 """
 from __future__ import annotations
 
@@ -22,6 +28,14 @@ OCCLUSION_SAMPLES = 8
 GHOST_WIDTH, GHOST_HEIGHT = 0.45, 1.7
 #: Nearest optical depth at which a point is still projected (avoids dividing by ~0).
 MIN_PROJECTION_DEPTH = 0.05
+
+
+#: Unit kinds: a depth detector reporting torso centres, or a camera reporting foot points.
+DEPTH, CAMERA = "depth", "camera"
+UNIT_KINDS = (DEPTH, CAMERA)
+#: A camera's foot ray must point at least this far below the horizon (its psn z per unit
+#: length of the optical ray) to meet the floor.
+MIN_FOOT_RAY_DROP = 1e-6
 
 
 #: Calibration error models: one sigma per axis, or an exact size in a random direction.
@@ -84,6 +98,16 @@ class ObservationModel:
     max_occlusion : a person whose visible box is covered more than this by nearer people's
         boxes is not reported.
     track_gap : a unit keeps a person's name across up to this many frames without them.
+    position_noise : sigma of an extra isotropic floor-plane error of every report, metres
+        (added in psn x and y, on top of the depth and lateral noise).
+    surface_offset : every depth report also lies this many metres towards the sensor
+        along the ray from the body centre (``surface_bias`` in metres, added to it).
+    outlier_rate : probability that a report jumps (a skeleton jump, a wrong box).
+    outlier_noise : sigma of that jump on the floor plane, metres per axis.
+    unit_kind : ``depth`` (torso centres) or ``camera`` (floor points under the box; its
+        error is ``pixel_noise`` in the image, and it ignores depth_noise, lateral_noise,
+        surface_bias and surface_offset).
+    pixel_noise : sigma of a camera's box-foot pixel, per image axis, pixels.
     """
 
     depth_noise: float = 0.0015
@@ -96,6 +120,18 @@ class ObservationModel:
     min_visible_height: float = 0.25
     max_occlusion: float = 0.65
     track_gap: int = 5
+    position_noise: float = 0.0
+    surface_offset: float = 0.0
+    outlier_rate: float = 0.0
+    outlier_noise: float = 0.5
+    unit_kind: str = DEPTH
+    pixel_noise: float = 2.0
+
+    @property
+    def shifted(self) -> bool:
+        """Whether any domain-shift knob needs the shift stream (defaults draw nothing)."""
+        return (self.position_noise > 0.0 or self.outlier_rate > 0.0
+                or self.unit_kind == CAMERA)
 
 
 @dataclass
@@ -154,18 +190,31 @@ class Observer:
     rng : randomness of misses and noise.
     ghost_rng : randomness of false positives (apart, so that their rate leaves the rest of
         a run unchanged).
+    shift_rng : randomness of the domain-shift knobs (position noise, outliers, pixel
+        noise), drawn only when one is on (default: ``rng``).
+    calibrated : each sensor's calibrated geometry, by id, through which a camera unit
+        back-projects its foot pixels (default: the true ones, no calibration error).
+    snapshot : every frame independent: no name is kept from one frame to the next and a
+        false positive lasts one frame.
     """
 
     def __init__(self, truth: dict[str, SensorGeometry], model: ObservationModel,
-                 rng: np.random.Generator, ghost_rng: np.random.Generator):
+                 rng: np.random.Generator, ghost_rng: np.random.Generator,
+                 shift_rng: np.random.Generator | None = None,
+                 calibrated: dict[str, SensorGeometry] | None = None, snapshot: bool = False):
         self.ids = sorted(truth)
         self.model = model
         self.rng = rng
         self.ghost_rng = ghost_rng
+        self.shift_rng = rng if shift_rng is None else shift_rng
+        self.snapshot = snapshot
         geos = [truth[sid] for sid in self.ids]
         self.geometries = geos
         self.rotation = np.stack([g.optical_to_psn for g in geos])
         self.position = np.stack([g.position for g in geos])
+        believed = [(calibrated or truth)[sid] for sid in self.ids]
+        self.calibrated_rotation = np.stack([g.optical_to_psn for g in believed])
+        self.calibrated_height = np.array([g.position[2] for g in believed])
         self.focal = np.array([[g.fx, g.fy] for g in geos])
         self.centre_px = np.array([[g.cx, g.cy] for g in geos])
         self.size = np.array([g.image_size for g in geos], dtype=float)
@@ -208,6 +257,9 @@ class Observer:
                       & (shown[..., 0] >= m.min_visible)
                       & (shown[..., 1] >= m.min_visible_height))
         detectable &= self.occlusion(depth, box, visible) <= m.max_occlusion
+        if m.unit_kind == CAMERA:
+            # A box whose foot the image bottom cuts off gives no foot point: not reported.
+            detectable &= box[..., 3] <= self.size[:, None, 1]
         return Views(centre, lateral, np.stack([u_a, u_b], -1), box, visible, detectable)
 
     @staticmethod
@@ -231,9 +283,22 @@ class Observer:
     def reported_positions(self, views: Views, radius: np.ndarray) -> np.ndarray:
         """(S, n, 3) detector outputs in the optical frame, for everyone (noise drawn for all).
 
-        The centre of the visible part for people cut by the image border, pulled towards
-        the sensor by the visible-surface bias, plus depth and lateral noise.
+        A depth unit: the centre of the visible part for people cut by the image border,
+        pulled towards the sensor by the visible-surface bias and offset, plus depth and
+        lateral noise. A camera unit: :meth:`foot_points`. Then the floor-plane position
+        noise and outlier jumps. NaN where a camera's foot ray misses the floor (no report).
         """
+        m = self.model
+        if m.unit_kind == CAMERA:
+            pixel, floor = self._shift_draws(views.centre.shape[:2])
+            return self.foot_points(views, pixel) + self._to_optical(floor, calibrated=True)
+        out = self._depth_reports(views, radius)
+        if m.shifted:
+            out = out + self._to_optical(self._shift_draws(views.centre.shape[:2])[1],
+                                         calibrated=False)
+        return out
+
+    def _depth_reports(self, views: Views, radius: np.ndarray) -> np.ndarray:
         m, rng = self.model, self.rng
         c, lat, box, vis = views.centre, views.lateral, views.box, views.visible
         r = radius[None, :, None]
@@ -245,10 +310,49 @@ class Observer:
         depth = np.linalg.norm(c, axis=-1, keepdims=True)
         ray = c / np.maximum(depth, 1e-12)
         out = c + np.clip(t, -1.0, 1.0)[..., None] * r * lat - m.surface_bias * r * ray
+        if m.surface_offset:
+            out -= m.surface_offset * ray
         along = rng.normal(0.0, 1.0, c.shape[:2]) * m.depth_noise * c[..., 2] ** 2
         across = rng.normal(0.0, m.lateral_noise, c.shape)
         across -= np.sum(across * ray, axis=-1, keepdims=True) * ray
         return out + along[..., None] * ray + across
+
+    def _shift_draws(self, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """(S, n, 2) pixel noise and (S, n, 2) psn floor-plane error (position noise plus
+        outlier jumps), all drawn every frame in one order, so one knob leaves the others'
+        draws as they were."""
+        m, rng = self.model, self.shift_rng
+        pixel = rng.normal(0.0, 1.0, (*shape, 2)) * m.pixel_noise
+        floor = rng.normal(0.0, 1.0, (*shape, 2)) * m.position_noise
+        jumps = rng.random(shape) < m.outlier_rate
+        jump = rng.normal(0.0, 1.0, (*shape, 2)) * m.outlier_noise
+        return pixel, floor + np.where(jumps[..., None], jump, 0.0)
+
+    def _to_optical(self, floor: np.ndarray, calibrated: bool) -> np.ndarray:
+        """(S, n, 3) optical-frame vectors of (S, n, 2) psn floor-plane vectors, through the
+        true rotations or the calibrated ones."""
+        rotation = self.calibrated_rotation if calibrated else self.rotation
+        return np.einsum("snj,sjk->snk", floor, rotation[:, :2, :])
+
+    def foot_points(self, views: Views, pixel_noise: np.ndarray) -> np.ndarray:
+        """(S, n, 3) a camera's reports: the bottom-centre pixel of each (clipped) box, plus
+        ``pixel_noise`` (S, n, 2), back-projected onto the floor z = 0 through the unit's
+        calibrated pose, in that calibrated optical frame; NaN where the ray misses the floor.
+
+        The box spans the body's width at the torso, so its bottom centre lies under the
+        torso in the image, not at the feet: a camera looking down sees a person's vertical
+        slanted off its optical axis, and the point is off the feet by a few centimetres per
+        ten degrees off-axis, as a box detector's is (cut boxes are off more).
+        """
+        vis = views.visible
+        pixel = np.stack([0.5 * (vis[..., 0] + vis[..., 2]), vis[..., 3]], -1) + pixel_noise
+        ray = np.concatenate([(pixel - self.centre_px[:, None]) / self.focal[:, None],
+                              np.ones(pixel.shape[:2] + (1,))], -1)
+        drop = np.einsum("snk,sk->sn", ray, self.calibrated_rotation[:, 2, :])
+        hits = drop < -MIN_FOOT_RAY_DROP
+        scale = np.where(hits, self.calibrated_height[:, None] / np.where(hits, -drop, 1.0),
+                         np.nan)
+        return ray * scale[..., None]
 
     @staticmethod
     def roi(visible: np.ndarray) -> np.ndarray:
@@ -263,9 +367,14 @@ class Observer:
         positive), and for each person the ids of the units that reported them.
         """
         self.frame += 1
+        if self.snapshot:
+            for namer in self.namers:
+                namer.tracks.clear()
         views = self.views(torso, radius, height, torso_height)
         reported = self.reported_positions(views, radius)
         hit = views.detectable & (self.rng.random(views.detectable.shape) >= self.model.miss_rate)
+        if self.model.unit_kind == CAMERA:
+            hit &= np.isfinite(reported).all(axis=-1)
         detections: list[Detection] = []
         persons: list[int | None] = []
         seen_by: list[list[str]] = [[] for _ in range(len(radius))]
@@ -289,7 +398,7 @@ class Observer:
         if m.false_positive_rate <= 0.0:
             return ()
         alive = [g for g in self.ghosts[s] if g.frames_left > 0]
-        life = max(m.false_positive_frames, 1.0)
+        life = 1.0 if self.snapshot else max(m.false_positive_frames, 1.0)
         for _ in range(self.ghost_rng.poisson(m.false_positive_rate / life)):
             alive.append(self._new_ghost(s, int(self.ghost_rng.geometric(1.0 / life))))
         for ghost in alive:

@@ -360,6 +360,16 @@ class Crowd:
         self._advance_gait(before, dt)
         self._raise_arms(t)
 
+    def scatter(self, t: float) -> None:
+        """Everyone somewhere new, as if minutes had passed (a snapshot frame): scripted
+        people where their path is at time ``t``, every walker placed afresh at random, as at
+        the start (``min_spacing`` apart, inside the room, out of the furniture)."""
+        for i, person in enumerate(self.scripted):
+            self.floor[i] = person.position(t)
+        for k, area in enumerate(self.areas):
+            self.floor[self.n_scripted + k] = self._place(area, self.n_scripted + k)
+        self._raise_arms(t)
+
     def _advance_gait(self, before: np.ndarray, dt: float) -> None:
         moved = self.floor - before
         dist = np.hypot(moved[:, 0], moved[:, 1])

@@ -7,7 +7,11 @@ Keys (all but ``layout`` and ``people`` optional)::
                                 # from the seed (where_pkg/sim/random_layout.py)
     room: {x: [0, 5], y: [-2, 2]}   # psn metres; default: the sensors' views at torso height
     people: 8                   # random walkers; or a list of scripted people; or
-                                # {walkers: 8, scripted: [...]}
+                                # {walkers: 8, scripted: [...], straddling: {...}}
+    #   straddling: {pairs: 2, spacing: [0.3, 0.5]}: pairs of people side by side, spacing
+    #   metres apart (drawn per pair), walking up and down one unit's view border, one
+    #   just inside its horizontal view and one just outside, both seen by another unit;
+    #   the border, stretch and walk drawn from the seed for any layout (sim/straddle.py)
     #   scripted person: {at: [x, y]} standing, or {path: [[t, x, y], ...]};
     #   optional radius, height (metres), heading (degrees faced before the first move;
     #   default: along the path, or towards the room's centre), gestures: a list of
@@ -33,6 +37,18 @@ Keys (all but ``layout`` and ``people`` optional)::
     depth_noise: 0.0015         # sigma along the ray = depth_noise * z^2
     lateral_noise: 0.03         # metres
     surface_bias: 0.5           # fraction of the body radius towards the sensor
+    surface_offset: 0.0         # metres, also towards the sensor along the ray (0 to 0.5)
+    position_noise: 0.0         # sigma, metres, of an extra isotropic floor-plane error of
+                                # every report (psn x and y; on top of the two above)
+    outlier_rate: 0.0           # probability per report of a jump (skeleton jump, wrong box)
+    outlier_noise: 0.5          # sigma of that jump on the floor plane, metres per axis
+    unit_kind: depth            # depth: torso centres as above; camera: the floor point
+                                # under the person, the bottom-centre pixel of its clipped
+                                # box (plus pixel_noise) back-projected onto the floor through
+                                # the unit's calibrated pose; a box whose foot the image
+                                # bottom cuts off is not reported. A camera ignores
+                                # depth_noise, lateral_noise, surface_bias, surface_offset
+    pixel_noise: 2.0            # camera: sigma of the foot pixel per image axis, pixels
     miss_rate: 0.0              # per frame and visible person
     false_positive_rate: 0.0    # mean false detections per unit and frame
     false_positive_frames: 10   # mean lifetime of a false detection, frames
@@ -40,6 +56,15 @@ Keys (all but ``layout`` and ``people`` optional)::
     min_visible_height: 0.25    # least visible fraction of the body height
     max_occlusion: 0.65         # most covered fraction still detected
     track_gap: 5                # frames a unit keeps a name without seeing the person
+    snapshot: false             # true: every frame independent, as if minutes apart: the
+                                # walkers placed afresh at random (min_spacing, room,
+                                # furniture), scripted people where their path is, no unit
+                                # keeps a name (false positives last one frame)
+    declare: true               # the scenario's layout states what its units report, for
+                                # every sensor without a measurement block: point surface,
+                                # offset surface_bias * mean body radius + surface_offset
+                                # (when > 0, else centre; camera units: centre), no noise.
+                                # false: the layout as written (the fusion must learn it)
     duration: 60.0              # seconds
     rate: 30.0                  # frames per second
     seed: 0
@@ -55,11 +80,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..layout import ConfigError, Layout, read_yaml, resolve_layout
-from .observe import CALIBRATION_MODELS, CalibrationNoise, ObservationModel
+from ..layout import (CENTRE, SURFACE, ConfigError, Layout, Measurement, layout_from_dict,
+                      read_yaml, resolve_layout)
+from .observe import CALIBRATION_MODELS, CAMERA, UNIT_KINDS, CalibrationNoise, ObservationModel
 from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
                      MotionModel, Room, ScriptedPerson, Walls)
 from .random_layout import random_layout, random_layout_room
+from .straddle import StraddlingPair, parse_straddling, straddling_pairs
 
 #: Torso height at which the default room is the union of the sensors' views, metres.
 DEFAULT_ROOM_HEIGHT = 1.0
@@ -69,11 +96,17 @@ DEFAULT_ROOM_STEP = 0.05
 MAX_PLACEMENT_COVERAGE = 0.45
 #: Default walls: this far around the room and every sensor, metres, and this high.
 WALL_MARGIN, WALL_HEIGHT = 0.5, 2.8
+#: Stream keys of the domain-shift noise and of the straddling pairs:
+#: SeedSequence(seed, spawn_key=(key,)), beside Simulation's four (SeedSequence(seed)
+#: .spawn(4)) and the depth renderers' (4, unit), so they change none of those.
+SHIFT_STREAM, STRADDLE_STREAM = 5, 6
+#: Largest surface_offset, metres.
+MAX_SURFACE_OFFSET = 0.5
 
 _OBSERVATION_KEYS = {f.name for f in dataclasses.fields(ObservationModel)}
 _KEYS = ({"layout", "room", "people", "min_spacing", "speed", "pause", "body",
           "calibration_error", "duration", "rate", "seed", "description", "furniture", "walls",
-          "clock_skew"}
+          "clock_skew", "snapshot", "declare"}
          | _OBSERVATION_KEYS)
 _SCRIPTED_KEYS = {"at", "path", "radius", "height", "heading", "gestures"}
 
@@ -83,7 +116,10 @@ class Scenario:
     """A validated scenario: everything a simulation run needs.
 
     The furniture is part of the ``room`` (walkers avoid it); ``walls`` of None are the
-    default ones (:func:`default_walls`).
+    default ones (:func:`default_walls`). ``layout`` is the layout as simulated: with
+    ``declare`` its sensors state what they report (:func:`declared_layout`);
+    ``written_layout`` is the layout as the scenario names it (None: ``layout``).
+    ``scripted`` ends with the ``straddling`` pairs' people (inside, outside of each).
     """
 
     layout: Layout
@@ -101,13 +137,19 @@ class Scenario:
     source: str = "<scenario>"
     walls: Walls | None = None
     clock_skew: float = 0.0
-    #: The mapping it was validated from (a random layout is redrawn from it for a new seed).
+    snapshot: bool = False
+    straddling: tuple[StraddlingPair, ...] = ()
+    written_layout: Layout | None = None
+    #: The mapping it was validated from (a random layout and straddling pairs are redrawn
+    #: from it for a new seed).
     data: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
     base_dir: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         if self.walls is None:
             object.__setattr__(self, "walls", default_walls(self.layout, self.room))
+        if self.written_layout is None:
+            object.__setattr__(self, "written_layout", self.layout)
 
     @property
     def furniture(self) -> tuple[Furniture, ...]:
@@ -126,17 +168,18 @@ class Scenario:
 
     def with_overrides(self, seed: int | None = None,
                        duration: float | None = None) -> "Scenario":
-        """A copy with the seed and/or duration replaced (command-line options), validated."""
+        """A copy with the seed and/or duration replaced (command-line options), validated.
+
+        What was drawn from the seed when validating (a random layout, straddling pairs,
+        whose walks last the duration) is drawn again.
+        """
         changes: dict[str, Any] = {}
         if seed is not None:
             changes["seed"] = _whole(seed, "seed", self.source, minimum=0)
-            if self.data is not None and _random_layout_spec(self.data["layout"]) is not None:
-                data = {**self.data, "seed": changes["seed"]}
-                if duration is not None:
-                    data["duration"] = duration
-                return scenario_from_dict(data, self.source, self.base_dir)
         if duration is not None:
             changes["duration"] = _positive(duration, "duration", self.source)
+        if changes and self.data is not None and _drawn_when_validated(self.data):
+            return scenario_from_dict({**self.data, **changes}, self.source, self.base_dir)
         return dataclasses.replace(self, **changes)
 
 
@@ -179,20 +222,73 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
     furniture, walls = (data.get(k) for k in ("furniture", "walls"))
     room = Room(room.x, room.y, _furniture([] if furniture is None else furniture, source))
     walls = _walls({} if walls is None else walls, layout, room, source)
-    walkers, scripted = _people(data["people"], source)
+    walkers, scripted, straddle = _people(data["people"], source)
     _check_room_fits(room, walkers, body, motion, source)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{source}: description: must be text, got {description!r}")
+    calibration = _calibration(data.get("calibration_error", {}), source)
+    observation = _observation(data, source)
+    duration = _positive(data.get("duration", Scenario.duration), "duration", source)
+    pairs: tuple[StraddlingPair, ...] = ()
+    if straddle[0]:
+        # The borders the units really have: their true poses, as Simulation draws them.
+        truth = calibration.true_geometries(
+            layout, np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[0]))
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(STRADDLE_STREAM,)))
+        pairs = straddling_pairs(*straddle, truth, room, body, motion, duration, rng, source)
+    scripted += tuple(p for pair in pairs for p in (pair.inside, pair.outside))
+    declare = _flag(data.get("declare", True), "declare", source)
     return Scenario(
-        layout=layout, room=room, walkers=walkers, scripted=scripted, body=body,
-        motion=motion, calibration=_calibration(data.get("calibration_error", {}), source),
-        observation=_observation(data, source),
-        duration=_positive(data.get("duration", Scenario.duration), "duration", source),
+        layout=declared_layout(layout, observation, body) if declare else layout,
+        room=room, walkers=walkers, scripted=scripted, body=body, motion=motion,
+        calibration=calibration, observation=observation, duration=duration,
         rate=_positive(data.get("rate", Scenario.rate), "rate", source),
         seed=seed, description=description, source=source, walls=walls,
         clock_skew=_nonnegative(data.get("clock_skew", 0.0), "clock_skew", source),
-        data=dict(data), base_dir=None if base_dir is None else str(base_dir))
+        snapshot=_flag(data.get("snapshot", False), "snapshot", source), straddling=pairs,
+        written_layout=layout, data=dict(data),
+        base_dir=None if base_dir is None else str(base_dir))
+
+
+def true_measurement(observation: ObservationModel, body: BodyModel) -> Measurement:
+    """What the scenario's units really report: a depth unit the near surface, ``offset`` =
+    surface_bias * the mean body radius + surface_offset in front of the centre (the centre
+    when that is 0); a camera unit the centre (the floor point under it). No noise."""
+    if observation.unit_kind == CAMERA:
+        return Measurement(CENTRE)
+    offset = observation.surface_bias * float(np.mean(body.radius)) + observation.surface_offset
+    return Measurement(SURFACE, offset) if offset > 0.0 else Measurement(CENTRE)
+
+
+def declared_layout(layout: Layout, observation: ObservationModel, body: BodyModel) -> Layout:
+    """``layout`` with :func:`true_measurement` stated for every sensor that states none (a
+    sensor whose measurement is the default, centre without noise, counts as stating none)."""
+    stated = true_measurement(observation, body)
+    return with_measurements(layout, {sid: stated for sid, cfg in layout.sensors.items()
+                                      if cfg.measurement == Measurement()})
+
+
+def with_measurements(layout: Layout, measurements: Mapping[str, Measurement],
+                      where_options: Mapping[str, Any] | None = None) -> Layout:
+    """A copy of ``layout`` with these sensors' measurement blocks replaced and, if given,
+    these options merged into its ``fusion.where`` block; validated (ConfigError naming the
+    layout and the key if the fusion does not take an option)."""
+    if not measurements and not where_options:
+        return layout
+    data = layout.to_dict()
+    for sid, measurement in measurements.items():
+        data["sensors"][sid]["measurement"] = measurement.to_dict()
+    if where_options:
+        data["fusion"]["where"] = {**data["fusion"].get("where", {}), **where_options}
+    return layout_from_dict(data, source=layout.source)
+
+
+def _drawn_when_validated(data: Mapping[str, Any]) -> bool:
+    """Whether validating ``data`` draws from its seed (or fits walks to its duration)."""
+    people = data.get("people")
+    return (_random_layout_spec(data.get("layout")) is not None
+            or (isinstance(people, Mapping) and "straddling" in people))
 
 
 def _random_layout_spec(value: Any) -> Any:
@@ -260,21 +356,26 @@ def _body(value: Any, source: str) -> BodyModel:
                      positive=True))
 
 
-def _people(value: Any, source: str) -> tuple[int, tuple[ScriptedPerson, ...]]:
+def _people(value: Any, source: str
+            ) -> tuple[int, tuple[ScriptedPerson, ...], tuple[int, tuple[float, float]]]:
+    """Walkers, scripted people and the straddling pairs asked for (count, spacing)."""
+    none = (0, (0.0, 0.0))
     if isinstance(value, list):
         value = {"scripted": value}
     elif not isinstance(value, Mapping):
-        return _whole(value, "people", source, minimum=0), ()
-    unknown = set(value) - {"walkers", "scripted"}
+        return _whole(value, "people", source, minimum=0), (), none
+    unknown = set(value) - {"walkers", "scripted", "straddling"}
     if unknown:
         raise ConfigError(f"{source}: people: unknown key(s) {sorted(unknown)} "
-                          f"(known: ['scripted', 'walkers'])")
+                          f"(known: ['scripted', 'straddling', 'walkers'])")
     walkers = _whole(value.get("walkers", 0), "people.walkers", source, minimum=0)
     raw = value.get("scripted", [])
     if not isinstance(raw, list):
         raise ConfigError(f"{source}: people.scripted: must be a list, got {raw!r}")
+    straddle = (parse_straddling(value["straddling"], source) if "straddling" in value
+                else none)
     return walkers, tuple(_scripted(item, f"people.scripted[{i}]", source)
-                          for i, item in enumerate(raw))
+                          for i, item in enumerate(raw)), straddle
 
 
 def _scripted(item: Any, key: str, source: str) -> ScriptedPerson:
@@ -389,9 +490,18 @@ def _observation(data: Mapping, source: str) -> ObservationModel:
         if key == "track_gap":
             values[key] = _whole(value, key, source, minimum=0)
             continue
+        if key == "unit_kind":
+            _check(value in UNIT_KINDS, key, value, source,
+                   f"must be one of {'|'.join(UNIT_KINDS)}")
+            values[key] = value
+            continue
         number = _nonnegative(value, key, source)
-        if key in ("surface_bias", "min_visible", "min_visible_height", "max_occlusion"):
+        if key in ("surface_bias", "min_visible", "min_visible_height", "max_occlusion",
+                   "outlier_rate"):
             _check(0.0 <= number <= 1.0, key, value, source, "must be in [0, 1]")
+        if key == "surface_offset":
+            _check(number <= MAX_SURFACE_OFFSET, key, value, source,
+                   f"must be in [0, {MAX_SURFACE_OFFSET}] metres")
         if key == "miss_rate":
             _check(number < 1.0, key, value, source, "must be a probability in [0, 1)")
         if key == "false_positive_frames":
@@ -422,6 +532,11 @@ def _number(value: Any, key: str, source: str) -> float:
     _check(not isinstance(value, bool) and isinstance(value, (int, float))
            and math.isfinite(value), key, value, source, "must be a finite number")
     return float(value)
+
+
+def _flag(value: Any, key: str, source: str) -> bool:
+    _check(isinstance(value, bool), key, value, source, "must be true or false")
+    return value
 
 
 def _nonnegative(value: Any, key: str, source: str) -> float:

@@ -27,7 +27,7 @@ from ..layout import CONFIG_DIR, ConfigError, Layout, find_file
 from .body import JOINT_NAMES, BodyPose
 from .observe import Namer, Observer
 from .people import Crowd
-from .scenario import Scenario, load_scenario
+from .scenario import SHIFT_STREAM, Scenario, load_scenario
 
 #: Folder searched for a scenario given by a bare or relative file name.
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
@@ -95,12 +95,19 @@ def depth_rng(scenario: Scenario, sensor: str, layout: Layout | None = None
 
 
 def layout_differences(a: Layout, b: Layout) -> list[str]:
-    """How two layouts' sensors differ (ids, calibrated poses, sensor models); empty if not."""
+    """How two layouts' sensors differ (ids, calibrated poses, sensor models); empty if not.
+
+    What a sensor says it measures (its ``measurement`` block, which a scenario declares for
+    its simulated units) is not compared: the units' views do not depend on it.
+    """
     out = []
     if a.sensor_ids != b.sensor_ids:
         out.append(f"sensor ids {a.sensor_ids} vs {b.sensor_ids}")
     for sid in sorted(set(a.sensors) & set(b.sensors)):
-        if a.sensors[sid].to_dict() != b.sensors[sid].to_dict():
+        mine, theirs = (dict(layout.sensors[sid].to_dict()) for layout in (a, b))
+        mine.pop("measurement", None)
+        theirs.pop("measurement", None)
+        if mine != theirs:
             out.append(f"sensor {sid}")
     return out
 
@@ -130,7 +137,8 @@ class World:
     ``n_frames`` steps give the people of ``Simulation(scenario).frames()``; after
     ``n_frames`` steps the crowd starts over (everyone jumps back to their start). Another
     ``rate`` steps the same walks with another time step. Scripted people stand still at the
-    end of their paths, so the world loops rather than running on for ever.
+    end of their paths, so the world loops rather than running on for ever. In a
+    ``snapshot`` scenario the walkers are placed afresh every step.
     """
 
     def __init__(self, scenario: Scenario, rate: float | None = None):
@@ -158,7 +166,9 @@ class World:
             self.frame = 0
             self._restart()
         t = self.frame / self.rate
-        if self.frame:
+        if self.frame and self.scenario.snapshot:
+            self.crowd.scatter(t)
+        elif self.frame:
             self.crowd.step(t, 1.0 / self.rate)
         return WorldFrame(self.frame, self.loop, t, self.ids, self.crowd.torso().copy(),
                           self.crowd.height.copy(), self.crowd.joints())
@@ -255,10 +265,12 @@ class UnitObserver:
         self.sensor = sensor
         self.geometry = true_geometry(scenario, sensor, layout)
         index = layout.sensor_ids.index(sensor)
-        # Per-unit children of the simulation's detection and false-positive streams.
-        detect, ghosts = (np.random.default_rng(np.random.SeedSequence(
-            scenario.seed, spawn_key=(stream, index))) for stream in (DETECT_STREAM, GHOST_STREAM))
-        self.observer = Observer({sensor: self.geometry}, scenario.observation, detect, ghosts)
+        # Per-unit children of the simulation's detection, false-positive and shift streams.
+        detect, ghosts, shift = (np.random.default_rng(np.random.SeedSequence(
+            scenario.seed, spawn_key=(stream, index)))
+            for stream in (DETECT_STREAM, GHOST_STREAM, SHIFT_STREAM))
+        self.observer = Observer({sensor: self.geometry}, scenario.observation, detect, ghosts,
+                                 shift, {sensor: layout.geometry(sensor)}, scenario.snapshot)
         self.namer = _KeyedNamer(scenario.observation.track_gap)
         self.observer.namers[0] = self.namer
         #: Body radius of everyone (the world does not publish it): the body model's mean.

@@ -44,6 +44,8 @@ class ErrorModel:
     #: that; tighter only turns the rare large error of precise units (a skeleton jump)
     #: into a duplicate.
     FLOOR = 0.05 ** 2
+    #: The share of the prior's variance the learnt one may not go below.
+    PRIOR_FLOOR = 1.0
     PRIOR_RANGES = 5             # ranges over the depth range at which the prior is set
     #: The tail: reports that stand far off (a jump, a wrong box) are a share of a unit's
     #: reports, learnt as the share of its pairs beyond CAP ...
@@ -96,7 +98,8 @@ class ErrorModel:
             # distance and by being unambiguous, which favours the small errors, so a
             # learnt spread below the stated one is not trusted (and a gate tighter than
             # the stated noise separates people no better).
-            out.append(np.maximum(learnt, np.einsum("np,np->n", basis, prior[sensor])))
+            out.append(np.maximum(learnt, self.PRIOR_FLOOR
+                                  * np.einsum("np,np->n", basis, prior[sensor])))
         return np.maximum(out[0], self.FLOOR), np.maximum(out[1], self.FLOOR)
 
     def covariance(self, sensor: np.ndarray, ray: np.ndarray, r2: np.ndarray,
