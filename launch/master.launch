@@ -35,10 +35,9 @@
   <!-- The calibration: unit hosts read their sensor's entry from here, not from a file. -->
   <rosparam command="load" file="$(arg config)" ns="psn"/>
   <param name="/sim/scenario" value="$(arg scenario)" if="$(arg world)"/>
-  <!-- Real sensors and simulated depth units run the depth human detector, which reports
-       each person's torso centre, not the near surface (as in psn.launch). -->
-  <param name="/psn/fusion/where/surface_offset" value="0.0"
-         unless="$(eval arg('world') and arg('sim_mode') == 'detections')"/>
+  <!-- The depth human detector reports body centres: the layouts' default measurement
+       (docs/method.md). Light simulated units (sim_mode detections) report the near
+       surface; where learns that bias from the stream. -->
 
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
         if="$(arg world)"/>

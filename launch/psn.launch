@@ -30,10 +30,9 @@
   <!-- The calibration (layout YAML), read by the units and the fusion node. -->
   <rosparam command="load" file="$(arg config)" ns="psn"/>
   <param name="/sim/scenario" value="$(arg scenario)" if="$(eval arg('source') == 'sim')"/>
-  <!-- The depth human detector reports each person's torso centre, not the near surface the
-       WHERE rule otherwise allows for (docs/method.md, "the person's centre"). -->
-  <param name="/psn/fusion/where/surface_offset" value="0.0"
-         if="$(eval arg('source') == 'openni2' or arg('sim_mode') == 'depth')"/>
+  <!-- The depth human detector reports body centres: the layouts' default measurement
+       (docs/method.md). Light simulated units (sim_mode detections) report the near
+       surface; where learns that bias from the stream. -->
 
   <!-- Ground truth on /sim/people. -->
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
