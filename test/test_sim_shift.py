@@ -22,6 +22,11 @@ EXACT = {"calibration_error": {}, "depth_noise": 0.0, "lateral_noise": 0.0,
          "surface_bias": 0.0, "miss_rate": 0.0}
 
 
+def declared(*args) -> Measurement:
+    """A measurement as a layout states it."""
+    return Measurement(*args, declared=True)
+
+
 def scenario(base=PAPER, **changes):
     return scenario_from_dict({**base, "duration": 3.0, **changes}, base_dir="config/scenarios")
 
@@ -101,7 +106,7 @@ def test_camera_reports_the_floor_point_under_the_box():
     """On the floor, under the person; exactly so on the optical axis, and off it by what a
     box's bottom centre is off the feet in a camera looking down (verticals slant)."""
     sc = plaza(pixel_noise=0.0)
-    assert sc.layout.sensors["c1"].measurement == Measurement("centre")
+    assert sc.layout.sensors["c1"].measurement == declared("centre")
     for sid, psn, _, floor in reports(sc):
         geo = sc.layout.geometry(sid)
         off_axis = abs(math.degrees(math.atan2(*geo.to_optical(floor)[[0, 2]])))
@@ -206,25 +211,25 @@ def test_declare_states_what_the_units_report(tmp_path):
     def stated(sc):
         return {cfg.measurement for cfg in sc.layout.sensors.values()}
 
-    assert stated(scenario()) == {Measurement("surface", 0.5 * 0.225)}
-    assert stated(scenario(surface_offset=0.1)) == {Measurement("surface", 0.5 * 0.225 + 0.1)}
-    assert stated(scenario(surface_bias=0.0)) == {Measurement("centre")}
-    assert stated(scenario(unit_kind="camera")) == {Measurement("centre")}
+    assert stated(scenario()) == {declared("surface", 0.5 * 0.225)}
+    assert stated(scenario(surface_offset=0.1)) == {declared("surface", 0.5 * 0.225 + 0.1)}
+    assert stated(scenario(surface_bias=0.0)) == {declared("centre")}
+    assert stated(scenario(unit_kind="camera")) == {declared("centre")}
     assert stated(scenario(declare=False)) == {Measurement()}
     assert scenario(declare=False).layout.to_dict() == load_layout(
         "config/paper.yaml").to_dict()
     own = load_layout("config/paper.yaml").to_dict()
     own["sensors"]["id1"]["measurement"] = {"point": "surface", "offset": 0.3, "noise": 0.1}
     layout = scenario(layout=own).layout
-    assert layout.sensors["id1"].measurement == Measurement("surface", 0.3, 0.1)
-    assert layout.sensors["id2"].measurement == Measurement("surface", 0.5 * 0.225)
+    assert layout.sensors["id1"].measurement == declared("surface", 0.3, 0.1)
+    assert layout.sensors["id2"].measurement == declared("surface", 0.5 * 0.225)
     path = tmp_path / "sc.yaml"
     path.write_text("layout: paper.yaml\npeople: 2\nsurface_offset: 0.05\nduration: 0.1\n")
     out = tmp_path / "layout.yaml"
     assert sim_cli.main(["--scenario", str(path), "-o", str(tmp_path / "d.jsonl"),
                          "--layout-out", str(out), "--quiet"]) == 0
     written = load_layout(str(out))
-    assert written.sensors["id3"].measurement == Measurement("surface", 0.5 * 0.225 + 0.05)
+    assert written.sensors["id3"].measurement == declared("surface", 0.5 * 0.225 + 0.05)
 
 
 def test_where_oracle_is_told_the_true_error_model():

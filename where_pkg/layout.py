@@ -54,12 +54,15 @@ class Measurement:
     under a box) or ``surface`` (a detector that reports the near surface it sees, ``offset``
     metres in front of the centre along the ray). ``noise`` is the sigma of a report on the
     floor plane, metres; None leaves it to the fusion's prior. Both are priors: ``where``
-    learns each unit's real bias and noise from the stream.
+    learns each unit's real bias and noise from the stream. ``declared`` is False for a
+    sensor whose entry has no ``measurement``: the centre is then only a guess, and the
+    fusion holds its bias less tightly.
     """
 
     point: str = CENTRE
     offset: float = 0.0
     noise: float | None = None
+    declared: bool = False
 
     @property
     def surface_offset(self) -> float:
@@ -286,7 +289,8 @@ def _parse_sensor(sid: str, body: Any, where: str) -> SensorConfig:
     if not all(s >= 1 and float(s).is_integer() for s in size):
         raise ConfigError(f"{where}.image_size: need two positive whole pixel counts, "
                           f"got {list(size)}")
-    measurement = parse_measurement(body.get("measurement", {}), f"{where}.measurement")
+    measurement = (parse_measurement(body["measurement"], f"{where}.measurement")
+                   if "measurement" in body else Measurement())
     extra = {k: body[k] for k in body if k not in ("position", "orientation", "fov", "range",
                                                    "image_size", "measurement")}
     return SensorConfig(sid, position, orientation, fov, depth_range,
@@ -315,7 +319,7 @@ def parse_measurement(raw: Any, where: str) -> Measurement:
         noise = _metres(noise, f"{where}.noise", upper=5.0)
         if noise <= 0.0:
             raise ConfigError(f"{where}.noise: must be > 0 m (or left out), got {noise!r}")
-    return Measurement(point, offset, noise)
+    return Measurement(point, offset, noise, declared=True)
 
 
 def _metres(value: Any, where: str, upper: float) -> float:

@@ -2,7 +2,7 @@
 # errors are not the ones they assume. Every case says `declare: false`, so the layouts
 # state nothing about what the units measure and `where` runs on its own defaults;
 # `where_oracle` is `where` told the scenario's true error model (evaluation/oracle.py).
-# About 5 minutes on this project's 2-core machine.
+# About 5 minutes on this project's 2-core machine when quiet, 9 under load.
 description: >
   Three layouts: the paper's four Kinects (paper_crowd: 8 walkers, min_spacing 0.45 m),
   six tilted wall sensors (ring6_crowd: 8 walkers, 0.45 m) and a plaza of six cameras

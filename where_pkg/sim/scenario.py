@@ -256,17 +256,17 @@ def true_measurement(observation: ObservationModel, body: BodyModel) -> Measurem
     surface_bias * the mean body radius + surface_offset in front of the centre (the centre
     when that is 0); a camera unit the centre (the floor point under it). No noise."""
     if observation.unit_kind == CAMERA:
-        return Measurement(CENTRE)
+        return Measurement(CENTRE, declared=True)
     offset = observation.surface_bias * float(np.mean(body.radius)) + observation.surface_offset
-    return Measurement(SURFACE, offset) if offset > 0.0 else Measurement(CENTRE)
+    return (Measurement(SURFACE, offset, declared=True) if offset > 0.0
+            else Measurement(CENTRE, declared=True))
 
 
 def declared_layout(layout: Layout, observation: ObservationModel, body: BodyModel) -> Layout:
-    """``layout`` with :func:`true_measurement` stated for every sensor that states none (a
-    sensor whose measurement is the default, centre without noise, counts as stating none)."""
+    """``layout`` with :func:`true_measurement` stated for every sensor that states none."""
     stated = true_measurement(observation, body)
     return with_measurements(layout, {sid: stated for sid, cfg in layout.sensors.items()
-                                      if cfg.measurement == Measurement()})
+                                      if not cfg.measurement.declared})
 
 
 def with_measurements(layout: Layout, measurements: Mapping[str, Measurement],

@@ -61,7 +61,7 @@ def chunks(members: np.ndarray, labels: np.ndarray, xy: np.ndarray, chunk_size: 
 
 
 def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
-           global_rank: np.ndarray, n_sensors: int, gate: float) -> np.ndarray:
+           global_rank: np.ndarray, inflation: np.ndarray, gate: float) -> np.ndarray:
     """Group one chunk's detections sensor by sensor, each sensor by a global (Hungarian)
     assignment against the groups so far; returns a group label per detection.
 
@@ -70,7 +70,10 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
     members) and a compatible pair with every member. Components never mix, so step k
     takes the k-th sensor (in id order) of every component at once: a chunk needs as many
     steps as its most-seen component has sensors, not as the chunk has sensors.
+    ``inflation`` (S, S): the factor on the covariance of a pair of units' detections; a
+    detection and a group take the largest with the group's units.
     """
+    n_sensors = len(inflation)
     m = len(idx)
     sensor, pts = sensor_of[idx], xy_all[idx]
     cov = np.empty((m, 2, 2))
@@ -98,6 +101,7 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
     g_bonus = np.zeros((m, m))
     g_evidence = np.zeros((m, m))
     g_rank = np.zeros(m)
+    g_units = np.zeros((m, n_sensors), dtype=bool)
     rank = global_rank[idx]
     count = 0
     codes, which = np.unique(component * n_sensors + sensor, return_inverse=True)
@@ -113,8 +117,10 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
                 g_mean = np.einsum("gij,gj->gi", g_cov, g_vec[:count])
                 delta = pts[rows][:, None, :] - g_mean[None]
                 total = cov[rows][:, None] + g_cov[None]
+                widen = np.max(np.where(g_units[None, :count, :],
+                                        inflation[sensor[rows]][:, None, :], 1.0), axis=2)
                 d2 = (mahalanobis2(delta[..., 0], delta[..., 1], total[..., 0, 0],
-                                   total[..., 0, 1], total[..., 1, 1])
+                                   total[..., 0, 1], total[..., 1, 1]) / widen
                       - g_bonus[:count, rows].T - g_evidence[:count, rows].T)
                 feasible &= d2 < gate
                 # A tiny cost by canonical rank makes ties (identical detections) break
@@ -129,6 +135,7 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
                 g_compatible[c] &= compatible[r]
                 g_bonus[c] = np.maximum(g_bonus[c], bonus[r])
                 g_evidence[c] = np.minimum(g_evidence[c], evidence[r])
+                g_units[c, sensor[r]] = True
         new = rows[label[rows] < 0]
         end = count + len(new)
         label[new] = np.arange(count, end)
@@ -138,5 +145,6 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
         g_compatible[count:end] = compatible[new]
         g_bonus[count:end] = bonus[new]
         g_evidence[count:end] = evidence[new]
+        g_units[np.arange(count, end), sensor[new]] = True
         count = end
     return label

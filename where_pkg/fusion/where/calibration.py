@@ -17,58 +17,107 @@ CONSENSUS_UNITS = 3
 
 
 class OffsetEstimator:
-    """Each sensor's systematic floor-plane error: a shift, a small turn about the sensor and
-    a bias along its rays (reports nearer or farther than the body centre).
+    """Each sensor's systematic floor-plane error: a shift, a small turn about the sensor, a
+    bias along its rays (reports nearer or farther than the body centre), and a lag (its
+    frames older or newer than the others', which moves what it sees along each walker's
+    velocity).
 
     Pairs of detections of two sensors that are surely one person should coincide once
-    corrected: p_a + c_a + t_a J d_a + b_a u_a = p_b + c_b + t_b J d_b + b_b u_b, with c a
-    shift, t a small turn, J the 90-degree rotation, d = p - s the ray from the sensor s and
-    u = d / |d|. These equations are accumulated (least squares, fading over ``window``
-    frames) and solved every RESOLVE_EVERY frames, every unknown pulled towards zero so that
-    what no pair constrains stays as calibrated and declared.
+    corrected: p_a + c_a + t_a J d_a + b_a u_a + l_a v_a = (the same for b), with c a shift,
+    t a small turn, J the 90-degree rotation, d = p - s the ray from the sensor s, u = d / |d|,
+    l a lag in frames and v the detection's velocity (metres a frame, from its unit's track;
+    0 when unknown). These equations are accumulated (least squares, fading over ``window``
+    frames) and solved every RESOLVE_EVERY frames, every unknown pulled towards zero by its
+    prior (the configured calibration error, the declared or guessed bias, LAG_SIGMA) so
+    that what no pair constrains stays as calibrated and declared; how sure the corrections
+    are (their posterior) enters the gate.
     """
 
     RESOLVE_EVERY = 30    # frames between solutions
-    RESOLVE_EARLY = 10    # ... during the first WARM_UP frames
+    RESOLVE_EARLY = 5     # ... during the first WARM_UP frames
     ROBUST_M = 0.2        # least residual at which a pair counts half, metres
     WARM_UP = 300
-    PRIOR_WEIGHT = 5.0    # pull of each correction towards 0, in pairs' worth
-    LEVER_M = 3.0         # a turn is weighed in the prior as the shift it makes this far out
-    UNKNOWNS = 4          # shift x, shift y, turn, bias along the ray
+    #: The scale of one pair's residual, metres: the prior of an unknown with sigma s is
+    #: worth (RESIDUAL_M / s)^2 pairs, and the posterior covariance is RESIDUAL_M^2 times
+    #: the inverse of the normal matrix.
+    RESIDUAL_M = 0.1
+    #: Prior sigma of a unit's lag, frames.
+    LAG_SIGMA = 3.0
+    UNKNOWNS = 5          # shift x, shift y, turn, bias along the ray, lag
 
-    def __init__(self, sensor_xy: np.ndarray, window: int, min_pairs: int):
+    def __init__(self, sensor_xy: np.ndarray, window: int, min_pairs: int,
+                 translation: float = 0.05, rotation_rad: float = 0.0175,
+                 bias_sigma: np.ndarray | float = 0.03):
         n = len(sensor_xy)
         k = self.UNKNOWNS
         self.sensor_xy, self.min_pairs = sensor_xy, min_pairs
         self.fade = 1.0 - 1.0 / window
+        sigma = np.tile([translation, translation, rotation_rad, 0.0, self.LAG_SIGMA], (n, 1))
+        sigma[:, 3] = bias_sigma
+        self.prior = ((self.RESIDUAL_M / np.maximum(sigma, 1e-3)) ** 2).ravel()
         self.normal = np.zeros((k * n, k * n))
         self.rhs = np.zeros(k * n)
         self.pairs = np.zeros(n)          # pairs each sensor took part in
-        self.shift = np.zeros((n, 2))
-        self.turn = np.zeros(n)
-        self.bias = np.zeros(n)
+        #: (S, 5) the corrections: shift x, y (m), turn (rad), bias (m), lag (frames).
+        self.solution = np.zeros((n, k))
+        #: (S, 5, 5) covariance of each sensor's corrections (the prior's until it learns).
+        self.prior_posterior = np.stack([np.diag(row) for row in
+                                         self.RESIDUAL_M ** 2 / self.prior.reshape(n, k)])
+        self.posterior = self.prior_posterior.copy()
         self.frames = self.folded = 0
         self.pending: list[tuple] = []
+
+    @property
+    def shift(self) -> np.ndarray:
+        return self.solution[:, :2]
+
+    @property
+    def turn(self) -> np.ndarray:
+        return self.solution[:, 2]
+
+    @property
+    def bias(self) -> np.ndarray:
+        return self.solution[:, 3]
+
+    @property
+    def lag(self) -> np.ndarray:
+        return self.solution[:, 4]
 
     @property
     def trusted(self) -> np.ndarray:
         """(S,) whether each sensor took part in enough pairs to be corrected."""
         return self.pairs >= self.min_pairs
 
-    def correct(self, xy: np.ndarray, sensor: np.ndarray) -> np.ndarray:
-        """Floor points (N, 2) of detections of ``sensor`` (N,) with the corrections."""
+    def _jacobian(self, xy: np.ndarray, sensor: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """(N, 2, 5) how each correction moves each floor point."""
         d = xy - self.sensor_xy[sensor]
-        turn = self.turn[sensor]
-        unit = d / np.maximum(np.linalg.norm(d, axis=1), 0.1)[:, None]
-        return (xy + self.shift[sensor] + np.stack([-turn * d[:, 1], turn * d[:, 0]], axis=1)
-                + self.bias[sensor][:, None] * unit)
+        jac = np.zeros((len(xy), 2, self.UNKNOWNS))
+        jac[:, 0, 0] = jac[:, 1, 1] = 1.0
+        jac[:, 0, 2], jac[:, 1, 2] = -d[:, 1], d[:, 0]
+        jac[:, :, 3] = d / np.maximum(np.linalg.norm(d, axis=1), 0.1)[:, None]
+        jac[:, :, 4] = velocity
+        return jac
 
-    def add(self, a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray) -> bool:
-        """Keep the pairs (sensor a[k] saw pa[k], sensor b[k] saw pb[k]) of one frame; they
-        are folded in at the next solution (so a frame costs next to nothing). True when
-        the corrections were solved anew."""
+    def correct(self, xy: np.ndarray, sensor: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """Floor points (N, 2) of detections of ``sensor`` (N,) with the corrections."""
+        return xy + np.einsum("nik,nk->ni", self._jacobian(xy, sensor, velocity),
+                              self.solution[sensor])
+
+    def uncertainty(self, xy: np.ndarray, sensor: np.ndarray,
+                    velocity: np.ndarray) -> np.ndarray:
+        """(3, N) covariance (xx, xy, yy) of the corrections at floor points ``xy`` of
+        ``sensor``'s detections: how far off its calibration, bias and lag may still be."""
+        jac = self._jacobian(xy, sensor, velocity)
+        cov = np.einsum("nik,nkl,njl->nij", jac, self.posterior[sensor], jac)
+        return np.stack([cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]])
+
+    def add(self, a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+            va: np.ndarray, vb: np.ndarray) -> bool:
+        """Keep the pairs (sensor a[k] saw pa[k] moving va[k], sensor b[k] saw pb[k] moving
+        vb[k]) of one frame; they are folded in at the next solution (so a frame costs next
+        to nothing). True when the corrections were solved anew."""
         if len(a):
-            self.pending.append((self.frames, a, b, pa, pb))
+            self.pending.append((self.frames, a, b, pa, pb, va, vb))
         self.frames += 1
         # Often while the first corrections build up, then at the steady pace.
         every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
@@ -85,13 +134,13 @@ class OffsetEstimator:
         self.folded = self.frames
         if not self.pending:
             return
-        frame, a, b, pa, pb = (np.concatenate(v) for v in zip(*[
+        frame, a, b, pa, pb, va, vb = (np.concatenate(v) for v in zip(*[
             (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
         self.pending.clear()
         # Robust: a pair that the current corrections leave much farther apart than its
         # sensors' other pairs is most likely two people (one seen by each unit only), and
         # weighs little (Cauchy weight).
-        residual = self.correct(pa, a) - self.correct(pb, b)
+        residual = self.correct(pa, a, va) - self.correct(pb, b, vb)
         r2 = np.sum(residual ** 2, axis=1)
         # The scale: ROBUST_M, or the median residual of the sensor pair's pairs in this
         # batch if larger (a pair of sensors far off before its corrections build up).
@@ -102,15 +151,8 @@ class OffsetEstimator:
             mine = pair_key == key
             scale2[mine] = max(self.ROBUST_M ** 2, float(np.median(r2[mine])))
         weight = self.fade ** (self.frames - frame) / (1.0 + r2 / scale2)
-        da, db = pa - self.sensor_xy[a], pb - self.sensor_xy[b]
-        ua = da / np.maximum(np.linalg.norm(da, axis=1), 0.1)[:, None]
-        ub = db / np.maximum(np.linalg.norm(db, axis=1), 0.1)[:, None]
         k = self.UNKNOWNS
-        rows = np.zeros((len(a), 2, 2 * k))  # c_a (x, y), t_a, b_a, c_b (x, y), t_b, b_b
-        rows[:, 0, 0], rows[:, 0, 2], rows[:, 0, 3] = 1, -da[:, 1], ua[:, 0]
-        rows[:, 1, 1], rows[:, 1, 2], rows[:, 1, 3] = 1, da[:, 0], ua[:, 1]
-        rows[:, 0, 4], rows[:, 0, 6], rows[:, 0, 7] = -1, db[:, 1], -ub[:, 0]
-        rows[:, 1, 5], rows[:, 1, 6], rows[:, 1, 7] = -1, -db[:, 0], -ub[:, 1]
+        rows = np.concatenate([self._jacobian(pa, a, va), -self._jacobian(pb, b, vb)], axis=2)
         rows *= np.sqrt(weight)[:, None, None]
         target = (pb - pa) * np.sqrt(weight)[:, None]
         index = np.concatenate([k * a[:, None] + np.arange(k), k * b[:, None] + np.arange(k)],
@@ -121,14 +163,47 @@ class OffsetEstimator:
         np.add.at(self.pairs, np.concatenate([a, b]), 1)
 
     def _solve(self) -> None:
-        n = len(self.sensor_xy)
-        w = self.PRIOR_WEIGHT
-        prior = np.tile([w, w, w * self.LEVER_M ** 2, w], n)
-        solution = np.linalg.solve(self.normal + np.diag(prior), self.rhs).reshape(n, -1)
+        n, k = len(self.sensor_xy), self.UNKNOWNS
+        inverse = np.linalg.inv(self.normal + np.diag(self.prior))
         trusted = self.trusted[:, None]
-        self.shift = np.where(trusted, solution[:, :2], 0.0)
-        self.turn = np.where(trusted[:, 0], solution[:, 2], 0.0)
-        self.bias = np.where(trusted[:, 0], solution[:, 3], 0.0)
+        self.solution = np.where(trusted, (inverse @ self.rhs).reshape(n, k), 0.0)
+        blocks = np.stack([inverse[k * s:k * s + k, k * s:k * s + k] for s in range(n)])
+        self.posterior = np.where(trusted[:, :, None], self.RESIDUAL_M ** 2 * blocks,
+                                  self.prior_posterior)
+
+
+class VelocityMemory:
+    """Each unit track's floor velocity, metres a frame, from its own last positions: the
+    mean over up to SPAN frames (a frame's noise would swamp a walker's 2-5 cm a frame)."""
+
+    SPAN = 10
+    LEAST_SPAN = 4
+
+    def __init__(self):
+        self.history: dict[tuple, list[tuple[int, np.ndarray]]] = {}
+        self.frame = 0
+
+    def update(self, keys: list[tuple], xy: np.ndarray) -> np.ndarray:
+        """(N, 2) velocity of each detection's track (0 where too short), after adding
+        this frame's positions."""
+        self.frame += 1
+        out = np.zeros((len(keys), 2))
+        for k, key in enumerate(keys):
+            track = self.history.setdefault(key, [])
+            if track and self.frame - track[-1][0] > 2:
+                track.clear()
+            track.append((self.frame, xy[k].copy()))
+            if len(track) > self.SPAN:
+                del track[0]
+            span = self.frame - track[0][0]
+            if span >= self.LEAST_SPAN:
+                out[k] = (xy[k] - track[0][1]) / span
+        if self.frame % 30 == 0:
+            stale = [key for key, track in self.history.items()
+                     if self.frame - track[-1][0] > 2]
+            for key in stale:
+                del self.history[key]
+        return out
 
 
 class NearestBySensor:
@@ -213,5 +288,5 @@ def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
     return np.concatenate(out_i), np.concatenate(out_j)
 
 
-__all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "consensus_pairs",
-           "unambiguous"]
+__all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "VelocityMemory",
+           "consensus_pairs", "unambiguous"]

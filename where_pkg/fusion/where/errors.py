@@ -35,7 +35,7 @@ class ErrorModel:
     """
 
     RESOLVE_EVERY = 30
-    RESOLVE_EARLY = 10
+    RESOLVE_EARLY = 5
     WARM_UP = 300
     PRIOR_PAIRS = 20.0
     CAP = 9.21                   # chi-square(2) 99 % quantile
@@ -47,6 +47,11 @@ class ErrorModel:
     #: The share of the prior's variance the learnt one may not go below.
     PRIOR_FLOOR = 1.0
     PRIOR_RANGES = 5             # ranges over the depth range at which the prior is set
+    #: An error can belong to a pair of units rather than to either: one whose frames lag
+    #: the other's by a few frames disagrees with it by the walkers' motion. Each pair's
+    #: mean Mahalanobis^2 (capped at PAIR_CAP, prior PAIR_PRIOR pairs at the model's 2)
+    #: over 2 widens its covariance, never narrows it.
+    PAIR_CAP, PAIR_PRIOR = 4.0 * 9.21, 20.0
     #: The tail: reports that stand far off (a jump, a wrong box) are a share of a unit's
     #: reports, learnt as the share of its pairs beyond CAP ...
     TAIL_PRIOR, TAIL_PRIOR_PAIRS = 0.02, 50.0
@@ -82,6 +87,10 @@ class ErrorModel:
         self.tail_counts = np.zeros((3, len(far)))
         self.tail_share = np.full(len(far), self.TAIL_PRIOR)
         self.tail_variance = np.full(len(far), self.TAIL_SIGMA ** 2)
+        # Faded counts and sums of capped Mahalanobis^2 per (ordered) pair of units.
+        self.pair_counts = np.zeros((2, len(far), len(far)))
+        #: (S, S) factor on the covariance of pairs of each two units (>= 1).
+        self.inflation = np.ones((len(far), len(far)))
         self.frames = self.folded = 0
         self.pending: list[tuple] = []
 
@@ -130,11 +139,13 @@ class ErrorModel:
 
     # -- learning ---------------------------------------------------------------------------
     def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray, ray_a: np.ndarray,
-            ray_b: np.ndarray) -> None:
+            ray_b: np.ndarray, known: np.ndarray) -> None:
         """Keep one frame's pairs: sensors a[k] and b[k] saw one person ``residual[k]`` (2,)
-        apart, along rays ray_a[k], ray_b[k] (from each sensor to its report)."""
+        apart, along rays ray_a[k], ray_b[k] (from each sensor to its report); ``known``
+        (3, K): the part of the residual's covariance that is not the reports' noise (how
+        far the corrections may still be off)."""
         if len(a):
-            self.pending.append((self.frames, a, b, residual, ray_a, ray_b))
+            self.pending.append((self.frames, a, b, residual, ray_a, ray_b, known.T))
         self.frames += 1
         every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
         if self.frames % every == 0:
@@ -147,22 +158,28 @@ class ErrorModel:
             self.normal[k] *= fade
             self.rhs[k] *= fade
         self.tail_counts *= fade
+        self.pair_counts *= fade
         self.folded = self.frames
         if not self.pending:
             return
-        frame, a, b, e, ray_a, ray_b = (np.concatenate(v) for v in zip(*[
+        frame, a, b, e, ray_a, ray_b, known = (np.concatenate(v) for v in zip(*[
             (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
         self.pending.clear()
+        known = known.T
         r2a = np.maximum(np.sum(ray_a ** 2, axis=1), 0.01)
         r2b = np.maximum(np.sum(ray_b ** 2, axis=1), 0.01)
         cov_a = self.covariance(a, ray_a, r2a)
         cov_b = self.covariance(b, ray_b, r2b)
-        total = cov_a + cov_b
+        total = cov_a + cov_b + known
         d2 = ((total[2] * e[:, 0] ** 2 - 2 * total[1] * e[:, 0] * e[:, 1]
                + total[0] * e[:, 1] ** 2) / (total[0] * total[2] - total[1] ** 2))
         capped = np.minimum(1.0, self.CAP / np.maximum(d2, 1e-12))
-        moment = np.stack([e[:, 0] ** 2, e[:, 0] * e[:, 1], e[:, 1] ** 2]) * capped
+        moment = np.stack([e[:, 0] ** 2, e[:, 0] * e[:, 1], e[:, 1] ** 2]) * capped - known
         age = self.fade ** (self.frames - frame)
+        # Each pair of units: how much larger its residuals are than their model says.
+        ratio = np.minimum(d2, self.PAIR_CAP) * age
+        np.add.at(self.pair_counts[0], (a, b), age)
+        np.add.at(self.pair_counts[1], (a, b), ratio)
         beyond = (d2 > self.CAP) * age
         size = 0.5 * np.sum(e ** 2, axis=1) * beyond
         for mine in (a, b):
@@ -185,6 +202,11 @@ class ErrorModel:
             np.add.at(self.range_sum, mine, np.sqrt(r2))
 
     def _solve(self) -> None:
+        count = self.pair_counts[0] + self.pair_counts[0].T
+        summed = self.pair_counts[1] + self.pair_counts[1].T
+        # E[d^2] = 2 for two dimensions; PAIR_PRIOR pairs of the model's own say.
+        self.inflation = np.maximum(1.0, (summed + 2.0 * self.PAIR_PRIOR)
+                                    / (2.0 * (count + self.PAIR_PRIOR)))
         total, beyond, size = self.tail_counts
         self.tail_share = np.clip((beyond + self.TAIL_PRIOR * self.TAIL_PRIOR_PAIRS)
                                   / (total + self.TAIL_PRIOR_PAIRS),

@@ -10,11 +10,19 @@ from ...layout import SURFACE, Layout
 from ..common import FusionResult, close_pairs, component_labels, owners_from_labels, \
     sorted_by_rank
 from .assignment import Pairs, assign, chunks, mahalanobis2
-from .calibration import NearestBySensor, OffsetEstimator, consensus_pairs, unambiguous
+from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
+                          unambiguous)
 from .errors import ErrorModel
 from .memory import AssociationMemory, multi_member_groups
 from .options import ISOLATION_RADIUS, WhereOptions
 from .visibility import SensorViews, log_probability
+
+
+#: Prior sigma of the bias along the rays of a unit that declares it reports body centres,
+#: and of one that declares nothing (it may report a near surface 0.1-0.2 m in front),
+#: metres.
+DECLARED_CENTRE_SIGMA = 0.03
+UNDECLARED_BIAS_SIGMA = 0.1
 
 
 class WhereRule:
@@ -36,29 +44,37 @@ class WhereRule:
                           for m in measurements])
         surface = np.array([o.surface_sigma if m.point == SURFACE else 0.0
                             for m in measurements])
-        # The prior error model: report noise and calibration translation in every
-        # direction, the near-surface offset's spread and depth noise (z^2) along the ray,
-        # calibration rotation (times the range) across it.
-        base = noise ** 2 + translation ** 2
+        # How well each unit's bias along its rays is known before it learns it: as
+        # declared (a surface offset varies by surface_sigma), or not declared at all.
+        bias_sigma = np.array([(o.surface_sigma if m.point == SURFACE else DECLARED_CENTRE_SIGMA)
+                               if m.declared else UNDECLARED_BIAS_SIGMA for m in measurements])
+        # The prior noise model: each report's noise in every direction, the near-surface
+        # offset's spread and depth noise (z^2) along the ray. The calibration error is not
+        # noise: it is the offsets' posterior (OffsetEstimator), which shrinks as they learn.
         zeros = np.zeros(len(noise))
-        self.prior_along = np.stack([base + surface ** 2, zeros,
+        self.prior_along = np.stack([noise ** 2 + surface ** 2, zeros,
                                      np.full(len(noise), o.depth_noise ** 2)], axis=1)
-        self.prior_across = np.stack([base, np.full(len(noise), rotation ** 2)], axis=1)
+        self.prior_across = np.stack([noise ** 2, zeros], axis=1)
+        self.translation, self.rotation, self.bias_sigma = translation, rotation, bias_sigma
         self.reset()
 
-    #: Frames between those the offsets and the error model learn from: consecutive frames
-    #: of a stream tell nearly the same, and learning from each would cost a third of the
-    #: fusion time.
+    #: Frames between those the offsets and the error model learn from once warmed up:
+    #: consecutive frames of a stream tell nearly the same, and learning from each would
+    #: cost a third of the fusion time. During the first WARM_UP frames (and so in a short
+    #: set of snapshots) every frame teaches, so that the model converges within seconds.
     LEARN_EVERY = 3
+    WARM_UP = 300
 
     def reset(self) -> None:
         """Forget the stream: association memory, learnt offsets and error model."""
         o = self.options
         self.frame = 0
         self.memory = AssociationMemory(o.memory_frames)
+        self.velocities = VelocityMemory()
         window = max(1, o.calibration_window // self.LEARN_EVERY)   # in frames learnt from
-        self.offsets = OffsetEstimator(self.sensor_xy, window,
-                                       o.calibration_min_pairs)
+        #                                                              once warmed up
+        self.offsets = OffsetEstimator(self.sensor_xy, window, o.calibration_min_pairs,
+                                       self.translation, self.rotation, self.bias_sigma)
         self.errors = ErrorModel(self.prior_along, self.prior_across, self.views.depth_min,
                                  self.views.depth_max, window,
                                  o.calibration_min_pairs)
@@ -71,10 +87,11 @@ class WhereRule:
             return FusionResult(np.zeros(0, dtype=np.intp))
         o = self.options
         sensor = batch.sensor
-        position, centred, ray, r2, cut_sigma = self._centres(batch)
-        xy = position[:, :2]
-        cov = self.errors.covariance(sensor, ray, r2, cut_sigma ** 2)
         keys = [(d.sensor, d.name) for d in batch.detections]
+        position, centred, velocity, ray, r2, cut_sigma = self._centres(batch, keys)
+        xy = position[:, :2]
+        known = self.offsets.uncertainty(xy, sensor, velocity)
+        cov = self.errors.covariance(sensor, ray, r2, cut_sigma ** 2) + known
         remembered = self.memory.pairs(keys)
         # Pairs that could be one person: other sensors, within the error gate less the
         # credit of a remembered association and the view evidence.
@@ -97,13 +114,15 @@ class WhereRule:
             for chunk in chunks(np.flatnonzero(crowded), labels, xy, o.chunk_size):
                 chunk = sorted_by_rank(chunk, batch.rank)
                 local = assign(chunk, labels[chunk], sensor, xy, cov, pairs, n, batch.rank,
-                               len(self.sensor_xy), self.gate)
+                               self.errors.inflation, self.gate)
                 labels[chunk] = local + fresh
                 fresh += int(local.max()) + 1
         self.memory.update(keys, multi_member_groups(labels), remembered)
         self.frame += 1
-        if (o.self_calibration or o.learn_errors) and self.frame % self.LEARN_EVERY == 0:
-            self._learn(i, j, pair_dist, hidden, labels, position, centred, sensor)
+        if (o.self_calibration or o.learn_errors) and (
+                self.frame <= self.WARM_UP or self.frame % self.LEARN_EVERY == 0):
+            self._learn(i, j, pair_dist, hidden, labels, position, centred, velocity, sensor,
+                        known)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
         count = np.bincount(owner, minlength=n)
@@ -116,7 +135,7 @@ class WhereRule:
         unit's learnt error model, a Gaussian with a broad tail (jumps, wrong boxes): a
         large residual costs less than the Gaussian alone says, never less than the tail."""
         delta = xy[i] - xy[j]
-        total = cov[:, i] + cov[:, j]
+        total = (cov[:, i] + cov[:, j]) * self.errors.inflation[sensor[i], sensor[j]]
         core = mahalanobis2(*delta.T, *total)
         share, wide = self.errors.tail(sensor[i], sensor[j])
         wide = wide + 0.5 * (total[0] + total[2])
@@ -125,11 +144,12 @@ class WhereRule:
                     - 0.5 * np.sum(delta ** 2, axis=1) / wide)
         return -2.0 * np.logaddexp(np.log1p(-share) - 0.5 * core, log_tail)
 
-    def _centres(self, batch: DetectionBatch):
+    def _centres(self, batch: DetectionBatch, keys: list[tuple]):
         """Where each detection puts the person's centre: moved back along the ray by the
         declared near-surface offset, outwards when its box is cut by the image border,
         then corrected by its sensor's learnt offsets. Returns (position (N, 3), the
-        uncorrected floor points, ray from the sensor, its length^2, border sigma)."""
+        uncorrected floor points, their tracks' velocities, ray from the sensor, its
+        length^2, border sigma)."""
         sensor = batch.sensor
         position = batch.position.copy()
         ray = position[:, :2] - self.sensor_xy[sensor]
@@ -138,11 +158,12 @@ class WhereRule:
         shift, cut_sigma = self.views.border_cut(batch)
         position[:, :2] += shift
         centred = position[:, :2].copy()
+        velocity = self.velocities.update(keys, centred)
         if self.options.self_calibration:
-            position[:, :2] = self.offsets.correct(centred, sensor)
+            position[:, :2] = self.offsets.correct(centred, sensor, velocity)
         ray = position[:, :2] - self.sensor_xy[sensor]
         r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
-        return position, centred, ray, r2, cut_sigma
+        return position, centred, velocity, ray, r2, cut_sigma
 
     def _view_evidence(self, i, j, position, cov, sensor):
         """Evidence for pairs (i, j) being one person, from who could see whom, in
@@ -172,7 +193,8 @@ class WhereRule:
         return 2.0 * np.minimum(both, 0.0), hidden
 
     # -- learning ---------------------------------------------------------------------------
-    def _learn(self, i, j, pair_dist, hidden, labels, position, centred, sensor) -> None:
+    def _learn(self, i, j, pair_dist, hidden, labels, position, centred, velocity, sensor,
+               known) -> None:
         """Teach the offsets and the error model from this frame's pairs that are surely
         one person: unambiguous lone pairs in both units' overlap, and detections that join
         a consensus of three or more units."""
@@ -192,11 +214,12 @@ class WhereRule:
         ci, cj = consensus_pairs(labels, sensor, position[:, :2], o.calibration_radius)
         a, b = np.concatenate([li, ci]), np.concatenate([lj, cj])
         if o.self_calibration:
-            self.offsets.add(sensor[a], sensor[b], centred[a], centred[b])
+            self.offsets.add(sensor[a], sensor[b], centred[a], centred[b], velocity[a],
+                             velocity[b])
         if o.learn_errors:
             xy, origin = position[:, :2], self.sensor_xy[sensor]
             self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
-                            xy[b] - origin[b])
+                            xy[b] - origin[b], known[:, a] + known[:, b])
 
     # -- what it learnt ---------------------------------------------------------------------
     def report(self) -> dict[str, dict]:
@@ -214,6 +237,7 @@ class WhereRule:
                 "shift_m": [round(float(v), 3) for v in self.offsets.shift[k]],
                 "turn_deg": round(math.degrees(float(self.offsets.turn[k])), 2),
                 "bias_m": round(float(self.offsets.bias[k]), 3),
+                "lag_frames": round(float(self.offsets.lag[k]), 2),
                 "range_m": round(rng, 2),
                 "sigma_along_m": round(along, 3),
                 "sigma_across_m": round(across, 3),
