@@ -29,6 +29,7 @@ class PsnChecks(unittest.TestCase):
         self.lock = threading.Lock()
         self.where = []         # (received time, WhereArray, truth count)
         self.unit_levels = []   # (time, {unit: level})
+        self.unit_values = {}   # unit: its last /diagnostics values
         self.truth = TruthWatcher(self.layout, MATCH_M)
         rospy.Subscriber("/where", WhereArray, self.on_where, queue_size=200)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics)
@@ -43,6 +44,10 @@ class PsnChecks(unittest.TestCase):
             "where_fusion: unit")}
         with self.lock:
             self.unit_levels.append((time.monotonic(), levels))
+            for status in msg.status:
+                if status.name.startswith("where_fusion: unit"):
+                    self.unit_values[status.hardware_id] = {v.key: v.value
+                                                            for v in status.values}
 
     def wait_for_where(self, seconds=20.0):
         deadline = time.monotonic() + seconds
@@ -70,6 +75,13 @@ class PsnChecks(unittest.TestCase):
         self.assertGreater(len(merged), 0, "no removed detection was listed")
         self.assertTrue(all(d.name and d.sensor and d.roi.width > 0 for d in merged))
         self.assertTrue(all(d.sensor != h.human.sensor for h in humans for d in h.merged))
+        # What where learnt of each unit is on /diagnostics, from pairs it saw.
+        with self.lock:
+            values = dict(self.unit_values)
+        self.assertEqual(sorted(values), self.layout.sensor_ids)
+        for unit, value in values.items():
+            self.assertGreater(int(value.get("learnt_pairs", "0")), 0, f"{unit}: {value}")
+            self.assertLess(float(value["learnt_sigma_along_m"]), 1.0, f"{unit}: {value}")
 
     def check_fault(self):
         self.wait_for_where()

@@ -119,3 +119,30 @@ def test_bad_arguments_fail_with_a_message(args, words):
     assert out.returncode == 2
     for word in words:
         assert word in out.stderr
+
+
+def test_reports_what_where_learnt(tmp_path):
+    # A simulated walk whose units report the near surface, undeclared: where_fuse says on
+    # stderr, and in --report's JSON, what it learnt of each unit.
+    det = tmp_path / "det.jsonl"
+    sim = subprocess.run(
+        [sys.executable, os.path.join(ROOT, "scripts", "where_sim"), "--scenario",
+         os.path.join(CONFIG, "scenarios", "paper_crowd.yaml"), "-o", str(det),
+         "--duration", "5"],
+        capture_output=True, text=True, timeout=120,
+        env=dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", "")))
+    assert sim.returncode == 0, sim.stderr
+    report = tmp_path / "learnt.json"
+    out = run(["--config", PAPER, str(det), "-o", str(tmp_path / "out.jsonl"),
+               "--report", str(report)])
+    assert out.returncode == 0, out.stderr
+    learnt = json.loads(report.read_text())
+    assert sorted(learnt) == ["id1", "id2", "id3", "id4"]
+    for sensor, values in learnt.items():
+        assert f"where_fuse: learnt {sensor}: {values['pairs']} pairs" in out.stderr
+        assert values["pairs"] > 0
+        # The simulator's units report 0.11 m in front of the body centre.
+        assert 0.03 < values["bias_m"] < 0.25, values
+    bad = run(["--config", PAPER, str(det), "-o", str(tmp_path / "o.jsonl"), "--report",
+               str(tmp_path / "no" / "such" / "dir.json")])
+    assert bad.returncode == 2 and "cannot write" in bad.stderr

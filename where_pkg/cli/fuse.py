@@ -67,11 +67,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.quiet:
         print(f"where_fuse: {frames} frames fused with '{layout.fusion.method}', "
               f"{bad} malformed", file=sys.stderr)
-        for sensor, values in learnt.items():
-            print(f"where_fuse: learnt {sensor}: {values['pairs']} pairs, shift "
-                  f"{values['shift_m']} m, turn {values['turn_deg']} deg, bias "
-                  f"{values['bias_m']} m, noise {values['sigma_along_m']} m along / "
-                  f"{values['sigma_across_m']} m across at {values['range_m']} m", file=sys.stderr)
+        for sensor, v in learnt.items():
+            print(f"where_fuse: learnt {sensor}: {v['pairs']} pairs, shift {v['shift_m']} m, "
+                  f"turn {v['turn_deg']} deg, bias {v['bias_m']} m, lag {v['lag_frames']} "
+                  f"frames, noise {v['sigma_along_m']} m along / {v['sigma_across_m']} m "
+                  f"across at {v['range_m']} m", file=sys.stderr)
     if args.report:
         text = json.dumps(learnt, indent=2, sort_keys=True)
         if args.report == "-":

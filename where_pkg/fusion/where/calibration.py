@@ -44,6 +44,10 @@ class OffsetEstimator:
     #: Prior sigma of a unit's lag, frames.
     LAG_SIGMA = 3.0
     UNKNOWNS = 5          # shift x, shift y, turn, bias along the ray, lag
+    POSTERIOR_FLOOR = 0.25
+    #: Sigmas of the ridge the corrections are solved with: shift (m), turn (rad), bias
+    #: (m), lag (frames).
+    LEARN_SIGMA = (0.1, 0.1, 0.03, 0.1, 1.5)
 
     def __init__(self, sensor_xy: np.ndarray, window: int, min_pairs: int,
                  translation: float = 0.05, rotation_rad: float = 0.0175,
@@ -55,6 +59,10 @@ class OffsetEstimator:
         sigma = np.tile([translation, translation, rotation_rad, 0.0, self.LAG_SIGMA], (n, 1))
         sigma[:, 3] = bias_sigma
         self.prior = ((self.RESIDUAL_M / np.maximum(sigma, 1e-3)) ** 2).ravel()
+        # What the corrections are pulled towards 0 by when solved: far weaker than what
+        # the gate assumes before it learns (a user's calibration may be off by far more
+        # than stated, and it must still be learnt), the same for every unit.
+        self.ridge = np.tile((self.RESIDUAL_M / np.array(self.LEARN_SIGMA)) ** 2, n)
         self.normal = np.zeros((k * n, k * n))
         self.rhs = np.zeros(k * n)
         self.pairs = np.zeros(n)          # pairs each sensor took part in
@@ -164,17 +172,28 @@ class OffsetEstimator:
 
     def _solve(self) -> None:
         n, k = len(self.sensor_xy), self.UNKNOWNS
-        inverse = np.linalg.inv(self.normal + np.diag(self.prior))
         trusted = self.trusted[:, None]
-        self.solution = np.where(trusted, (inverse @ self.rhs).reshape(n, k), 0.0)
-        blocks = np.stack([inverse[k * s:k * s + k, k * s:k * s + k] for s in range(n)])
-        self.posterior = np.where(trusted[:, :, None], self.RESIDUAL_M ** 2 * blocks,
-                                  self.prior_posterior)
+        solution = np.linalg.solve(self.normal + np.diag(self.ridge), self.rhs)
+        self.solution = np.where(trusted, solution.reshape(n, k), 0.0)
+        inverse = np.linalg.inv(self.normal + np.diag(self.prior))
+        blocks = self.RESIDUAL_M ** 2 * np.stack([inverse[k * s:k * s + k, k * s:k * s + k]
+                                                  for s in range(n)])
+        # Never surer than POSTERIOR_FLOOR of the prior's variance, unknown by unknown: the
+        # model (a shift, a turn, a bias, a lag) can fit what is not calibration, and some
+        # of its combinations are seen by no pair (facing units on a line), and would then
+        # be confidently wrong.
+        prior = np.diagonal(self.prior_posterior, axis1=1, axis2=2)
+        short = np.maximum(self.POSTERIOR_FLOOR * prior
+                           - np.diagonal(blocks, axis1=1, axis2=2), 0.0)
+        blocks = blocks + short[:, :, None] * np.eye(k)[None]
+        self.posterior = np.where(trusted[:, :, None], blocks, self.prior_posterior)
 
 
 class VelocityMemory:
-    """Each unit track's floor velocity, metres a frame, from its own last positions: the
-    mean over up to SPAN frames (a frame's noise would swamp a walker's 2-5 cm a frame)."""
+    """Each unit track's floor velocity, metres a frame, from its own earlier positions: the
+    mean over up to SPAN frames before this one (a frame's noise would swamp a walker's
+    2-5 cm a frame, and a velocity that held this frame's own error would let a lag smooth
+    the noise instead of finding a lag)."""
 
     SPAN = 10
     LEAST_SPAN = 4
@@ -184,20 +203,21 @@ class VelocityMemory:
         self.frame = 0
 
     def update(self, keys: list[tuple], xy: np.ndarray) -> np.ndarray:
-        """(N, 2) velocity of each detection's track (0 where too short), after adding
-        this frame's positions."""
+        """(N, 2) velocity of each detection's track (0 where too short), then this frame's
+        positions are added."""
         self.frame += 1
         out = np.zeros((len(keys), 2))
         for k, key in enumerate(keys):
             track = self.history.setdefault(key, [])
             if track and self.frame - track[-1][0] > 2:
                 track.clear()
+            if track:
+                span = track[-1][0] - track[0][0]
+                if span >= self.LEAST_SPAN:
+                    out[k] = (track[-1][1] - track[0][1]) / span
             track.append((self.frame, xy[k].copy()))
-            if len(track) > self.SPAN:
+            if len(track) > self.SPAN + 1:
                 del track[0]
-            span = self.frame - track[0][0]
-            if span >= self.LEAST_SPAN:
-                out[k] = (xy[k] - track[0][1]) / span
         if self.frame % 30 == 0:
             stale = [key for key, track in self.history.items()
                      if self.frame - track[-1][0] > 2]

@@ -100,9 +100,13 @@ class WhereRule:
         i, j, pair_dist = all_i[other], all_j[other], dist[other]
         bonus = self.memory.bonus(remembered, i, j, o.memory_bonus)
         d2 = self._robust_d2(i, j, xy, cov, sensor)
+        # Pairs to learn from are chosen by distance, not by the gate (a unit off by more than
+        # its prior is what they must teach): keep them before the gate cuts.
+        close = pair_dist < o.calibration_radius
+        learning = (i[close], j[close], pair_dist[close])
         reach = d2 - bonus < self.gate
-        i, j, d2, bonus, pair_dist = i[reach], j[reach], d2[reach], bonus[reach], pair_dist[reach]
-        evidence, hidden = self._view_evidence(i, j, position, cov, sensor)
+        i, j, d2, bonus = i[reach], j[reach], d2[reach], bonus[reach]
+        evidence = self._view_evidence(i, j, position, cov, sensor)
         within = d2 - bonus - evidence < self.gate
         pairs = Pairs(i[within], j[within], bonus[within], evidence[within])
         labels = component_labels(n, pairs.i, pairs.j)
@@ -121,8 +125,7 @@ class WhereRule:
         self.frame += 1
         if (o.self_calibration or o.learn_errors) and (
                 self.frame <= self.WARM_UP or self.frame % self.LEARN_EVERY == 0):
-            self._learn(i, j, pair_dist, hidden, labels, position, centred, velocity, sensor,
-                        known)
+            self._learn(*learning, labels, position, centred, velocity, sensor, known)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
         count = np.bincount(owner, minlength=n)
@@ -169,13 +172,10 @@ class WhereRule:
         """Evidence for pairs (i, j) being one person, from who could see whom, in
         Mahalanobis^2 units (never for, only against): 2 ln of the likelihood ratio's view
         terms. One person at the fused point must lie in both views; two people at i and
-        at j must each lie in their own unit's view. Returns (evidence, hidden): hidden
-        where each of the pair would be hidden from the other's unit by a nearer detection
-        of that unit (two people in line between facing units: each unit's absence of the
-        other is explained, so the pair is no lesson for the learning).
+        at j must each lie in their own unit's view.
         """
         if not len(i):
-            return np.zeros(0), np.zeros(0, dtype=bool)
+            return np.zeros(0)
         a, b = sensor[i], sensor[j]
         var_i = 0.5 * (cov[0, i] + cov[2, i])
         var_j = 0.5 * (cov[0, j] + cov[2, j])
@@ -187,28 +187,29 @@ class WhereRule:
                 + log_probability(p(fused, b, fused_sigma))
                 - log_probability(p(position[i], a, np.sqrt(var_i)))
                 - log_probability(p(position[j], b, np.sqrt(var_j))))
-        xy = position[:, :2]
-        hidden = (self.views.occluded(position[i], b, xy, sensor)
-                  & self.views.occluded(position[j], a, xy, sensor))
-        return 2.0 * np.minimum(both, 0.0), hidden
+        return 2.0 * np.minimum(both, 0.0)
 
     # -- learning ---------------------------------------------------------------------------
-    def _learn(self, i, j, pair_dist, hidden, labels, position, centred, velocity, sensor,
+    def _learn(self, i, j, pair_dist, labels, position, centred, velocity, sensor,
                known) -> None:
         """Teach the offsets and the error model from this frame's pairs that are surely
         one person: unambiguous lone pairs in both units' overlap, and detections that join
         a consensus of three or more units."""
         o = self.options
-        close = (pair_dist < o.calibration_radius) & ~hidden
-        li, lj, ld = i[close], j[close], pair_dist[close]
+        # Two people in line between facing units, each hidden from the other's unit by the
+        # other: each unit's absence of the other is explained, and they are no lesson.
+        xy = position[:, :2]
+        hidden = (self.views.occluded(position[i], sensor[j], xy, sensor)
+                  & self.views.occluded(position[j], sensor[i], xy, sensor))
+        li, lj, ld = i[~hidden], j[~hidden], pair_dist[~hidden]
         if len(li):
             near = ld < ISOLATION_RADIUS
             lone = NearestBySensor(len(labels), len(self.sensor_xy), sensor, li[near],
                                    lj[near], ld[near], ISOLATION_RADIUS)
             keep = unambiguous(lone, li, lj, ld, sensor)
             li, lj = li[keep], lj[keep]
-            _, surely = self.views.could_see(position[np.concatenate([li, lj])],
-                                             np.concatenate([sensor[lj], sensor[li]]))
+            surely = self.views.in_view(position[np.concatenate([li, lj])],
+                                        np.concatenate([sensor[lj], sensor[li]]))
             overlap = surely[:len(li)] & surely[len(li):]
             li, lj = li[overlap], lj[overlap]
         ci, cj = consensus_pairs(labels, sensor, position[:, :2], o.calibration_radius)

@@ -47,8 +47,6 @@ class SensorViews:
         self.view_margin = view_margin
         self.translation_sigma = translation_sigma
         self.rotation_sigma = rotation_sigma_rad
-        self.margin_base = view_margin + 2.0 * translation_sigma
-        self.margin_per_metre = 2.0 * rotation_sigma_rad
 
     def border_cut(self, batch: DetectionBatch) -> tuple[np.ndarray, np.ndarray]:
         """How each detection's box is cut by the left or right image border.
@@ -81,21 +79,13 @@ class SensorViews:
         rng = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
         return x, z, rng
 
-    def could_see(self, points: np.ndarray, sensors: np.ndarray,
-                  slack: np.ndarray | float = 0.0) -> tuple[np.ndarray, ...]:
-        """Could sensor ``sensors[k]`` have seen a person at psn point ``points[k]``?
-
-        Returns (could, surely): in the frustum (horizontal angle, depth range) widened by
-        the view margin, twice the calibration error at that range and ``slack[k]``; and in
-        the frustum itself. The vertical angle is not tested: a person spans floor to head
-        height, so the centre may be out of the vertical view.
-        """
-        x, z, rng = self._frustum(points, sensors)
-        margin = self.margin_base + self.margin_per_metre * rng + slack
-        near, far = self.depth_min[sensors], self.depth_max[sensors]
+    def in_view(self, points: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+        """(N,) whether psn point ``points[k]`` lies in the view of ``sensors[k]``: inside
+        its depth range and horizontal angle. (The vertical angle is not tested: a person
+        spans floor to head height, so the centre may be out of the vertical view.)"""
+        x, z, _ = self._frustum(points, sensors)
         edge = self.tan_half_hfov[sensors] * np.maximum(z, 0.0)
-        could = (z >= near - margin) & (z <= far + margin) & (x <= edge + margin)
-        return could, could & (z >= near) & (z <= far) & (x <= edge)
+        return (z >= self.depth_min[sensors]) & (z <= self.depth_max[sensors]) & (x <= edge)
 
     def probability(self, points: np.ndarray, sensors: np.ndarray,
                     sigma: np.ndarray) -> np.ndarray:

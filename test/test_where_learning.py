@@ -1,0 +1,68 @@
+"""What ``where`` learns of its units from the stream: bias, lag, noise, and the pairs it
+refuses to learn from. Simulated units whose errors the layout does not state."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from where_pkg.fusion import Fuser
+from where_pkg.layout import layout_from_dict
+from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
+
+from conftest import ROOT
+
+SCENARIOS = os.path.join(ROOT, "config", "scenarios")
+
+
+def simulated(name: str, seed: int = 1, **overrides):
+    """(layout as written, frames) of a scenario whose units declare nothing."""
+    base = load_scenario(os.path.join(SCENARIOS, name))
+    data = {**base.data, "declare": False, "seed": seed, **overrides}
+    scenario = scenario_from_dict(data, source=f"{name} {overrides}", base_dir=SCENARIOS)
+    return scenario.layout, Simulation(scenario).run()
+
+
+def learnt(layout, frames, **options):
+    """The fuser after the frames, and the count errors of each frame."""
+    data = layout.with_fusion("where").to_dict()
+    data["fusion"]["where"] = options
+    fuser = Fuser(layout_from_dict(data))
+    errors = []
+    for frame in frames:
+        humans = fuser.fuse(frame.detections)
+        errors.append(len(humans) - sum(1 for p in frame.people if p.seen_by))
+    return fuser, np.array(errors)
+
+
+def test_undeclared_near_surface_reports_are_learnt_as_a_bias():
+    # Every report 0.2 m towards its sensor; the layout says nothing. Facing units put each
+    # person 0.4 m apart along the line between them until the bias is learnt.
+    layout, frames = simulated("ring6_crowd.yaml", surface_bias=0.0, surface_offset=0.2,
+                               duration=10.0)
+    fuser, errors = learnt(layout, frames)
+    bias = [v["bias_m"] for v in fuser.report().values()]
+    assert min(bias) > 0.1 and max(bias) < 0.3, bias
+    assert np.mean(errors[-150:] == 0) >= 0.98
+
+
+def test_a_unit_whose_frames_lag_is_learnt_as_a_lag():
+    # Every second unit reports what it saw 6 frames ago (200 ms at 30 Hz).
+    layout, frames = simulated("ring6_crowd.yaml", clock_skew=0.2, duration=12.0)
+    fuser, _ = learnt(layout, frames)
+    lag = {sid: v["lag_frames"] for sid, v in fuser.report().items()}
+    ids = sorted(lag)
+    behind = np.mean([lag[s] for s in ids[1::2]]) - np.mean([lag[s] for s in ids[0::2]])
+    assert behind == pytest.approx(6.0, abs=1.5), lag
+
+
+@pytest.mark.parametrize("sigma", [0.1, 0.2])
+def test_report_noise_is_learnt(sigma):
+    # Isotropic floor-plane noise of a known sigma, far above the 0.05 m prior.
+    layout, frames = simulated("ring6_crowd.yaml", lateral_noise=0.0, position_noise=sigma,
+                               duration=8.0)
+    fuser, _ = learnt(layout, frames)
+    learnt_sigma = np.median([0.5 * (v["sigma_along_m"] + v["sigma_across_m"])
+                              for v in fuser.report().values()])
+    assert 0.6 * sigma < learnt_sigma < 1.3 * sigma
