@@ -44,8 +44,8 @@ class ErrorModel:
     #: that; tighter only turns the rare large error of precise units (a skeleton jump)
     #: into a duplicate.
     FLOOR = 0.05 ** 2
-    #: The share of the prior's variance the learnt one may not go below.
-    PRIOR_FLOOR = 1.0
+    #: The share of the prior's variance the learnt one may not go below (its sigma's half).
+    PRIOR_FLOOR = 0.25
     PRIOR_RANGES = 5             # ranges over the depth range at which the prior is set
     #: An error can belong to a pair of units rather than to either: one whose frames lag
     #: the other's by a few frames disagrees with it by the walkers' motion. Each pair's
@@ -103,10 +103,10 @@ class ErrorModel:
         for theta, prior, powers in zip(self.theta, self.prior, (ALONG_POWERS, ACROSS_POWERS)):
             basis = _basis(scaled, powers)
             learnt = np.einsum("np,np->n", basis, theta[sensor])
-            # Only ever wider than the prior: the pairs it learns from are chosen by
+            # Never below half the prior's sigma: the pairs it learns from are chosen by
             # distance and by being unambiguous, which favours the small errors, so a
-            # learnt spread below the stated one is not trusted (and a gate tighter than
-            # the stated noise separates people no better).
+            # learnt spread far below the stated one is not trusted; but a prior that is
+            # far too wide (a Kinect's depth law on cameras 20 m away) must give way.
             out.append(np.maximum(learnt, self.PRIOR_FLOOR
                                   * np.einsum("np,np->n", basis, prior[sensor])))
         return np.maximum(out[0], self.FLOOR), np.maximum(out[1], self.FLOOR)
