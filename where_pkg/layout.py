@@ -220,15 +220,19 @@ def find_file(value: str, folders, where: str, what: str = "") -> str:
                       f"{[os.path.dirname(os.path.abspath(p)) for p in candidates]})")
 
 
+def refuse_unknown(mapping: Mapping, known, where: str) -> None:
+    """ConfigError naming the keys of ``mapping`` that are not ``known``."""
+    unknown = set(mapping) - set(known)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(known)})")
+
+
 def layout_from_dict(data: Any, source: str = "<layout>") -> Layout:
     """Validate a layout mapping (from YAML or the parameter server)."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: a layout must be a mapping with a 'sensors' key, "
                           f"got {type(data).__name__}")
-    unknown = set(data) - _TOP_KEYS
-    if unknown:
-        raise ConfigError(f"{source}: unknown key(s) {sorted(unknown)} "
-                          f"(known: {sorted(_TOP_KEYS)})")
+    refuse_unknown(data, _TOP_KEYS, source)
     frame_id = data.get("frame_id", "psn")
     if not isinstance(frame_id, str) or not frame_id:
         raise ConfigError(f"{source}: frame_id must be a non-empty string, got {frame_id!r}")
@@ -270,10 +274,7 @@ def _parse_sensors(raw: Any, source: str) -> dict[str, SensorConfig]:
 def _parse_sensor(sid: str, body: Any, where: str) -> SensorConfig:
     if not isinstance(body, Mapping):
         raise ConfigError(f"{where}: must be a mapping, got {body!r}")
-    unknown = set(body) - _SENSOR_KEYS
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} "
-                          f"(known: {sorted(_SENSOR_KEYS)})")
+    refuse_unknown(body, _SENSOR_KEYS, where)
     for key in ("position", "orientation"):
         if key not in body:
             raise ConfigError(f"{where}: missing key '{key}'")
@@ -302,10 +303,7 @@ def parse_measurement(raw: Any, where: str) -> Measurement:
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{where}: must be a mapping {{point: centre|surface, offset: m, "
                           f"noise: m}}, got {raw!r}")
-    unknown = set(raw) - _MEASUREMENT_KEYS
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} "
-                          f"(known: {sorted(_MEASUREMENT_KEYS)})")
+    refuse_unknown(raw, _MEASUREMENT_KEYS, where)
     point = raw.get("point", CENTRE)
     if point not in MEASURED_POINTS:
         raise ConfigError(f"{where}.point: must be one of {list(MEASURED_POINTS)}, got {point!r}")

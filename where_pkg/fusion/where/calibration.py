@@ -16,6 +16,21 @@ SEPARATION = 0.3
 CONSENSUS_UNITS = 3
 
 
+def add_at(target: np.ndarray, index, values) -> None:
+    """``np.add.at(target, index, values)`` by bincounts over the flat indices: the same
+    sums, several times faster on the thousands of entries a fold adds. ``index``: an int
+    array into the first axis, or a tuple of them into the first axes; ``target``
+    contiguous."""
+    index = np.broadcast_arrays(*(index if isinstance(index, tuple) else (index,)))
+    lead, inner = target.shape[:len(index)], target.shape[len(index):]
+    flat = np.ravel_multi_index(tuple(index), lead).ravel()
+    values = np.broadcast_to(values, index[0].shape + inner).reshape(len(flat), -1)
+    size = int(np.prod(lead))
+    rows = target.reshape(size, -1)
+    for column in range(values.shape[1]):
+        rows[:, column] += np.bincount(flat, values[:, column], minlength=size)
+
+
 class OffsetEstimator:
     """Each sensor's systematic floor-plane error: a shift, a small turn about the sensor, a
     bias along its rays (reports nearer or farther than the body centre), and a lag (its
@@ -165,19 +180,21 @@ class OffsetEstimator:
         target = (pb - pa) * np.sqrt(weight)[:, None]
         index = np.concatenate([k * a[:, None] + np.arange(k), k * b[:, None] + np.arange(k)],
                                axis=1)
-        np.add.at(self.normal, (index[:, :, None], index[:, None, :]),
-                  np.einsum("kri,krj->kij", rows, rows))
-        np.add.at(self.rhs, index, np.einsum("kri,kr->ki", rows, target))
-        np.add.at(self.pairs, np.concatenate([a, b]), 1)
+        add_at(self.normal, (index[:, :, None], index[:, None, :]),
+               np.einsum("kri,krj->kij", rows, rows))
+        add_at(self.rhs, index, np.einsum("kri,kr->ki", rows, target))
+        add_at(self.pairs, np.concatenate([a, b]), 1.0)
 
     def _solve(self) -> None:
         n, k = len(self.sensor_xy), self.UNKNOWNS
         trusted = self.trusted[:, None]
         solution = np.linalg.solve(self.normal + np.diag(self.ridge), self.rhs)
         self.solution = np.where(trusted, solution.reshape(n, k), 0.0)
-        inverse = np.linalg.inv(self.normal + np.diag(self.prior))
-        blocks = self.RESIDUAL_M ** 2 * np.stack([inverse[k * s:k * s + k, k * s:k * s + k]
-                                                  for s in range(n)])
+        # Each unit's own block only (its corrections' spread were the others' known): a
+        # few 5 x 5 inverses rather than one of the whole system, which grows as S^3.
+        full = self.normal + np.diag(self.prior)
+        blocks = np.stack([full[k * s:k * s + k, k * s:k * s + k] for s in range(n)])
+        blocks = self.RESIDUAL_M ** 2 * np.linalg.inv(blocks)
         # Never surer than POSTERIOR_FLOOR of the prior's variance, unknown by unknown: the
         # model (a shift, a turn, a bias, a lag) can fit what is not calibration, and some
         # of its combinations are seen by no pair (facing units on a line), and would then
@@ -197,33 +214,66 @@ class VelocityMemory:
 
     SPAN = 10
     LEAST_SPAN = 4
+    #: A track unseen for more frames than this starts afresh.
+    GAP = 2
 
     def __init__(self):
-        self.history: dict[tuple, list[tuple[int, np.ndarray]]] = {}
+        self.index: dict[tuple, int] = {}
+        # Per track: the frames and floor points of its last SPAN + 1 sightings (a ring),
+        # how many it holds, and where the newest is.
+        self.frames = np.zeros((0, self.SPAN + 1), dtype=np.int64)
+        self.points = np.zeros((0, self.SPAN + 1, 2))
+        self.count = np.zeros(0, dtype=np.intp)
+        self.newest = np.zeros(0, dtype=np.intp)
         self.frame = 0
 
     def update(self, keys: list[tuple], xy: np.ndarray) -> np.ndarray:
         """(N, 2) velocity of each detection's track (0 where too short), then this frame's
         positions are added."""
         self.frame += 1
+        ids = np.fromiter((self.index.setdefault(key, len(self.index)) for key in keys),
+                          dtype=np.intp, count=len(keys))
+        self._grow(len(self.index))
+        newest = self.newest[ids]
+        last = self.frames[ids, newest]
+        self.count[ids[self.frame - last > self.GAP]] = 0
+        count = self.count[ids]
+        oldest = (newest - np.minimum(count, self.SPAN + 1) + 1) % (self.SPAN + 1)
+        span = last - self.frames[ids, oldest]
         out = np.zeros((len(keys), 2))
-        for k, key in enumerate(keys):
-            track = self.history.setdefault(key, [])
-            if track and self.frame - track[-1][0] > 2:
-                track.clear()
-            if track:
-                span = track[-1][0] - track[0][0]
-                if span >= self.LEAST_SPAN:
-                    out[k] = (track[-1][1] - track[0][1]) / span
-            track.append((self.frame, xy[k].copy()))
-            if len(track) > self.SPAN + 1:
-                del track[0]
-        if self.frame % 30 == 0:
-            stale = [key for key, track in self.history.items()
-                     if self.frame - track[-1][0] > 2]
-            for key in stale:
-                del self.history[key]
+        known = (count > 0) & (span >= self.LEAST_SPAN)
+        if known.any():
+            k = ids[known]
+            out[known] = ((self.points[k, newest[known]] - self.points[k, oldest[known]])
+                          / span[known][:, None])
+        slot = (newest + 1) % (self.SPAN + 1)
+        self.frames[ids, slot] = self.frame
+        self.points[ids, slot] = xy
+        self.newest[ids] = slot
+        self.count[ids] = np.minimum(count + 1, self.SPAN + 1)
+        if len(self.index) > 4 * max(len(keys), 64) and self.frame % 30 == 0:
+            self._forget()
         return out
+
+    def _grow(self, n: int) -> None:
+        have = len(self.count)
+        if n <= have:
+            return
+        more = max(n - have, have)
+        self.frames = np.concatenate([self.frames, np.full((more, self.SPAN + 1), -10 ** 9)])
+        self.points = np.concatenate([self.points, np.zeros((more, self.SPAN + 1, 2))])
+        self.count = np.concatenate([self.count, np.zeros(more, dtype=np.intp)])
+        self.newest = np.concatenate([self.newest, np.zeros(more, dtype=np.intp)])
+
+    def _forget(self) -> None:
+        """Drop the tracks unseen for a while (unit names are never reused, so they pile
+        up), keeping the others' histories."""
+        last = self.frames[np.arange(len(self.count)), self.newest]
+        keep = [(key, i) for key, i in self.index.items() if self.frame - last[i] <= self.GAP]
+        old = np.array([i for _, i in keep], dtype=np.intp)
+        self.index = {key: j for j, (key, _) in enumerate(keep)}
+        self.frames, self.points = self.frames[old], self.points[old]
+        self.count, self.newest = self.count[old], self.newest[old]
 
 
 class NearestBySensor:
@@ -283,30 +333,57 @@ def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
     each member. (The members' pairs with each other are not used: the gate chose them,
     and with units whose frames lag others' they taught the offsets the lag.)
     """
-    n = len(labels)
     empty = np.zeros(0, dtype=np.intp)
-    count = np.bincount(labels, minlength=n)
-    anchors = [g for g in np.flatnonzero(count >= CONSENSUS_UNITS)
-               if len(np.unique(sensor[labels == g])) >= CONSENSUS_UNITS]
-    if not anchors:
+    n_sensors = int(sensor.max()) + 1 if len(sensor) else 1
+    # Groups seen by CONSENSUS_UNITS units or more, and where they are.
+    seen = np.unique(labels * n_sensors + sensor)
+    units = np.bincount(seen // n_sensors)
+    anchors = np.flatnonzero(units >= CONSENSUS_UNITS)
+    if not len(anchors):
         return empty, empty
-    members = [np.flatnonzero(labels == g) for g in anchors]
-    centre = np.stack([xy[m].mean(axis=0) for m in members])
+    anchor_of = np.full(len(units), -1)
+    anchor_of[anchors] = np.arange(len(anchors))
+    member = anchor_of[labels] >= 0
+    k_of = anchor_of[labels[member]]
+    centre = np.stack([np.bincount(k_of, xy[member, c], minlength=len(anchors))
+                       for c in range(2)], axis=1) / np.bincount(k_of)[:, None]
     dist = np.linalg.norm(xy[:, None, :] - centre[None], axis=2)     # (N, K)
-    out_i, out_j = [empty], [empty]
-    for k, group in enumerate(members):
-        for s in np.setdiff1d(np.unique(sensor[dist[:, k] < radius]), sensor[group]):
-            theirs = np.flatnonzero(sensor == s)
-            near = dist[theirs, k]
-            order = np.argsort(near)
-            best, gap = theirs[order[0]], near[order[0]] + SEPARATION
-            second = near[order[1]] if len(order) > 1 else np.inf
-            others = np.delete(dist[best], k)
-            if second >= gap and (not len(others) or others.min() >= gap):
-                out_i.append(np.full(len(group), best))
-                out_j.append(group)
-    return np.concatenate(out_i), np.concatenate(out_j)
+    # Per (anchor, sensor): the sensor's nearest detection and the next one's distance.
+    i, k = np.nonzero(dist < radius + SEPARATION)
+    d = dist[i, k]
+    key = k * n_sensors + sensor[i]
+    order = np.lexsort((d, key))
+    i, k, d, key = i[order], k[order], d[order], key[order]
+    first = np.ones(len(key), dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    second = np.full(len(key), np.inf)
+    follows = np.flatnonzero(~first[1:]) + 1      # a second entry of its key
+    follows = follows[first[follows - 1]]
+    second[follows - 1] = d[follows]
+    best, k, d, second = i[first], k[first], d[first], second[first]
+    # Its own unit is not already in the group, it is clear of its unit's others and of
+    # every other consensus.
+    in_group = np.zeros(len(anchors) * n_sensors, dtype=bool)
+    in_group[k_of * n_sensors + sensor[member]] = True
+    nearest_other = np.sort(dist[best], axis=1)
+    other = np.where(np.argmin(dist[best], axis=1) == k,
+                     nearest_other[:, 1] if dist.shape[1] > 1 else np.inf, 0.0)
+    gap = d + SEPARATION
+    take = ((d < radius) & (second >= gap) & (other >= gap)
+            & ~in_group[k * n_sensors + sensor[best]])
+    best, k = best[take], k[take]
+    if not len(best):
+        return empty, empty
+    members = np.flatnonzero(member)
+    by_anchor = members[np.argsort(k_of, kind="stable")]
+    sizes = np.bincount(k_of, minlength=len(anchors))
+    starts = np.cumsum(sizes) - sizes
+    repeat = sizes[k]
+    out_i = np.repeat(best, repeat)
+    offsets = np.arange(repeat.sum()) - np.repeat(np.cumsum(repeat) - repeat, repeat)
+    out_j = by_anchor[np.repeat(starts[k], repeat) + offsets]
+    return out_i, out_j
 
 
-__all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "VelocityMemory",
+__all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "VelocityMemory", "add_at",
            "consensus_pairs", "unambiguous"]

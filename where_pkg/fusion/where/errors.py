@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import nnls
 
+from .calibration import add_at
+
 #: Powers of (range / the sensor's far range) whose sum, weighted, is the variance.
 ALONG_POWERS = (0, 2, 4)
 ACROSS_POWERS = (0, 2)
@@ -178,14 +180,14 @@ class ErrorModel:
         age = self.fade ** (self.frames - frame)
         # Each pair of units: how much larger its residuals are than their model says.
         ratio = np.minimum(d2, self.PAIR_CAP) * age
-        np.add.at(self.pair_counts[0], (a, b), age)
-        np.add.at(self.pair_counts[1], (a, b), ratio)
+        add_at(self.pair_counts[0], (a, b), age)
+        add_at(self.pair_counts[1], (a, b), ratio)
         beyond = (d2 > self.CAP) * age
         size = 0.5 * np.sum(e ** 2, axis=1) * beyond
         for mine in (a, b):
-            np.add.at(self.tail_counts[0], mine, age)
-            np.add.at(self.tail_counts[1], mine, beyond)
-            np.add.at(self.tail_counts[2], mine, size)
+            add_at(self.tail_counts[0], mine, age)
+            add_at(self.tail_counts[1], mine, beyond)
+            add_at(self.tail_counts[2], mine, size)
         for mine, other, ray, r2 in ((a, cov_b, ray_a, r2a), (b, cov_a, ray_b, r2b)):
             share = moment - other
             ux, uy = ray[:, 0] / np.sqrt(r2), ray[:, 1] / np.sqrt(r2)
@@ -195,11 +197,11 @@ class ErrorModel:
             for k, (powers, target) in enumerate(((ALONG_POWERS, along),
                                                   (ACROSS_POWERS, across))):
                 rows = _basis(scaled, powers)
-                np.add.at(self.normal[k], mine, age[:, None, None]
-                          * np.einsum("np,nq->npq", rows, rows))
-                np.add.at(self.rhs[k], mine, (age * target)[:, None] * rows)
-            np.add.at(self.pairs, mine, 1)
-            np.add.at(self.range_sum, mine, np.sqrt(r2))
+                add_at(self.normal[k], mine, age[:, None, None]
+                       * np.einsum("np,nq->npq", rows, rows))
+                add_at(self.rhs[k], mine, (age * target)[:, None] * rows)
+            add_at(self.pairs, mine, 1.0)
+            add_at(self.range_sum, mine, np.sqrt(r2))
 
     def _solve(self) -> None:
         count = self.pair_counts[0] + self.pair_counts[0].T
@@ -217,6 +219,14 @@ class ErrorModel:
         for k in range(2):
             normal = self.normal[k] + self.prior_normal[k]
             rhs = self.rhs[k] + self.prior_rhs[k]
-            for s in np.flatnonzero(self.pairs >= self.min_pairs):
+            learnt = np.flatnonzero(self.pairs >= self.min_pairs)
+            if not len(learnt):
+                continue
+            # Unconstrained least squares for all at once; non-negative ones only where
+            # that went below zero.
+            theta = np.linalg.solve(normal[learnt], rhs[learnt][..., None])[..., 0]
+            for row in np.flatnonzero((theta < 0.0).any(axis=1)):
+                s = learnt[row]
                 lower = np.linalg.cholesky(normal[s])
-                self.theta[k][s] = nnls(lower.T, np.linalg.solve(lower, rhs[s]))[0]
+                theta[row] = nnls(lower.T, np.linalg.solve(lower, rhs[s]))[0]
+            self.theta[k][learnt] = theta

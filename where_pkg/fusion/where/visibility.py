@@ -19,8 +19,6 @@ BODY_WIDTH = 0.45
 OCCLUDER_DEPTH = 0.3
 #: ... and within this distance of the line of sight through them, metres.
 OCCLUDER_HALF_WIDTH = 0.25
-#: Most query x detection entries the occlusion test builds at once.
-DENSE_OCCLUSION = 200_000
 #: Least probability used in logarithms.
 LEAST_PROBABILITY = 1e-4
 
@@ -107,27 +105,25 @@ class SensorViews:
         """(M,) whether a person at floor point ``points[k]`` would be hidden from
         ``sensors[k]`` by one of that sensor's own detections (``xy``, ``sensor_of``): one
         OCCLUDER_DEPTH nearer, within OCCLUDER_HALF_WIDTH of the line of sight."""
-        out = np.zeros(len(points), dtype=bool)
-        if not len(points):
-            return out
-        if len(points) * len(xy) <= DENSE_OCCLUSION:
-            return self._occluded(points, sensors, xy, sensor_of)
-        for s in np.unique(sensors):
-            mine, theirs = sensors == s, sensor_of == s
-            out[mine] = self._occluded(points[mine], sensors[mine], xy[theirs],
-                                       sensor_of[theirs])
-        return out
-
-    def _occluded(self, points, sensors, xy, sensor_of) -> np.ndarray:
+        if not len(points) or not len(xy):
+            return np.zeros(len(points), dtype=bool)
+        # Each sensor's detections in a padded table, so every query meets only its own
+        # sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
+        order = np.argsort(sensor_of, kind="stable")
+        counts = np.bincount(sensor_of, minlength=len(self.sensor_xy))
+        slot = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
+        table = np.full((len(self.sensor_xy), max(int(counts.max()), 1), 2), np.nan)
+        table[sensor_of[order], slot] = xy[order]
         origin = self.sensor_xy[sensors]
         sight = points[:, :2] - origin
         reach = np.maximum(np.linalg.norm(sight, axis=1), 1e-9)
         unit = sight / reach[:, None]
-        rel = xy[None, :, :] - origin[:, None, :]                      # (M, N, 2)
+        rel = table[sensors] - origin[:, None, :]                       # (M, D, 2)
         along = rel[..., 0] * unit[:, None, 0] + rel[..., 1] * unit[:, None, 1]
         off = np.abs(rel[..., 0] * unit[:, None, 1] - rel[..., 1] * unit[:, None, 0])
-        hides = ((sensor_of[None, :] == sensors[:, None]) & (along > 0.0)
-                 & (along < reach[:, None] - OCCLUDER_DEPTH) & (off < OCCLUDER_HALF_WIDTH))
+        with np.errstate(invalid="ignore"):
+            hides = ((along > 0.0) & (along < reach[:, None] - OCCLUDER_DEPTH)
+                     & (off < OCCLUDER_HALF_WIDTH))
         return hides.any(axis=1)
 
 
