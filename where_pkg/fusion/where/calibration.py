@@ -60,6 +60,7 @@ class OffsetEstimator:
     LAG_SIGMA = 3.0
     UNKNOWNS = 5          # shift x, shift y, turn, bias along the ray, lag
     POSTERIOR_FLOOR = 0.25
+    FULL_INVERSE = 32
     #: Sigmas of the ridge the corrections are solved with: shift (m), turn (rad), bias
     #: (m), lag (frames).
     LEARN_SIGMA = (0.1, 0.1, 0.03, 0.1, 1.5)
@@ -190,11 +191,17 @@ class OffsetEstimator:
         trusted = self.trusted[:, None]
         solution = np.linalg.solve(self.normal + np.diag(self.ridge), self.rhs)
         self.solution = np.where(trusted, solution.reshape(n, k), 0.0)
-        # Each unit's own block only (its corrections' spread were the others' known): a
-        # few 5 x 5 inverses rather than one of the whole system, which grows as S^3.
+        # Each unit's block of the inverse; above FULL_INVERSE units, the inverse of its own
+        # block (its spread were the others' corrections known, a little smaller) instead of
+        # one inverse of the whole system, which grows as S^3.
         full = self.normal + np.diag(self.prior)
-        blocks = np.stack([full[k * s:k * s + k, k * s:k * s + k] for s in range(n)])
-        blocks = self.RESIDUAL_M ** 2 * np.linalg.inv(blocks)
+        if n <= self.FULL_INVERSE:
+            inverse = np.linalg.inv(full)
+            blocks = np.stack([inverse[k * s:k * s + k, k * s:k * s + k] for s in range(n)])
+        else:
+            blocks = np.linalg.inv(np.stack([full[k * s:k * s + k, k * s:k * s + k]
+                                             for s in range(n)]))
+        blocks = self.RESIDUAL_M ** 2 * blocks
         # Never surer than POSTERIOR_FLOOR of the prior's variance, unknown by unknown: the
         # model (a shift, a turn, a bias, a lag) can fit what is not calibration, and some
         # of its combinations are seen by no pair (facing units on a line), and would then
