@@ -5,7 +5,8 @@ noise of a known sigma (the layout declares nothing, the rule starts from its 0.
 as a stream at 30 Hz and as independent snapshots (people placed afresh, no unit names that
 persist); the printed sigma is the median over units of the learnt along- and across-ray
 sigma at each unit's typical range, after t seconds. Cost: median time per frame of the
-same stream fused with learning on and off (``learn_errors``, ``self_calibration``).
+same stream fused with learning on and off (``learn_errors``, ``self_calibration``), once
+warmed up (the first 10 s, when every frame teaches, are not timed).
 
 Run: tools/env.sh python3 bench/where_learning.py [--repeats 3]
 """
@@ -63,14 +64,17 @@ def convergence(noise: float, snapshot: bool) -> list[float]:
     return out
 
 
-def per_frame_ms(layout, run, repeats: int, **options) -> float:
+def per_frame_ms(layout, run, repeats: int, warm_up: int, **options) -> float:
+    """Median time per frame of ``run`` after its first ``warm_up`` frames (not timed)."""
     times = []
     for _ in range(repeats):
         fuser = Fuser(with_options(layout, **options))
-        start = time.perf_counter()
-        for frame in run:
+        for frame in run[:warm_up]:
             fuser.fuse(frame.detections)
-        times.append((time.perf_counter() - start) / len(run) * 1000.0)
+        start = time.perf_counter()
+        for frame in run[warm_up:]:
+            fuser.fuse(frame.detections)
+        times.append((time.perf_counter() - start) / (len(run) - warm_up) * 1000.0)
     return statistics.median(times)
 
 
@@ -85,13 +89,17 @@ def main(argv=None) -> int:
             sigmas = convergence(noise, snapshot)
             print(f"| {noise:g} | {'snapshots' if snapshot else 'stream'} | "
                   + " | ".join(f"{s:.3f}" for s in sigmas) + " |")
-    scenario, run = frames(0.05, False, 20.0)
+    scenario, run = frames(0.05, False, 30.0)
     layout = scenario.layout
-    on = per_frame_ms(layout, run, args.repeats)
-    no_errors = per_frame_ms(layout, run, args.repeats, learn_errors=False)
-    off = per_frame_ms(layout, run, args.repeats, learn_errors=False, self_calibration=False)
+    warm_up = int(round(10.0 * scenario.rate))
+    costs = {}
+    for name, options in (("on", {}), ("no_errors", {"learn_errors": False}),
+                          ("off", {"learn_errors": False, "self_calibration": False})):
+        costs[name] = per_frame_ms(layout, run, args.repeats, warm_up, **options)
+    on, no_errors, off = costs["on"], costs["no_errors"], costs["off"]
     n = np.mean([len(f.detections) for f in run])
-    print(f"\nper frame, paper crowd, {n:.1f} detections a frame (median of {args.repeats}):")
+    print(f"\nper frame after 10 s of warm-up, paper crowd, {n:.1f} detections a frame "
+          f"(median of {args.repeats}):")
     print(f"- all learning on: {on:.3f} ms")
     print(f"- error model off: {no_errors:.3f} ms (the error model adds "
           f"{100 * (on / no_errors - 1):+.1f} %)")
