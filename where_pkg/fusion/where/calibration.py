@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .fading import FadingPairs, add_at
 from .options import ISOLATION_RADIUS
 
 #: Any other detection of a learning pair's sensors near it lies this much farther, metres.
@@ -16,22 +17,7 @@ SEPARATION = 0.3
 CONSENSUS_UNITS = 3
 
 
-def add_at(target: np.ndarray, index, values) -> None:
-    """``np.add.at(target, index, values)`` by bincounts over the flat indices: the same
-    sums, several times faster on the thousands of entries a fold adds. ``index``: an int
-    array into the first axis, or a tuple of them into the first axes; ``target``
-    contiguous."""
-    index = np.broadcast_arrays(*(index if isinstance(index, tuple) else (index,)))
-    lead, inner = target.shape[:len(index)], target.shape[len(index):]
-    flat = np.ravel_multi_index(tuple(index), lead).ravel()
-    values = np.broadcast_to(values, index[0].shape + inner).reshape(len(flat), -1)
-    size = int(np.prod(lead))
-    rows = target.reshape(size, -1)
-    for column in range(values.shape[1]):
-        rows[:, column] += np.bincount(flat, values[:, column], minlength=size)
-
-
-class OffsetEstimator:
+class OffsetEstimator(FadingPairs):
     """Each sensor's systematic floor-plane error: a shift, a small turn about the sensor, a
     bias along its rays (reports nearer or farther than the body centre), and a lag (its
     frames older or newer than the others', which moves what it sees along each walker's
@@ -48,10 +34,7 @@ class OffsetEstimator:
     are (their posterior) enters the gate.
     """
 
-    RESOLVE_EVERY = 30    # frames between solutions
-    RESOLVE_EARLY = 5     # ... during the first WARM_UP frames
     ROBUST_M = 0.2        # least residual at which a pair counts half, metres
-    WARM_UP = 300
     #: The scale of one pair's residual, metres: the prior of an unknown with sigma s is
     #: worth (RESIDUAL_M / s)^2 pairs, and the posterior covariance is RESIDUAL_M^2 times
     #: the inverse of the normal matrix.
@@ -70,8 +53,8 @@ class OffsetEstimator:
                  bias_sigma: np.ndarray | float = 0.03):
         n = len(sensor_xy)
         k = self.UNKNOWNS
+        super().__init__(window)
         self.sensor_xy, self.min_pairs = sensor_xy, min_pairs
-        self.fade = 1.0 - 1.0 / window
         sigma = np.tile([translation, translation, rotation_rad, 0.0, self.LAG_SIGMA], (n, 1))
         sigma[:, 3] = bias_sigma
         self.prior = ((self.RESIDUAL_M / np.maximum(sigma, 1e-3)) ** 2).ravel()
@@ -88,8 +71,6 @@ class OffsetEstimator:
         self.prior_posterior = np.stack([np.diag(row) for row in
                                          self.RESIDUAL_M ** 2 / self.prior.reshape(n, k)])
         self.posterior = self.prior_posterior.copy()
-        self.frames = self.folded = 0
-        self.pending: list[tuple] = []
 
     @property
     def shift(self) -> np.ndarray:
@@ -140,12 +121,7 @@ class OffsetEstimator:
         """Keep the pairs (sensor a[k] saw pa[k] moving va[k], sensor b[k] saw pb[k] moving
         vb[k]) of one frame; they are folded in at the next solution (so a frame costs next
         to nothing). True when the corrections were solved anew."""
-        if len(a):
-            self.pending.append((self.frames, a, b, pa, pb, va, vb))
-        self.frames += 1
-        # Often while the first corrections build up, then at the steady pace.
-        every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
-        if self.frames % every:
+        if not self.queue(a, b, pa, pb, va, vb):
             return False
         self._fold()
         self._solve()
@@ -153,14 +129,12 @@ class OffsetEstimator:
 
     def _fold(self) -> None:
         """Fade the accumulated equations by the frames gone by, add the pending pairs."""
-        self.normal *= self.fade ** (self.frames - self.folded)
-        self.rhs *= self.fade ** (self.frames - self.folded)
-        self.folded = self.frames
-        if not self.pending:
+        fade, batch = self.take()
+        self.normal *= fade
+        self.rhs *= fade
+        if batch is None:
             return
-        frame, a, b, pa, pb, va, vb = (np.concatenate(v) for v in zip(*[
-            (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
-        self.pending.clear()
+        frame, a, b, pa, pb, va, vb = batch
         # Robust: a pair that the current corrections leave much farther apart than its
         # sensors' other pairs is most likely two people (one seen by each unit only), and
         # weighs little (Cauchy weight).
@@ -174,7 +148,7 @@ class OffsetEstimator:
         for key in np.unique(pair_key):
             mine = pair_key == key
             scale2[mine] = max(self.ROBUST_M ** 2, float(np.median(r2[mine])))
-        weight = self.fade ** (self.frames - frame) / (1.0 + r2 / scale2)
+        weight = self.age(frame) / (1.0 + r2 / scale2)
         k = self.UNKNOWNS
         rows = np.concatenate([self._jacobian(pa, a, va), -self._jacobian(pb, b, vb)], axis=2)
         rows *= np.sqrt(weight)[:, None, None]
@@ -392,5 +366,5 @@ def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
     return out_i, out_j
 
 
-__all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "VelocityMemory", "add_at",
+__all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "VelocityMemory",
            "consensus_pairs", "unambiguous"]

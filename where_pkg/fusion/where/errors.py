@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import nnls
 
-from .calibration import add_at
+from .fading import FadingPairs, add_at
 
 #: Powers of (range / the sensor's far range) whose sum, weighted, is the variance.
 ALONG_POWERS = (0, 2, 4)
@@ -21,7 +21,7 @@ def _basis(scaled: np.ndarray, powers) -> np.ndarray:
     return np.stack([scaled ** p for p in powers], axis=-1)
 
 
-class ErrorModel:
+class ErrorModel(FadingPairs):
     """Per sensor, the variance of a report along its ray and across it, each a non-negative
     combination of powers of the range, learnt from pairs of one person's detections.
 
@@ -36,9 +36,6 @@ class ErrorModel:
     Gaussian 1 % of its variance.
     """
 
-    RESOLVE_EVERY = 30
-    RESOLVE_EARLY = 5
-    WARM_UP = 300
     PRIOR_PAIRS = 20.0
     CAP = 9.21                   # chi-square(2) 99 % quantile
     #: Least variance in any direction, m^2. Two people stand at least ~0.35 m apart, and a
@@ -66,8 +63,8 @@ class ErrorModel:
         """``prior_along`` (S, 3) and ``prior_across`` (S, 2): coefficients of the prior
         variance on ALONG_POWERS / ACROSS_POWERS of range in metres; ``near``, ``far``: each
         sensor's depth range."""
+        super().__init__(window)
         self.scale = np.maximum(far, 1.0)
-        self.fade = 1.0 - 1.0 / window
         self.min_pairs = min_pairs
         # Coefficients on powers of range / scale.
         self.prior = [np.asarray(prior_along) * self.scale[:, None] ** np.array(ALONG_POWERS),
@@ -93,8 +90,6 @@ class ErrorModel:
         self.pair_counts = np.zeros((2, len(far), len(far)))
         #: (S, S) factor on the covariance of pairs of each two units (>= 1).
         self.inflation = np.ones((len(far), len(far)))
-        self.frames = self.folded = 0
-        self.pending: list[tuple] = []
 
     # -- the model --------------------------------------------------------------------------
     def variances(self, sensor: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,27 +141,20 @@ class ErrorModel:
         apart, along rays ray_a[k], ray_b[k] (from each sensor to its report); ``known``
         (3, K): the part of the residual's covariance that is not the reports' noise (how
         far the corrections may still be off)."""
-        if len(a):
-            self.pending.append((self.frames, a, b, residual, ray_a, ray_b, known.T))
-        self.frames += 1
-        every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
-        if self.frames % every == 0:
+        if self.queue(a, b, residual, ray_a, ray_b, known.T):
             self._fold()
             self._solve()
 
     def _fold(self) -> None:
-        fade = self.fade ** (self.frames - self.folded)
+        fade, batch = self.take()
         for k in range(2):
             self.normal[k] *= fade
             self.rhs[k] *= fade
         self.tail_counts *= fade
         self.pair_counts *= fade
-        self.folded = self.frames
-        if not self.pending:
+        if batch is None:
             return
-        frame, a, b, e, ray_a, ray_b, known = (np.concatenate(v) for v in zip(*[
-            (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
-        self.pending.clear()
+        frame, a, b, e, ray_a, ray_b, known = batch
         known = known.T
         r2a = np.maximum(np.sum(ray_a ** 2, axis=1), 0.01)
         r2b = np.maximum(np.sum(ray_b ** 2, axis=1), 0.01)
@@ -177,7 +165,7 @@ class ErrorModel:
                + total[0] * e[:, 1] ** 2) / (total[0] * total[2] - total[1] ** 2))
         capped = np.minimum(1.0, self.CAP / np.maximum(d2, 1e-12))
         moment = np.stack([e[:, 0] ** 2, e[:, 0] * e[:, 1], e[:, 1] ** 2]) * capped - known
-        age = self.fade ** (self.frames - frame)
+        age = self.age(frame)
         # Each pair of units: how much larger its residuals are than their model says.
         ratio = np.minimum(d2, self.PAIR_CAP) * age
         add_at(self.pair_counts[0], (a, b), age)

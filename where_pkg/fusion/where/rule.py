@@ -155,8 +155,7 @@ class WhereRule:
         length^2, border sigma)."""
         sensor = batch.sensor
         position = batch.position.copy()
-        ray = position[:, :2] - self.sensor_xy[sensor]
-        r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
+        ray, r2 = self._rays(position[:, :2], sensor)
         position[:, :2] += ray * (self.surface_offset[sensor] / np.sqrt(r2))[:, None]
         shift, cut_sigma = self.views.border_cut(batch)
         position[:, :2] += shift
@@ -164,9 +163,13 @@ class WhereRule:
         velocity = self.velocities.update(keys, centred)
         if self.options.self_calibration:
             position[:, :2] = self.offsets.correct(centred, sensor, velocity)
-        ray = position[:, :2] - self.sensor_xy[sensor]
-        r2 = np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
+        ray, r2 = self._rays(position[:, :2], sensor)
         return position, centred, velocity, ray, r2, cut_sigma
+
+    def _rays(self, xy: np.ndarray, sensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The floor ray from each detection's sensor to it, and its length^2 (kept off 0)."""
+        ray = xy - self.sensor_xy[sensor]
+        return ray, np.maximum(ray[:, 0] ** 2 + ray[:, 1] ** 2, 0.01)
 
     def _view_evidence(self, i, j, position, cov, sensor):
         """Evidence for pairs (i, j) being one person, from who could see whom, in
@@ -212,13 +215,13 @@ class WhereRule:
                                         np.concatenate([sensor[lj], sensor[li]]))
             overlap = surely[:len(li)] & surely[len(li):]
             li, lj = li[overlap], lj[overlap]
-        ci, cj = consensus_pairs(labels, sensor, position[:, :2], o.calibration_radius)
+        ci, cj = consensus_pairs(labels, sensor, xy, o.calibration_radius)
         a, b = np.concatenate([li, ci]), np.concatenate([lj, cj])
         if o.self_calibration:
             self.offsets.add(sensor[a], sensor[b], centred[a], centred[b], velocity[a],
                              velocity[b])
         if o.learn_errors:
-            xy, origin = position[:, :2], self.sensor_xy[sensor]
+            origin = self.sensor_xy[sensor]
             self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
                             xy[b] - origin[b], known[:, a] + known[:, b])
 

@@ -1,0 +1,60 @@
+"""What the offsets and the error model share: pairs queued frame by frame, folded into
+fading sums only when they are solved anew (so a frame costs next to nothing)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def add_at(target: np.ndarray, index, values) -> None:
+    """``np.add.at(target, index, values)`` by bincounts over the flat indices: the same
+    sums, several times faster on the thousands of entries a fold adds. ``index``: an int
+    array into the first axis, or a tuple of them into the first axes; ``target``
+    contiguous."""
+    index = np.broadcast_arrays(*(index if isinstance(index, tuple) else (index,)))
+    lead, inner = target.shape[:len(index)], target.shape[len(index):]
+    flat = np.ravel_multi_index(tuple(index), lead).ravel()
+    values = np.broadcast_to(values, index[0].shape + inner).reshape(len(flat), -1)
+    size = int(np.prod(lead))
+    rows = target.reshape(size, -1)
+    for column in range(values.shape[1]):
+        rows[:, column] += np.bincount(flat, values[:, column], minlength=size)
+
+
+class FadingPairs:
+    """Per-frame batches of pairs, faded over ``window`` frames, solved every
+    RESOLVE_EARLY frames during the first WARM_UP (while the first estimates build up),
+    then every RESOLVE_EVERY."""
+
+    RESOLVE_EVERY = 30
+    RESOLVE_EARLY = 5
+    WARM_UP = 300
+
+    def __init__(self, window: int):
+        self.fade = 1.0 - 1.0 / window
+        self.frames = self.folded = 0
+        self.pending: list[tuple] = []
+
+    def queue(self, *arrays: np.ndarray) -> bool:
+        """Keep one frame's pairs (arrays of one length each, per pair); True when it is
+        time to fold and solve."""
+        if len(arrays[0]):
+            self.pending.append((self.frames, *arrays))
+        self.frames += 1
+        every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
+        return self.frames % every == 0
+
+    def take(self) -> tuple[float, tuple[np.ndarray, ...] | None]:
+        """(how much the sums fade since the last fold, the pending pairs concatenated with
+        the frame each came from first; None when there are none), emptying the queue."""
+        fade = self.fade ** (self.frames - self.folded)
+        self.folded = self.frames
+        if not self.pending:
+            return fade, None
+        batch = tuple(np.concatenate(v) for v in zip(*[
+            (np.full(len(x[1]), x[0]), *x[1:]) for x in self.pending]))
+        self.pending.clear()
+        return fade, batch
+
+    def age(self, frame: np.ndarray) -> np.ndarray:
+        """Each pair's weight for how many frames ago it came."""
+        return self.fade ** (self.frames - frame)
