@@ -19,8 +19,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from where_pkg.layout import layout_from_dict
 from where_pkg.msg import WhereArray
 from where_pkg.ros.common import TruthWatcher
+from where_pkg.sim.single import load_named_scenario
 
 MATCH_M = 0.6
+LOOKED_AT_S = 20.0   # about this long, rounded to whole scenario loops
 
 
 class PsnChecks(unittest.TestCase):
@@ -59,14 +61,20 @@ class PsnChecks(unittest.TestCase):
         getattr(self, f"check_{rospy.get_param('~check')}")()
 
     def check_content(self):
+        # The world loops its scenario: a window of whole loops holds each close crossing
+        # as often whatever the phase the window starts at, so the share does not depend on it.
+        loop_s = load_named_scenario(rospy.get_param("/sim/scenario")).duration
+        window_s = loop_s * max(1, round(LOOKED_AT_S / loop_s))
         self.wait_for_where()
         with self.lock:
             self.where.clear()
-        time.sleep(12.0)
+        time.sleep(window_s)
         with self.lock:
             rows = [(m, t) for _, m, t in self.where if t is not None]
-        self.assertGreater(len(rows), 250, "too few /where messages in 12 s")
+        self.assertGreater(len(rows), 20 * window_s, f"too few /where messages in {window_s} s")
         agree = np.mean([len(m.humans) == t for m, t in rows])
+        print(f"where_content: {len(rows)} /where messages in {window_s:.0f} s, count right in "
+              f"{agree:.1%}", file=sys.stderr)
         self.assertGreaterEqual(agree, 0.95, f"count right in {agree:.1%} of messages")
         humans = [h for m, _ in rows for h in m.humans]
         self.assertTrue(all(h.human.name and h.human.sensor for h in humans))
