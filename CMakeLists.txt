@@ -1,7 +1,8 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(where_pkg)
 
-find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs sensor_msgs)
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs sensor_msgs
+  dynamic_reconfigure)
 
 catkin_python_setup()
 
@@ -13,26 +14,40 @@ add_message_files(FILES
   Gesture.msg
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
+# where_fusion's live settings: where_pkg.cfg.FusionConfig, for rqt_reconfigure and dynparam.
+generate_dynamic_reconfigure_options(cfg/Fusion.cfg)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs)
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs
+  dynamic_reconfigure)
 
-catkin_install_python(PROGRAMS
-  scripts/where_fuse
-  scripts/where_sim
-  scripts/where_demo
-  scripts/where_fusion
-  scripts/where_psn_demo
-  scripts/where_sim_world
-  scripts/where_unit
-  scripts/where_units
-  scripts/where_record_oni
-  scripts/where_eval
-  scripts/where_gestures
+set(WHERE_SCRIPTS where_fuse where_sim where_demo where_fusion where_psn_demo
+  where_sim_world where_unit where_units where_record_oni where_eval where_gestures)
+set(script_paths "")
+foreach(script ${WHERE_SCRIPTS})
+  list(APPEND script_paths scripts/${script})
+endforeach()
+catkin_install_python(PROGRAMS ${script_paths}
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
+# catkin_install_python leaves "#!/usr/bin/env python3", which runs whatever python3 is
+# first on the user's PATH (often one without rospy); name the interpreter ROS was built
+# for, as the devel space's wrappers do.
+install(CODE "
+  foreach(script ${WHERE_SCRIPTS})
+    set(path \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}/\${script}\")
+    file(READ \"\${path}\" body)
+    string(REGEX REPLACE \"^#![^\\n]*\" \"#!${PYTHON_EXECUTABLE}\" body \"\${body}\")
+    file(WRITE \"\${path}\" \"\${body}\")
+  endforeach()
+")
 
 install(DIRECTORY config launch
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
+)
+# The paper's figure scenes (where_demo) and the tests' scenarios, at the same place
+# relative to the package as in a checkout (where_pkg/paths.py).
+install(DIRECTORY test/scenarios
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/test
 )
 
 if(CATKIN_ENABLE_TESTING)

@@ -1,6 +1,7 @@
 """Shared fixtures: the repository's layouts, the paper-figure scenes, a ROS master."""
 import glob
 import os
+import signal
 import subprocess
 import time
 
@@ -38,3 +39,19 @@ def master():
     finally:
         core.terminate()
         core.wait(timeout=20)
+
+
+def stop_group(process: subprocess.Popen, settle: float = 0.0) -> None:
+    """Stop a process started with ``start_new_session=True`` and all it started: Ctrl-C,
+    then SIGKILL if it hangs. ``settle``: seconds to wait first, for a ROS node that may be
+    talking to the master (rospy can deadlock when SIGINT lands mid-call: its shutdown
+    waits for the same proxy lock)."""
+    if process.poll() is not None:
+        return
+    time.sleep(settle)
+    os.killpg(process.pid, signal.SIGINT)
+    try:
+        process.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(timeout=30)

@@ -84,7 +84,8 @@ def test_top_view_draws_kept_green_and_merged_yellow(paper_layout):
     green = np.all(image == KEPT, axis=-1)
     yellow = np.all(image == MERGED, axis=-1)
     assert green.sum() > 50 and yellow.sum() > 50
-    assert not np.all(empty == KEPT, axis=-1).any()
+    # The legend shows the kept colour; the map has none without people.
+    assert not np.all(empty[:view.map_size[0]] == KEPT, axis=-1).any()
     row, col = view.pixel((2.5, 1.5))
     assert green[max(row - 30, 0):row + 30, col - 30:col + 30].any()
 

@@ -252,8 +252,14 @@ def test_launcher_config_errors(psn_param, params, layout_value, match):
         launcher_config(params, value, WALK)
 
 
-def test_launcher_refuses_a_sensor_id_that_cannot_be_a_namespace(psn_param):
-    bad = dict(psn_param, sensors={"id-1": psn_param["sensors"]["id1"]})
-    layout_from_dict(bad)   # a valid layout ...
-    with pytest.raises(ConfigError, match="sensors.id-1: the id must be a legal ROS name"):
-        launcher_config({}, bad, WALK)   # ... that cannot be started as units
+@pytest.mark.parametrize("sid", ["id-1", "cam 1", "1cam", "_c"])
+def test_a_sensor_id_that_cannot_be_a_namespace_is_refused_everywhere(psn_param, sid):
+    """The layout refuses it, so the fusion node, the launcher and where_fuse all do."""
+    bad = dict(psn_param, sensors={sid: psn_param["sensors"]["id1"]})
+    match = f"sensor id '{sid}': must be a letter, then letters, digits or _"
+    with pytest.raises(ConfigError, match=match):
+        layout_from_dict(bad)
+    with pytest.raises(ConfigError, match=match):
+        launcher_config({}, bad, WALK)
+    with pytest.raises(ConfigError, match=match):
+        layout_from_param(bad, "/psn")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -14,9 +15,14 @@ import numpy as np
 import yaml
 
 from .geometry import SensorGeometry
+#: The package's config/ folder (checkout or install space), where layout file names are
+#: also looked up.
+from .paths import CONFIG_DIR
 
-#: The package's config/ folder, where layout file names are also looked up.
-CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config")
+#: A sensor id: a letter, then letters, digits and _. It names the unit's ROS namespace,
+#: its topics and TF frames, so an id ROS refuses (``cam-1``) is refused here, once for
+#: every tool.
+SENSOR_ID = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 
 #: Kinect v1 defaults, used where a sensor entry leaves them out.
 DEFAULT_FOV = (57.0, 43.0)
@@ -209,6 +215,15 @@ def resolve_layout(value: Any, base_dir, where: str) -> Layout:
     return load_layout(find_file(value, folders, f"{where}: layout"))
 
 
+def named_layout(value: str, where: str) -> Layout:
+    """The layout a command line names: a file path as given (absolute, or relative to the
+    working directory), else, for a bare name not found there, a file of the package's
+    ``config/`` (``paper.yaml``)."""
+    if isinstance(value, str) and (os.path.isfile(value) or os.sep in value):
+        return load_layout(value)
+    return resolve_layout(value, None, where)
+
+
 def find_file(value: str, folders, where: str, what: str = "") -> str:
     """``value`` if absolute, else the first existing ``folder/value``; ConfigError naming
     ``where`` and the folders looked in when there is none."""
@@ -263,8 +278,10 @@ def _parse_sensors(raw: Any, source: str) -> dict[str, SensorConfig]:
         raise ConfigError(f"{source}: sensors is empty; a PSN needs at least one sensor")
     sensors: dict[str, SensorConfig] = {}
     for sid, body in entries:
-        if not isinstance(sid, str) or not sid.strip():
-            raise ConfigError(f"{source}: sensor id must be a non-empty string, got {sid!r}")
+        if not isinstance(sid, str) or not SENSOR_ID.fullmatch(sid):
+            raise ConfigError(f"{source}: sensor id {sid!r}: must be a letter, then letters, "
+                              f"digits or _ (it names the unit's ROS namespace, topics and "
+                              f"TF frames)")
         if sid in sensors:
             raise ConfigError(f"{source}: duplicate sensor id {sid!r}")
         sensors[sid] = _parse_sensor(sid, body, f"{source}: sensors.{sid}")

@@ -1,7 +1,10 @@
-"""A top view of the PSN in the style of the paper's figures, as an RGB numpy image.
+"""How the PSN is drawn: the top view (``/where/image``) as an RGB numpy image, and what it
+shares with the RViz markers (each sensor's colour, the psn positions of the detections a
+fused human replaced, label stacking), so both views say the same thing. numpy only.
 
-Each sensor's field of view is drawn as a wedge; kept humans are green boxes with the number
-of their global name, the redundant detections they replaced are yellow boxes. numpy only.
+The top view: each sensor is a white square with its name, its view a wedge in its colour;
+kept humans are green boxes labelled with their global name, the redundant detections they
+replaced yellow boxes tied to them by a line; below the map, a legend and a scale bar.
 """
 from __future__ import annotations
 
@@ -15,17 +18,51 @@ from .layout import Layout
 
 BACKGROUND = (30, 30, 30)
 GRID = (55, 55, 55)
-VIEW = (70, 110, 170)
 SENSOR = (235, 235, 235)
 KEPT = (40, 220, 60)
 MERGED = (240, 210, 40)
+LEGEND_TEXT = (200, 200, 200)
+#: One colour per sensor (in layout order, repeating): its view and its name. None of them
+#: green or yellow, which mean kept and merged people.
+SENSOR_COLOURS = ((90, 150, 255), (235, 110, 235), (80, 215, 225), (255, 140, 100),
+                  (170, 130, 255), (150, 200, 255))
 BOX_M = 0.45   # box side on the floor, metres
+SENSOR_M = 0.2   # side of a sensor's square, metres
 
-# 3x5 bitmaps of the digits, rows top to bottom, bit 2 = left column.
-_DIGITS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7),
-           "3": (7, 1, 7, 1, 7), "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7),
-           "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1), "8": (7, 5, 7, 5, 7),
-           "9": (7, 5, 7, 1, 7)}
+# 5x7 glyphs, rows top to bottom, bit 4 = left column (the HD44780 character shapes). Only
+# lower case: text is drawn lower-cased.
+_GLYPHS = {
+    " ": (0, 0, 0, 0, 0, 0, 0),
+    "0": (14, 17, 19, 21, 25, 17, 14), "1": (4, 12, 4, 4, 4, 4, 14),
+    "2": (14, 17, 1, 2, 4, 8, 31), "3": (31, 2, 4, 2, 1, 17, 14),
+    "4": (2, 6, 10, 18, 31, 2, 2), "5": (31, 16, 30, 1, 1, 17, 14),
+    "6": (6, 8, 16, 30, 17, 17, 14), "7": (31, 1, 2, 4, 8, 8, 8),
+    "8": (14, 17, 17, 14, 17, 17, 14), "9": (14, 17, 17, 15, 1, 2, 12),
+    "a": (0, 0, 14, 1, 15, 17, 15), "b": (16, 16, 22, 25, 17, 17, 30),
+    "c": (0, 0, 14, 16, 16, 17, 14), "d": (1, 1, 13, 19, 17, 17, 15),
+    "e": (0, 0, 14, 17, 31, 16, 14), "f": (6, 9, 8, 28, 8, 8, 8),
+    "g": (0, 15, 17, 17, 15, 1, 14), "h": (16, 16, 22, 25, 17, 17, 17),
+    "i": (4, 0, 12, 4, 4, 4, 14), "j": (2, 0, 6, 2, 2, 18, 12),
+    "k": (16, 16, 18, 20, 24, 20, 18), "l": (12, 4, 4, 4, 4, 4, 14),
+    "m": (0, 0, 26, 21, 21, 17, 17), "n": (0, 0, 22, 25, 17, 17, 17),
+    "o": (0, 0, 14, 17, 17, 17, 14), "p": (0, 0, 30, 17, 30, 16, 16),
+    "q": (0, 0, 13, 19, 15, 1, 1), "r": (0, 0, 22, 25, 16, 16, 16),
+    "s": (0, 0, 14, 16, 14, 1, 30), "t": (8, 8, 28, 8, 8, 9, 6),
+    "u": (0, 0, 17, 17, 17, 19, 13), "v": (0, 0, 17, 17, 17, 10, 4),
+    "w": (0, 0, 17, 17, 21, 21, 10), "x": (0, 0, 17, 10, 4, 10, 17),
+    "y": (0, 0, 17, 17, 15, 1, 14), "z": (0, 0, 31, 2, 4, 8, 31),
+    ".": (0, 0, 0, 0, 0, 12, 12), ":": (0, 12, 12, 0, 12, 12, 0),
+    "/": (0, 1, 2, 4, 8, 16, 0), "-": (0, 0, 0, 31, 0, 0, 0),
+    "_": (0, 0, 0, 0, 0, 0, 31), "+": (0, 4, 4, 31, 4, 4, 0),
+    "(": (2, 4, 8, 8, 8, 4, 2), ")": (8, 4, 2, 2, 2, 4, 8),
+    "?": (14, 17, 1, 2, 4, 0, 4),
+}
+GLYPH_ROWS, GLYPH_COLS = 7, 5
+
+
+def sensor_colour(index: int) -> tuple[int, int, int]:
+    """The colour of the layout's ``index``-th sensor (``layout.sensor_ids`` order)."""
+    return SENSOR_COLOURS[index % len(SENSOR_COLOURS)]
 
 
 def view_wedge(geo) -> list[np.ndarray]:
@@ -34,61 +71,240 @@ def view_wedge(geo) -> list[np.ndarray]:
     return [geo.to_psn(np.array([side * tan * far, 0.0, far])) for side in (-1.0, 1.0)]
 
 
+def floor_bounds(layout: Layout, margin_m: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) psn floor corners of what is drawn: every sensor and its whole view."""
+    corners = []
+    for geo in layout.geometries:
+        corners.append(geo.position[:2])
+        corners += [p[:2] for p in view_wedge(geo)]
+    corners = np.array(corners)
+    return corners.min(axis=0) - margin_m, corners.max(axis=0) + margin_m
+
+
+def merged_positions(human: FusedHuman, layout: Layout) -> np.ndarray:
+    """(n, 3) psn positions of the detections ``human`` replaced: each is in its own unit's
+    optical frame (as received), mapped with that unit's calibration."""
+    return np.array([layout.geometry(det.sensor).to_psn(np.array(det.position, dtype=float))
+                     for det in human.merged], dtype=float).reshape(-1, 3)
+
+
+def label_order(name: str) -> tuple:
+    """Sort key of people for ``label_levels``: older global names first (they keep their
+    place), unconfirmed people ("") last."""
+    number = name_number(name)
+    return (number is None, number or 0, name)
+
+
+def label_levels(centres, half_widths, half_height: float, step: float,
+                 gap: float = 0.0) -> list[int]:
+    """How many ``step`` s to lift each label (0, 1, ...) so that no two overlap.
+
+    Label ``i`` is a box around ``centres[i]`` lifted by ``level * step``: its last coordinate
+    is the height, the others the horizontal place (one for an image, two for the floor,
+    where any horizontal direction counts, so the rule holds from every viewpoint). Two
+    labels overlap when they are closer than their half widths (plus ``gap``) horizontally
+    and than a label's height (plus ``gap``) vertically. Labels are placed in the given
+    order, each at the lowest free level: put the ones that should stay put first.
+    """
+    levels: list[int] = []
+    if not len(half_widths):
+        return levels
+    centres = np.asarray(centres, dtype=float).reshape(len(half_widths), -1)
+    half_widths = np.asarray(half_widths, dtype=float)
+    for i in range(len(centres)):
+        level = 0
+        while True:
+            height = centres[i, -1] + level * step
+            clash = any(
+                np.linalg.norm(centres[i, :-1] - centres[j, :-1])
+                < half_widths[i] + half_widths[j] + gap
+                and abs(height - centres[j, -1] - levels[j] * step) < 2 * half_height + gap
+                for j in range(i))
+            if not clash:
+                break
+            level += 1
+        levels.append(level)
+    return levels
+
+
+def text_size(text: str, scale: int) -> tuple[int, int]:
+    """(rows, columns) of ``text`` drawn with ``draw_text`` at ``scale``."""
+    return GLYPH_ROWS * scale, max(len(text) * (GLYPH_COLS + 1) - 1, 0) * scale
+
+
+def draw_text(image: np.ndarray, text: str, row: int, col: int, colour,
+              scale: int = 2, backdrop=None) -> None:
+    """Draw ``text`` (lower-cased; unknown characters as ?) with its top left corner at
+    (row, col); what falls outside ``image`` is left out. ``backdrop``: a colour to clear a
+    margin of ``scale`` around the text with first, so lines under it do not cut through."""
+    if backdrop is not None:
+        rows, cols = text_size(text, scale)
+        image[max(row - scale, 0):max(row + rows + scale, 0),
+              max(col - scale, 0):max(col + cols + scale, 0)] = backdrop
+    for k, char in enumerate(text.lower()):
+        for r, bits in enumerate(_GLYPHS.get(char, _GLYPHS["?"])):
+            for c in range(GLYPH_COLS):
+                if bits & (16 >> c):
+                    r0, c0 = row + r * scale, col + ((GLYPH_COLS + 1) * k + c) * scale
+                    image[max(r0, 0):max(r0 + scale, 0), max(c0, 0):max(c0 + scale, 0)] = colour
+
+
 class TopView:
-    """Maps psn floor points to pixels for one layout and draws frames of fused humans."""
+    """Maps psn floor points to pixels for one layout and draws frames of fused humans.
+
+    The image is ``size`` (rows, columns): the map (``map_size``, psn x to the right, y up)
+    and, below it, the legend with a scale bar. Text is ``font`` pixels per glyph pixel,
+    from the width, so a 640-wide image still reads when shown at half size.
+    """
 
     def __init__(self, layout: Layout, width: int = 640, margin_m: float = 0.5):
         self.layout = layout
-        corners = []
-        for geo in layout.geometries:
-            corners.append(geo.position[:2])
-            corners += [p[:2] for p in view_wedge(geo)]
-        corners = np.array(corners)
-        self.low = corners.min(axis=0) - margin_m
-        span = corners.max(axis=0) + margin_m - self.low
-        self.scale = width / span[0]
-        self.size = (int(np.ceil(span[1] * self.scale)), width)   # rows, columns
+        self.font = max(1, int(round(width / 220)))
+        low, high = floor_bounds(layout, margin_m)
+        for _ in range(4):    # sensor names are sized in pixels: widen the map to hold them
+            self.scale = width / (high[0] - low[0])
+            for sid, geo in zip(layout.sensor_ids, layout.geometries):
+                rows, cols = text_size(sid, self.font)
+                half = (np.array([cols, rows]) / 2 + self.font) / self.scale
+                centre = self._sensor_label_centre(sid, geo)
+                low, high = np.minimum(low, centre - half), np.maximum(high, centre + half)
+        self.low = low
+        self.scale = width / (high[0] - low[0])
+        self.map_size = (int(np.ceil((high[1] - low[1]) * self.scale)), width)   # rows, cols
+        self.scale_bar_m = self._scale_bar_m()
+        self.line_rows = text_size("x", self.font)[0] + 6 * self.font
+        self.legend = self._legend_items()
+        legend_rows = self._place_legend(None)
+        self.size = (self.map_size[0] + legend_rows, width)
+        #: Each sensor's name box on the map: sensor id -> (row0, col0, row1, col1).
+        self.sensor_labels: dict[str, tuple[int, int, int, int]] = {}
         self.base = self._background()
 
     def pixel(self, xy) -> tuple[int, int]:
         """(row, column) of a psn floor point; psn x to the right, y up the image."""
         u = (xy[0] - self.low[0]) * self.scale
-        v = self.size[0] - 1 - (xy[1] - self.low[1]) * self.scale
+        v = self.map_size[0] - 1 - (xy[1] - self.low[1]) * self.scale
         return int(round(v)), int(round(u))
 
     def _background(self) -> np.ndarray:
         image = np.empty((*self.size, 3), dtype=np.uint8)
         image[:] = BACKGROUND
-        for x in np.arange(np.ceil(self.low[0]), self.low[0] + self.size[1] / self.scale):
-            self._line(image, (x, self.low[1]), (x, self.low[1] + self.size[0] / self.scale),
-                       GRID)
-        for y in np.arange(np.ceil(self.low[1]), self.low[1] + self.size[0] / self.scale):
-            self._line(image, (self.low[0], y), (self.low[0] + self.size[1] / self.scale, y),
-                       GRID)
-        for geo in self.layout.geometries:
+        area = image[:self.map_size[0]]
+        top = self.low + np.array(self.map_size[::-1]) / self.scale
+        for x in np.arange(np.ceil(self.low[0]), top[0]):
+            self._line(area, (x, self.low[1]), (x, top[1]), GRID)
+        for y in np.arange(np.ceil(self.low[1]), top[1]):
+            self._line(area, (self.low[0], y), (top[0], y), GRID)
+        for k, (sid, geo) in enumerate(zip(self.layout.sensor_ids, self.layout.geometries)):
             left, right = view_wedge(geo)
-            for end in (left, right):
-                self._line(image, geo.position[:2], end[:2], VIEW)
-            self._line(image, left[:2], right[:2], VIEW)
-            self._box(image, geo.position[:2], 0.2, SENSOR, fill=True)
+            for a, b in ((geo.position, left), (geo.position, right), (left, right)):
+                self._line(area, a[:2], b[:2], sensor_colour(k))
+        for k, (sid, geo) in enumerate(zip(self.layout.sensor_ids, self.layout.geometries)):
+            self._box(area, geo.position[:2], SENSOR_M, SENSOR, fill=True)
+            row, col = self._sensor_label_corner(sid, geo)
+            draw_text(area, sid, row, col, sensor_colour(k), self.font)
+            rows, cols = text_size(sid, self.font)
+            self.sensor_labels[sid] = (row, col, row + rows, col + cols)
+        image[self.map_size[0], :] = GRID
+        self._place_legend(image)
         return image
 
+    def _sensor_label_centre(self, sid: str, geo) -> np.ndarray:
+        """psn floor point at the centre of a sensor's name: just behind the sensor, away
+        from its view (where people are), at the current scale."""
+        rows, cols = text_size(sid, self.font)
+        back = geo.position[:2] - geo.to_psn(np.array([0.0, 0.0, 1.0]))[:2]
+        back /= max(np.linalg.norm(back), 1e-9)
+        reach_px = 2 * self.font + abs(back[0]) * cols / 2 + abs(back[1]) * rows / 2
+        return geo.position[:2] + back * (SENSOR_M / 2 + reach_px / self.scale)
+
+    def _sensor_label_corner(self, sid: str, geo) -> tuple[int, int]:
+        """Top left corner of a sensor's name, kept inside the map."""
+        rows, cols = text_size(sid, self.font)
+        row, col = self.pixel(self._sensor_label_centre(sid, geo))
+        return (min(max(row - rows // 2, 0), self.map_size[0] - rows),
+                min(max(col - cols // 2, 0), self.map_size[1] - cols))
+
+    def _legend_items(self) -> list[tuple[str, object]]:
+        """(text, swatch drawer) of each legend entry; a drawer fills a box of the image."""
+        def box(colour, fill=False):
+            def swatch(image, row, col, size):
+                image[row:row + size, col:col + size] = colour
+                if not fill:
+                    inner = max(1, size // 8)
+                    image[row + inner:row + size - inner, col + inner:col + size - inner] = \
+                        BACKGROUND
+            return swatch
+
+        def view(image, row, col, size):
+            for k in range(min(len(self.layout.sensor_ids), 4)):
+                r = row + (k * size) // 4 + size // 8
+                image[r:r + max(1, 2 * self.font // 3), col:col + size] = sensor_colour(k)
+
+        return [("kept person (w07)", box(KEPT)),
+                ("merged detection", box(MERGED)),
+                ("sensor (name in its view colour)", box(SENSOR, fill=True)),
+                ("its view at max depth", view),
+                (f"{self.scale_bar_m:g} m", None)]
+
+    def _scale_bar_m(self) -> float:
+        """A round length (1, 2, 5 x 10^k m) drawn at least 30 glyph pixels long."""
+        for exponent in range(-2, 4):
+            for step in (1, 2, 5):
+                metres = step * 10.0 ** exponent
+                if metres * self.scale >= 30 * self.font:
+                    return metres
+        return 10000.0
+
+    def _place_legend(self, image: np.ndarray | None) -> int:
+        """Lay the legend out in lines below the map (drawn into ``image`` if given); its
+        height in rows."""
+        pad, size = 4 * self.font, text_size("x", self.font)[0] + 2 * self.font
+        row, col = pad, pad
+        for text, swatch in self.legend:
+            bar = int(round(self.scale_bar_m * self.scale)) if swatch is None else size
+            width = bar + 3 * self.font + text_size(text, self.font)[1]
+            if col > pad and col + width > self.map_size[1] - pad:
+                row, col = row + self.line_rows, pad
+            if image is not None:
+                top = self.map_size[0] + row
+                if swatch is None:       # the scale bar: a bar with end ticks
+                    mid = top + size // 2
+                    image[mid:mid + self.font, col:col + bar] = LEGEND_TEXT
+                    image[top:top + size, col:col + self.font] = LEGEND_TEXT
+                    image[top:top + size, col + bar - self.font:col + bar] = LEGEND_TEXT
+                else:
+                    swatch(image, top, col, size)
+                draw_text(image, text, top + self.font, col + bar + 3 * self.font,
+                          LEGEND_TEXT, self.font)
+            col += width + 6 * self.font
+        return row + self.line_rows + pad
+
     def draw(self, humans: Sequence[FusedHuman]) -> np.ndarray:
-        """The view with these humans, each numbered with their global name's number (w07:
-        7), so one person keeps one number from frame to frame; unnamed ones (a track not
-        confirmed yet) get no number."""
+        """The view with these humans, each labelled with their global name (w07), so one
+        person keeps one label from frame to frame; unnamed ones (a track not confirmed yet)
+        get none. Labels of people close together are stacked, not printed over each
+        other."""
         image = self.base.copy()
+        area = image[:self.map_size[0]]
         for human in humans:
-            for det in human.merged:
-                psn = self.layout.geometry(det.sensor).to_psn(np.array(det.position))
-                self._box(image, psn[:2], BOX_M, MERGED)
+            for psn in merged_positions(human, self.layout):
+                self._line(area, psn[:2], human.position[:2], MERGED)
+                self._box(area, psn[:2], BOX_M, MERGED)
         for human in humans:
-            self._box(image, human.position[:2], BOX_M, KEPT)
-            number = name_number(human.name)
-            if number is not None:
-                row, col = self.pixel(human.position[:2])
-                self._text(image, str(number), row - int(BOX_M * self.scale / 2) - 18, col - 4,
-                           KEPT)
+            self._box(area, human.position[:2], BOX_M, KEPT)
+        named = sorted((h for h in humans if h.name), key=lambda h: label_order(h.name))
+        rows = text_size("w", self.font)[0]
+        step = rows + 2 * self.font
+        # A label sits just above its box; up the image is its height for label_levels.
+        lift = int(BOX_M * self.scale / 2) + 2 * self.font + rows / 2
+        centres = [(col, lift - row) for row, col in (self.pixel(h.position[:2]) for h in named)]
+        widths = [text_size(h.name, self.font)[1] for h in named]
+        levels = label_levels(centres, [w / 2 for w in widths], rows / 2, step, gap=self.font)
+        for human, (col, height), width, level in zip(named, centres, widths, levels):
+            top = int(round(-height - rows / 2 - level * step))
+            draw_text(area, human.name, top, int(round(col - width / 2)), KEPT, self.font,
+                      backdrop=BACKGROUND)
         return image
 
     def _line(self, image, a, b, colour) -> None:
@@ -96,14 +312,14 @@ class TopView:
         steps = max(abs(r1 - r0), abs(c1 - c0), 1)
         rows = np.round(np.linspace(r0, r1, steps + 1)).astype(int)
         cols = np.round(np.linspace(c0, c1, steps + 1)).astype(int)
-        keep = (rows >= 0) & (rows < self.size[0]) & (cols >= 0) & (cols < self.size[1])
+        keep = (rows >= 0) & (rows < image.shape[0]) & (cols >= 0) & (cols < image.shape[1])
         image[rows[keep], cols[keep]] = colour
 
     def _box(self, image, xy, side_m, colour, fill=False) -> None:
         row, col = self.pixel(xy)
         half = max(1, int(side_m * self.scale / 2))
-        r0, r1 = max(row - half, 0), min(row + half, self.size[0] - 1)
-        c0, c1 = max(col - half, 0), min(col + half, self.size[1] - 1)
+        r0, r1 = max(row - half, 0), min(row + half, image.shape[0] - 1)
+        c0, c1 = max(col - half, 0), min(col + half, image.shape[1] - 1)
         if r0 > r1 or c0 > c1:
             return
         if fill:
@@ -114,13 +330,3 @@ class TopView:
             image[max(r1 - thickness, r0), c0:c1 + 1] = colour
             image[r0:r1 + 1, min(c0 + thickness, c1)] = colour
             image[r0:r1 + 1, max(c1 - thickness, c0)] = colour
-
-    def _text(self, image, text, row, col, colour, scale=3) -> None:
-        for k, char in enumerate(text):
-            for r, bits in enumerate(_DIGITS.get(char, (0,) * 5)):
-                for c in range(3):
-                    if bits & (4 >> c):
-                        r0, c0 = row + r * scale, col + (4 * k + c) * scale
-                        if 0 <= r0 and r0 + scale <= self.size[0] and 0 <= c0 \
-                                and c0 + scale <= self.size[1]:
-                            image[r0:r0 + scale, c0:c0 + scale] = colour

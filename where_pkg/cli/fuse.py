@@ -10,7 +10,7 @@ from typing import IO, Sequence
 from ..detections import DetectionError
 from ..fusion import RULES, Fuser
 from ..jsonl import FrameFormatError, format_output, parse_frame, stamp_of
-from ..layout import ConfigError, load_layout
+from ..layout import ConfigError, named_layout
 
 PROGRESS_EVERY_S = 2.0
 
@@ -27,7 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("input", nargs="?", default="-",
                         help="detections, JSON lines (default: standard input)")
     parser.add_argument("--config", required=True,
-                        help="PSN layout YAML (calibration and fusion settings)")
+                        help="PSN layout YAML (calibration and fusion settings): a file, or "
+                             "the name of one in the package's config/ (e.g. paper.yaml)")
     parser.add_argument("--method", choices=sorted(RULES),
                         help="fusion rule (default: the config's fusion.method)")
     parser.add_argument("--threshold", type=float, metavar="M",
@@ -45,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        layout = load_layout(args.config).with_fusion(args.method, args.threshold)
+        layout = named_layout(args.config, "--config").with_fusion(args.method, args.threshold)
     except ConfigError as err:
         print(f"where_fuse: {err}", file=sys.stderr)
         return 2
@@ -108,3 +109,7 @@ def fuse_stream(fuser: Fuser, source: IO[str], sink: IO[str], name: str,
             last_report = time.monotonic()
             print(f"where_fuse: {frames} frames ...", file=sys.stderr)
     return frames, bad
+
+
+if __name__ == "__main__":   # python3 -m where_pkg.cli.fuse (where_demo runs it so)
+    sys.exit(main())

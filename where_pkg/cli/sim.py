@@ -11,7 +11,8 @@ from typing import IO, Sequence
 import yaml
 
 from ..layout import ConfigError
-from ..sim import Simulation, detections_to_json, load_scenario, truth_to_json
+from ..sim import Simulation, detections_to_json, truth_to_json
+from ..sim.single import load_named_scenario
 
 PROGRESS_EVERY_S = 2.0
 
@@ -29,7 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
                '"torso": [x, y, z], "seen_by": ["id1"]}], "sources": [{"sensor": "id1", '
                '"name": "p01", "person": "h01"}]} (psn). Scenario keys: see '
                "where_pkg/sim/scenario.py and config/scenarios/.")
-    parser.add_argument("--scenario", required=True, help="scenario YAML file")
+    parser.add_argument("--scenario", required=True,
+                        help="scenario YAML file, or the name of one in the package's "
+                             "config/scenarios/ (e.g. paper_walk.yaml)")
     parser.add_argument("-o", "--output", default="-",
                         help="detections, JSON lines (default: stdout)")
     parser.add_argument("--truth", metavar="FILE", help="also write the ground truth here")
@@ -47,7 +50,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``where_sim``; 0 on success, 2 on a bad scenario or an unwritable output."""
     args = build_parser().parse_args(argv)
     try:
-        scenario = load_scenario(args.scenario).with_overrides(args.seed, args.duration)
+        scenario = load_named_scenario(args.scenario, "--scenario").with_overrides(
+            args.seed, args.duration)
     except ConfigError as err:
         print(f"where_sim: {err}", file=sys.stderr)
         return 2
@@ -95,3 +99,7 @@ def run(sim: Simulation, sink: IO[str], truth: IO[str] | None, quiet: bool = Fal
             last_report = time.monotonic()
             print(f"where_sim: {k}/{sim.n_frames} frames ...", file=sys.stderr)
     return count
+
+
+if __name__ == "__main__":   # python3 -m where_pkg.cli.sim (where_demo runs it so)
+    sys.exit(main())

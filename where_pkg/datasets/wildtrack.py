@@ -39,7 +39,7 @@ import numpy as np
 from ..depth.camera import Intrinsics
 from ..detections import Detection
 from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
-from ..layout import ConfigError, Layout, layout_from_dict
+from ..layout import SENSOR_ID, ConfigError, Layout, layout_from_dict
 from ..sim import SimFrame, Simulation, TruthPerson
 from ..sim.observe import ObservationModel, Observer
 from ..sim.scenario import Scenario
@@ -62,7 +62,7 @@ UNDISTORT_ITERATIONS = 20
 #: Cylinder of a person when the simulator does not say, metres (radius, height).
 DEFAULT_BODY = (0.25, 1.75)
 #: Camera names safe as file names and layout / ROS names.
-_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_NAME = SENSOR_ID
 
 
 class DatasetError(ValueError):
@@ -304,7 +304,7 @@ def sensor_id(name: str) -> str:
     """The layout sensor id of a camera: its name if that is a plain identifier (a letter,
     then letters, digits, _), else the name with other characters as ``_`` and a leading
     ``c`` if it does not start with a letter, so it also serves as a ROS name."""
-    if _NAME.match(name):
+    if _NAME.fullmatch(name):
         return name
     clean = re.sub(r"[^A-Za-z0-9_]", "_", name)
     return clean if clean[:1].isalpha() else "c" + clean
@@ -680,7 +680,7 @@ def write_wildtrack(root: str | os.PathLike, scenario: Scenario, *, unit: str = 
     root = Path(root)
     layout = scenario.layout
     for sid in layout.sensor_ids:
-        if not _NAME.match(sid):
+        if not _NAME.fullmatch(sid):
             raise ValueError(f"sensor id {sid!r}: cannot be a camera file name (need a letter, "
                              f"then letters, digits or _)")
     intr_dir = root / "calibrations" / INTRINSIC_DIRS[0]

@@ -1,14 +1,17 @@
-"""Pieces the where_pkg nodes and ROS tools share: the layout from the parameter server,
-a fixed-rate loop, a free port and a process's CPU time (for tools that start their own
-master), and a watcher of the simulated truth that judges /where counts."""
+"""Pieces the where_pkg nodes and ROS tools share: node start-up (core logging to rosout),
+the layout and private parameters from the parameter server, a fixed-rate loop, a free port
+and a process's CPU time (for tools that start their own master), and a watcher of the
+simulated truth that judges /where counts."""
 from __future__ import annotations
 
+import difflib
+import logging
 import math
 import os
 import socket
 import sys
 import threading
-from typing import Any, Callable
+from typing import Any, Callable, Collection, Mapping
 
 from where_pkg.layout import ConfigError, Layout, layout_from_dict
 from where_pkg.live import seen_count
@@ -30,6 +33,66 @@ def exit_on_help(doc: str, argv: list[str] | None = None) -> None:
     if "-h" in args or "--help" in args:
         print(doc.strip())
         raise SystemExit(0)
+
+
+class _RosoutHandler(logging.Handler):
+    """The core's log records (warnings and worse) to rosout."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+
+    def emit(self, record: logging.LogRecord) -> None:
+        import rospy
+
+        text = self.format(record)
+        (rospy.logerr if record.levelno >= logging.ERROR else rospy.logwarn)("%s", text)
+
+
+def init_node(name: str, **kwargs) -> None:
+    """``rospy.init_node``, with the core's logging (the ``where_pkg`` loggers: a detector's
+    warning, a disabled gesture evaluator) sent to rosout too: rospy forwards only its own
+    loggers' records, so these would reach neither /rosout nor the node's log file."""
+    import rospy
+
+    rospy.init_node(name, **kwargs)
+    core = logging.getLogger("where_pkg")
+    if not any(isinstance(h, _RosoutHandler) for h in core.handlers):
+        core.addHandler(_RosoutHandler())
+
+
+def known_params(params: Any, known: Collection[str], node: str) -> tuple[Any, str | None]:
+    """The private parameters of ``params`` that the node ``node`` (its resolved name) knows,
+    and a warning naming the others, or None.
+
+    Unknown ones are ignored, not refused: a mistyped ``_key:=value`` stays on the parameter
+    server after the run, and a refusal would stop every later run too. The warning names
+    the nearest known parameter and the ``rosparam delete`` that clears each. ``params``
+    that is not a mapping is returned as it is, for the node's own check to report."""
+    if not isinstance(params, Mapping):
+        return params, None
+    unknown = sorted(str(k) for k in params if k not in known)
+    if not unknown:
+        return dict(params), None
+    base = node.rstrip("/")
+    named = []
+    for key in unknown:
+        near = difflib.get_close_matches(key, sorted(known), n=1)
+        named.append(f"~{key}" + (f" (did you mean ~{near[0]}?)" if near else ""))
+    warning = (f"{base}: ignoring unknown parameter(s) {', '.join(named)}; known: "
+               f"{sorted('~' + k for k in known)}. They stay on the parameter server; clear "
+               f"them with: " + "; ".join(f"rosparam delete {base}/{k}" for k in unknown))
+    return {k: v for k, v in params.items() if k in known}, warning
+
+
+def read_private_params(known: Collection[str]) -> Any:
+    """This node's private parameters that it knows (:func:`known_params`); the unknown
+    ones are logged as a warning and left out."""
+    import rospy
+
+    params, warning = known_params(rospy.get_param("~", {}), known, rospy.get_name())
+    if warning:
+        rospy.logwarn(warning)
+    return params
 
 
 def layout_from_param(value: Any, layout_ns: str, sensor: str | None = None) -> Layout:

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+from where_pkg.paths import CONFIG_DIR
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,14 +29,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float,
                         default=float(os.environ.get("DURATION", "20")),
                         help="seconds to run (default: $DURATION or 20)")
-    parser.add_argument("--config", default=os.path.join(ROOT, "config", "paper.yaml"),
-                        help="PSN layout (default: config/paper.yaml)")
-    parser.add_argument("--scenario", default=os.path.join(ROOT, "config", "scenarios",
+    parser.add_argument("--config", default=os.path.join(CONFIG_DIR, "paper.yaml"),
+                        help="PSN layout (default: the package's config/paper.yaml)")
+    parser.add_argument("--scenario", default=os.path.join(CONFIG_DIR, "scenarios",
                                                            "paper_walk.yaml"),
-                        help="simulated people (default: config/scenarios/paper_walk.yaml)")
+                        help="simulated people (default: the package's "
+                             "config/scenarios/paper_walk.yaml)")
     parser.add_argument("--method", default="where", help="fusion rule (default: where)")
-    parser.add_argument("--out", default=os.path.join(ROOT, "out", "demo"),
-                        help="folder for the snapshot (default: out/demo)")
+    parser.add_argument("--out", default=os.path.join("out", "demo"),
+                        help="folder for the snapshot (default: out/demo in the current "
+                             "directory)")
     return parser
 
 
@@ -87,10 +89,11 @@ class Monitor:
             self.units_up = sum(1 for s in msg.status
                                 if s.name.startswith("where_fusion: unit") and s.level == 0)
             for status in msg.status:
-                if status.name == "where_fusion: fusion" and status.values:
-                    v = {kv.key: kv.value for kv in status.values}
+                v = {kv.key: kv.value for kv in status.values}
+                # The fusion's status has no latency until it has fused a frame.
+                if status.name == "where_fusion: fusion" and "latency_p50_ms" in v:
                     self.latency = (f"fusion latency p50 {v['latency_p50_ms']} ms "
-                                    f"p99 {v['latency_p99_ms']} ms")
+                                    f"p99 {v.get('latency_p99_ms', '-')} ms")
 
     def status(self, elapsed: float, detections_per_s: float) -> str:
         with self.lock:
@@ -103,10 +106,12 @@ class Monitor:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from where_pkg.ros.common import free_port
+    from where_pkg.ros.common import free_port, init_node
 
     port = free_port()
     os.environ["ROS_MASTER_URI"] = f"http://127.0.0.1:{port}"
+    print(f"where_psn_demo: own ROS master at {os.environ['ROS_MASTER_URI']}; layout "
+          f"{os.path.abspath(args.config)}", flush=True)
     launch = subprocess.Popen(
         ["roslaunch", "-p", str(port), "where_pkg", "psn.launch",
          f"config:={args.config}", f"scenario:={args.scenario}", f"method:={args.method}"],
@@ -125,10 +130,10 @@ def main(argv=None) -> int:
                       file=sys.stderr)
                 return 1
             time.sleep(0.3)
-        rospy.init_node("where_demo_monitor", disable_signals=True)
+        init_node("where_demo_monitor", disable_signals=True)
         monitor = Monitor()
         print(f"where_psn_demo: psn.launch running ({args.method}, "
-              f"{os.path.relpath(args.scenario, ROOT)}); {args.duration:.0f} s, Ctrl-C stops")
+              f"{os.path.abspath(args.scenario)}); {args.duration:.0f} s, Ctrl-C stops")
         start, last_count, last_time = time.monotonic(), 0, time.monotonic()
         while not stop.wait(1.0):
             now = time.monotonic()
@@ -160,5 +165,5 @@ def summarise(monitor: Monitor, out: str) -> int:
     if image is not None:
         path = os.path.join(out, "where_image.png")
         PilImage.fromarray(image).save(path)
-        print(f"snapshot of /where/image: {os.path.relpath(path, ROOT)}")
+        print(f"snapshot of /where/image: {os.path.abspath(path)}")
     return 0 if where else 1

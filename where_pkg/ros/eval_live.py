@@ -21,7 +21,7 @@ from typing import Any, Sequence
 from where_pkg.detections import FusedHuman
 from where_pkg.evaluation.live_truth import MATCH_M, UnitFrame, truth_frames
 from where_pkg.evaluation.metrics import METRICS, RunResult, RunScorer
-from where_pkg.layout import Layout, load_layout, resolve_layout
+from where_pkg.layout import Layout, named_layout
 from where_pkg.live import LiveFusion
 from where_pkg.ros.convert import detections_from_msg, fused_from_msg, truth_people_from_msg
 from where_pkg.scoring import DEFAULT_GATE
@@ -129,7 +129,7 @@ def as_layout(layout: Layout | str | os.PathLike | None, what: str) -> Layout:
     if isinstance(layout, Layout):
         return layout
     path = os.fspath(layout)
-    return load_layout(path) if os.path.isfile(path) else resolve_layout(path, None, "--layout")
+    return named_layout(path, "--layout")
 
 
 def read_bag(path: str | os.PathLike, layout: Layout | str | os.PathLike | None = None,
@@ -205,7 +205,7 @@ def record_live(seconds: float, layout: Layout | str | os.PathLike | None = None
     import rospy
 
     from where_pkg.msg import DetectionArray, WhereArray
-    from where_pkg.ros.common import layout_from_param
+    from where_pkg.ros.common import init_node, layout_from_param
 
     if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"--seconds: must be a positive number, got {seconds!r}")
@@ -213,7 +213,7 @@ def record_live(seconds: float, layout: Layout | str | os.PathLike | None = None
     if not rosgraph.is_master_online():
         raise ValueError(f"no ROS master at {uri}: start the PSN first (roslaunch where_pkg "
                          f"psn.launch)")
-    rospy.init_node("where_eval", anonymous=True, disable_signals=True)
+    init_node("where_eval", anonymous=True, disable_signals=True)
     if layout is None:
         layout = layout_from_param(rospy.get_param("/psn", None), "/psn")
     layout = as_layout(layout, "live")

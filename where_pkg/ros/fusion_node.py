@@ -33,8 +33,17 @@
     ``birth_frames``, ``death_s`` s, ``accel`` m/s per sqrt(s) (process noise), ``noise`` m
     (measurement noise), ``max_speed``, ``detect_prob``, ``new_density``, ``unit_swap``,
     ``merge_error``).
-    Every parameter is validated at start: an unknown key or a bad value stops the node
-    with exit code 2 and a message naming it.
+    Every parameter is validated at start: a bad value stops the node with exit code 2 and
+    a message naming it. An unknown key is ignored with a warning that names the nearest
+    known one and the ``rosparam delete`` that clears it (a mistyped ``_key:=value`` stays
+    on the parameter server, and refusing it would stop every later run too).
+:Live tuning (dynamic_reconfigure, server ``/where_fusion/reconfigure``):
+    ``method``, ``threshold``, ``gate`` (where's association gate) and ``max_age`` can be
+    changed while it runs (``rosrun dynamic_reconfigure dynparam set
+    /where_fusion/reconfigure method paper``, or rqt_reconfigure where installed). A bad
+    value is refused with a warning and the settings in force are kept; a changed rule
+    starts afresh (what ``where`` learnt of the units is learnt again). Tuning lasts for
+    the run: the node starts from its parameters and layout, not from an earlier tuning.
 :ROS Subscribers:
     each unit's ``detector`` (where_pkg/DetectionArray). A message is used whole or dropped
     whole: from a publisher not allowed, beyond ``~max_rate``, naming another or an unknown
@@ -48,10 +57,13 @@
     frames wait for the next other unit's while any is live), each human with
     its global name w01, w02, ... ("" until its track is confirmed) and velocity; stamped
     with the newest skew-corrected capture time fused),
-    ``where/markers`` (visualization_msgs/MarkerArray: people, their global names, the kept
-    unit detection, each named person's trail over the last 3 s, each sensor's view),
-    ``where/image`` (sensor_msgs/Image, rgb8 top view: kept humans green with the number of
-    their global name, redundant ones yellow), ``/diagnostics``
+    ``where/markers`` (visualization_msgs/MarkerArray: people and their global names, placed
+    so that close ones do not overlap; the detections each replaced, tied to it; a panel of
+    who came from which unit; each person's trail over the last 3 s while they are on
+    /where; each sensor's name and its named view),
+    ``where/image`` (sensor_msgs/Image, rgb8 top view: kept humans green with their global
+    name, the detections they replaced yellow, sensor names and views, a legend and a 1 m
+    scale bar), ``/diagnostics``
     (diagnostic_msgs/DiagnosticArray, per unit: rate, incoming rate, age, received, dropped
     in all and by reason (``dropped_<reason>``), clock skew estimate ``clock_skew_s`` (its
     clock ahead of the others', s) and ``stamp_delay_s`` (median arrival - stamp); level
@@ -73,19 +85,24 @@ import numpy as np
 import rospy
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, TransformStamped
+from dynamic_reconfigure.server import Server as ReconfigureServer
+from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import Image
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
+from where_pkg.cfg import FusionConfig
+from where_pkg.fusion import RULES, Fuser
+from where_pkg.fusion.where.options import WhereOptions
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
-                                       global_tracker_config, name_number)
-from where_pkg.layout import ConfigError
+                                       global_tracker_config)
+from where_pkg.layout import ConfigError, layout_from_dict
 from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
-from where_pkg.render import TopView, view_wedge
-from where_pkg.ros.common import exit_on_help, layout_from_param
+from where_pkg.render import TopView
+from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
+from where_pkg.ros.markers import where_markers
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
 TRAIL_S = 3.0          # seconds of each named person's positions drawn as a trail
@@ -124,6 +141,30 @@ class FusionCore:
         self.trails = Trails(TRAIL_S)
         self.method = layout.fusion.method
         self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
+
+    def tuning(self) -> dict:
+        """The settings live tuning may change, as they are now."""
+        where = self.layout.fusion.options.get("where", {})
+        return {"method": self.method, "threshold": self.layout.fusion.distance_threshold,
+                "gate": float(where.get("gate", WhereOptions.gate)),
+                "max_age": self.live.config.max_age}
+
+    def retune(self, method: str, threshold: float, gate: float, max_age: float) -> None:
+        """Fuse from now on with these settings (dynamic_reconfigure); ConfigError naming the
+        bad one, the old settings kept. A changed rule starts afresh: what ``where`` learnt
+        of the units is learnt again."""
+        data = self.layout.to_dict()
+        fusion = data["fusion"]
+        fusion["method"], fusion["distance_threshold"] = method, threshold
+        if gate != self.tuning()["gate"]:
+            fusion["where"] = dict(fusion.get("where", {}), gate=gate)
+        layout = layout_from_dict(data, source="reconfigure")
+        live_config = LiveConfig.from_params({**dataclasses.asdict(self.live.config),
+                                              "max_age": max_age}, "reconfigure: ")
+        if layout.fusion != self.layout.fusion:
+            self.live.fuser = Fuser(layout)
+            self.layout, self.method = layout, method
+        self.live.config = live_config
 
     def take(self, unit: str, msg: DetectionArray, now: float) -> str | None:
         """Check and keep a message that came on ``unit``'s topic at ``now``; the refusal
@@ -187,10 +228,34 @@ class FusionNode:
                                       queue_size=5, tcp_nodelay=True)
                      for sid in layout.sensor_ids]
         self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
+        # Live tuning lasts for the run: what an earlier run tuned is not this one's start.
+        if rospy.has_param(RECONFIGURE_NS):
+            rospy.delete_param(RECONFIGURE_NS)
+        self.tuned = False
+        self.reconfigure = ReconfigureServer(FusionConfig, self.on_reconfigure,
+                                             namespace=RECONFIGURE_NS)
         self.worker = threading.Thread(target=self.fuse_forever, name="where_fusion",
                                        daemon=True)
         self.worker.start()
         rospy.loginfo("where_fusion: %d units, method %s", len(self.subs), self.method)
+
+    def on_reconfigure(self, config, _level):
+        """dynamic_reconfigure: apply the requested settings, or keep the old ones and say
+        why; either way answer with the settings in force. The first call, made by the
+        server at start-up with the .cfg defaults, only reports the node's own."""
+        if self.tuned:
+            try:
+                with self.changed:
+                    self.core.retune(config["method"], config["threshold"], config["gate"],
+                                     config["max_age"])
+                rospy.loginfo("where_fusion: reconfigured to %s", self.core.tuning())
+            except ConfigError as err:
+                rospy.logwarn("where_fusion: reconfigure refused, settings kept: %s", err)
+        self.tuned = True
+        self.method = self.core.method
+        for key, value in self.core.tuning().items():
+            config[key] = value
+        return config
 
     def on_detections(self, msg: DetectionArray, unit: str) -> None:
         """Check and keep a unit's frame, and wake the fusion thread."""
@@ -236,6 +301,8 @@ class FusionNode:
             try:
                 self.fuse_and_publish(arrived, now, stamp, detections, received)
             except Exception:   # noqa: BLE001 (reported, counted, shown as ERROR)
+                if rospy.is_shutdown():   # Ctrl-C closed the topics under this fusion
+                    return
                 # Admission refuses whatever is known to make a fusion fail; should something
                 # still get through, the thread must not die with /where silent: report it
                 # (diagnostics ERROR, the traceback in the log) and fuse the next frames.
@@ -259,53 +326,9 @@ class FusionNode:
             self.publish_image(humans, out.header.stamp)
 
     def publish_markers(self, humans, stamp) -> None:
-        markers = MarkerArray()
-        clear = Marker(action=Marker.DELETEALL)
-        markers.markers.append(clear)
-        for k, human in enumerate(humans):
-            x, y, _ = human.position
-            # A named person keeps one marker id (their number) from frame to frame.
-            number = name_number(human.name)
-            k = 1000 + k if number is None else number
-            body = Marker(ns="people", id=k, type=Marker.CYLINDER, action=Marker.ADD)
-            body.header.frame_id, body.header.stamp = self.layout.frame_id, stamp
-            body.pose.position.x, body.pose.position.y, body.pose.position.z = x, y, 0.85
-            body.pose.orientation.w = 1.0
-            body.scale.x, body.scale.y, body.scale.z = 0.4, 0.4, 1.7
-            body.color.g, body.color.a = 0.8, 0.7
-            label = Marker(ns="names", id=k, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD)
-            label.header = body.header
-            label.pose.position.x, label.pose.position.y, label.pose.position.z = x, y, 1.95
-            label.pose.orientation.w = 1.0
-            label.scale.z = 0.25
-            label.color.r = label.color.g = label.color.b = label.color.a = 1.0
-            label.text = f"{human.name or '?'}: {human.kept.sensor}/{human.kept.name}"
-            markers.markers += [body, label]
-        trails = self.core.trails
-        for name in trails.points:
-            number, points = name_number(name), trails[name]
-            if number is None or len(points) < 2:
-                continue
-            trail = Marker(ns="trails", id=number, type=Marker.LINE_STRIP, action=Marker.ADD)
-            trail.header.frame_id, trail.header.stamp = self.layout.frame_id, stamp
-            trail.pose.orientation.w = 1.0
-            trail.scale.x = 0.04
-            trail.color.g, trail.color.b, trail.color.a = 0.8, 0.3, 0.9
-            trail.points = [Point(x=px, y=py, z=0.02) for px, py in points]
-            markers.markers.append(trail)
-        for k, sid in enumerate(self.layout.sensor_ids):
-            geo = self.layout.geometry(sid)
-            view = Marker(ns="views", id=k, type=Marker.LINE_LIST, action=Marker.ADD)
-            view.header.frame_id, view.header.stamp = self.layout.frame_id, stamp
-            view.pose.orientation.w = 1.0
-            view.scale.x = 0.02
-            view.color.b, view.color.g, view.color.a = 1.0, 0.5, 0.8
-            left, right = view_wedge(geo)
-            origin = geo.position
-            for a, b in ((origin, left), (origin, right), (left, right)):
-                view.points += [Point(x=a[0], y=a[1], z=0.01), Point(x=b[0], y=b[1], z=0.01)]
-            markers.markers.append(view)
-        self.marker_pub.publish(markers)
+        # A lifetime of a few periods: people vanish from RViz if the fusion stops.
+        self.marker_pub.publish(where_markers(humans, self.layout, stamp, self.core.trails,
+                                              lifetime=3 * self.markers_period))
 
     def publish_image(self, humans, stamp) -> None:
         pixels = self.view.draw(humans)
@@ -387,8 +410,11 @@ def unit_status(unit: UnitHealth, config: LiveConfig,
 NODE_DEFAULTS = {"layout_ns": "/psn", "method": None, "threshold": None,
                  "detector_topic": "/{sensor}/detector", "image_rate": 10.0,
                  "markers_rate": 10.0, "image_width": 640, "tracking": None}
-#: Every private parameter the node reads.
-PARAM_KEYS = frozenset(NODE_DEFAULTS) | {f.name for f in dataclasses.fields(LiveConfig)}
+#: Where the dynamic_reconfigure server keeps the live settings (under the node's name).
+RECONFIGURE_NS = "~reconfigure"
+#: Every private parameter the node reads (the server's namespace is its own).
+PARAM_KEYS = (frozenset(NODE_DEFAULTS) | {f.name for f in dataclasses.fields(LiveConfig)}
+              | {RECONFIGURE_NS[1:]})
 
 
 def params_from_dict(params: Mapping[str, Any]) -> dict:
@@ -405,12 +431,16 @@ def params_from_dict(params: Mapping[str, Any]) -> dict:
         raise ConfigError(f"~layout_ns: must be a parameter namespace such as /psn, got "
                           f"{out['layout_ns']!r}")
     out["method"] = out["method"] or None
-    if out["method"] is not None and not isinstance(out["method"], str):
-        raise ConfigError(f"~method: must be a fusion method name, got {out['method']!r}")
+    # Checked here, not only by the layout, so that the error names ~method, not /psn.
+    if out["method"] is not None and (not isinstance(out["method"], str)
+                                      or out["method"] not in RULES):
+        raise ConfigError(f"~method: must be a fusion method name (known: {sorted(RULES)}), "
+                          f"got {out['method']!r}")
     threshold = out["threshold"]
     if threshold is not None and (isinstance(threshold, bool)
-                                  or not isinstance(threshold, (int, float))):
-        raise ConfigError(f"~threshold: must be a number of metres, got {threshold!r}")
+                                  or not isinstance(threshold, (int, float))
+                                  or not 0.0 < threshold < math.inf):
+        raise ConfigError(f"~threshold: must be a positive number of metres, got {threshold!r}")
     topic = out["detector_topic"]
     if not isinstance(topic, str) or "{sensor}" not in topic:
         raise ConfigError(f"~detector_topic: must contain {{sensor}}, got {topic!r}")
@@ -436,12 +466,12 @@ def params_from_dict(params: Mapping[str, Any]) -> dict:
 
 def read_params() -> dict:
     """The node's private parameters, with defaults, checked (``params_from_dict``)."""
-    return params_from_dict(rospy.get_param("~", {}))
+    return params_from_dict(read_private_params(PARAM_KEYS))
 
 
 def main(argv=None) -> int:
     exit_on_help(__doc__)
-    rospy.init_node("where_fusion")
+    init_node("where_fusion")
     try:
         params = read_params()
         layout = layout_from_param(rospy.get_param(params["layout_ns"], None),

@@ -32,7 +32,6 @@ parameter, the evaluator and the setting.
 """
 from __future__ import annotations
 
-import logging
 import math
 import sys
 from typing import Any
@@ -44,7 +43,7 @@ from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
                                 read_gesture_config)
 from where_pkg.layout import ConfigError
 from where_pkg.msg import Gesture, WhereArray
-from where_pkg.ros.common import exit_on_help, layout_from_param
+from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg
 
 
@@ -93,6 +92,10 @@ def _seconds(params: dict, key: str, default: float) -> float:
     return float(value)
 
 
+#: Every private parameter the node reads.
+PARAM_KEYS = frozenset({"layout_ns", "evaluators", "config", "window", "forget_after"})
+
+
 def build_engine(params: dict, get_param=rospy.get_param) -> GestureEngine:
     """The engine of the node's private parameters ``params``; ConfigError naming the bad
     parameter, file, evaluator or setting."""
@@ -111,12 +114,9 @@ def build_engine(params: dict, get_param=rospy.get_param) -> GestureEngine:
 
 def main(argv: Any = None) -> int:
     exit_on_help(__doc__)
-    rospy.init_node("where_gestures")
-    # The core logs through logging (a disabled evaluator, for one); make sure it reaches
-    # rosout whatever rospy's logging configuration does with non-rospy loggers.
-    logging.getLogger("where_pkg").addHandler(_RosoutHandler())
+    init_node("where_gestures")
     try:
-        engine = build_engine(rospy.get_param("~", {}))
+        engine = build_engine(read_private_params(PARAM_KEYS))
     except ConfigError as err:
         rospy.logfatal("where_gestures: %s", err)
         print(f"where_gestures: {err}", file=sys.stderr)
@@ -124,14 +124,3 @@ def main(argv: Any = None) -> int:
     GesturesNode(engine)
     rospy.spin()
     return 0
-
-
-class _RosoutHandler(logging.Handler):
-    """Core log records (warnings and worse) to rosout."""
-
-    def __init__(self):
-        super().__init__(logging.WARNING)
-
-    def emit(self, record: logging.LogRecord) -> None:
-        text = self.format(record)
-        (rospy.logerr if record.levelno >= logging.ERROR else rospy.logwarn)("%s", text)

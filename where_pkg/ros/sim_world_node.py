@@ -32,7 +32,7 @@ import rospy
 
 from where_pkg.layout import ConfigError
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import exit_on_help, rate_hz, spin_at
+from where_pkg.ros.common import exit_on_help, init_node, rate_hz, read_private_params, spin_at
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
 from where_pkg.sim.single import WORLD_SENSOR, World, load_named_scenario, world_detections
@@ -82,9 +82,9 @@ class SimWorldNode:
 def main() -> int:
     """Run the node; 2 on a bad scenario or parameter."""
     exit_on_help(__doc__)
-    rospy.init_node("where_sim_world")
+    init_node("where_sim_world")
     try:
-        scenario, rate = world_config(rospy.get_param("~", {}),
+        scenario, rate = world_config(read_private_params(_KEYS),
                                       rospy.get_param(SCENARIO_PARAM, None))
         world = World(scenario, rate)   # places the walkers: a room too full fails here
     except ConfigError as err:

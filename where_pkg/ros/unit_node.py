@@ -76,7 +76,8 @@ from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.layout import CONFIG_DIR, ConfigError, Layout, find_file
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import exit_on_help, layout_from_param, rate_hz, spin_at
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
+                                  read_private_params, spin_at)
 from where_pkg.ros.convert import (camera_info_to_msg, depth_to_image_msg,
                                    detections_from_msg, detections_to_msg)
 from where_pkg.sim.scenario import Scenario
@@ -385,9 +386,9 @@ def main() -> int:
     from where_pkg.openni_source import OpenNIError
 
     exit_on_help(__doc__)
-    rospy.init_node("where_unit")
+    init_node("where_unit")
     try:
-        config = unit_config(rospy.get_param("~", {}), rospy.get_param(SCENARIO_PARAM, None))
+        config = unit_config(read_private_params(_KEYS), rospy.get_param(SCENARIO_PARAM, None))
         layout = layout_from_param(rospy.get_param(config.layout_ns, None), config.layout_ns,
                                    config.sensor)
         node, rate = build_unit(config, layout)

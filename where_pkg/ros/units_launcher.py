@@ -41,7 +41,7 @@ import roslaunch.scriptapi
 import rospy
 
 from where_pkg.layout import ConfigError
-from where_pkg.ros.common import exit_on_help, layout_from_param
+from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario
 
@@ -77,9 +77,6 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
     unit_params = {k: values[k] for k in _FORWARDED if k in values}
     layout = layout_from_param(layout_value, values["layout_ns"])
     for sid in layout.sensor_ids:
-        if not rosgraph.names.is_legal_base_name(sid):
-            raise ConfigError(f"parameter {values['layout_ns']}: sensors.{sid}: the id must be "
-                              f"a legal ROS name (letters, digits, _) to name a namespace")
         # Each unit would check this too; doing it here reports a bad value once.
         unit = unit_config({**unit_params, "sensor": sid}, default_scenario)
         if unit.source == "openni2":
@@ -114,8 +111,8 @@ def unit_nodes(config: LauncherConfig, namespace: str
 def main() -> int:
     """Start the units, wait for shutdown, stop them; 2 on a bad parameter or layout."""
     exit_on_help(__doc__)
-    rospy.init_node("where_units")
-    params = rospy.get_param("~", {})
+    init_node("where_units")
+    params = read_private_params(_KEYS)
     layout_ns = params.get("layout_ns", _DEFAULTS["layout_ns"])
     try:
         if not isinstance(layout_ns, str) or not layout_ns:
@@ -129,6 +126,11 @@ def main() -> int:
     launch.start()
     try:
         for node, unit_params in unit_nodes(config, rospy.get_namespace()):
+            # A unit's parameters are exactly these: an earlier launch's (a device, a rate)
+            # must not stay under its name and stop it.
+            private = rosgraph.names.ns_join(node.namespace, node.name)
+            if rospy.has_param(private):
+                rospy.delete_param(private)
             for name, value in unit_params.items():
                 rospy.set_param(name, value)
             launch.launch(node)

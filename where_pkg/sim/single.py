@@ -47,6 +47,8 @@ def resolve_scenario(value: object, key: str = "scenario") -> Path:
     ``key`` and the value if there is no such file."""
     if not isinstance(value, str) or not value:
         raise ConfigError(f"{key}: must be a scenario file name, got {value!r}")
+    if os.sep in value:   # a path: read as given, so that an error names that file
+        return Path(value)
     return Path(find_file(value, ["", SCENARIO_DIR], key, "scenario"))
 
 
