@@ -7,39 +7,64 @@
                         each unit renders its simulated Kinect depth image and runs the depth
                         human detector; sim_mode:=detections: the light detection-level model.
        source:=openni2  each unit opens its sensor's `device` (URI) or `oni` (recording) entry
-                        of the config; relative .oni names are looked up in oni_dir first.
+                        of the config; relative .oni names are looked up in oni_dir first
+                        (default: the config file's folder).
 
        roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim|openni2]
-                 [sim_mode:=depth|detections] [oni_dir:=DIR] [loop:=true]
-                 [publish_depth:=true] [method:=where|paper|distance] [rviz:=true]
-                 [gestures:=true] [gestures_config:=FILE]
-       gestures:=true   where_gestures evaluates /where and publishes /where/gestures.      -->
-  <arg name="config" default="$(find where_pkg)/config/paper.yaml"/>
-  <arg name="scenario" default="$(find where_pkg)/config/scenarios/paper_walk.yaml"/>
-  <arg name="source" default="sim"/>
-  <arg name="sim_mode" default="depth"/>
-  <arg name="depth_size" default="[320, 240]"/>
-  <arg name="oni_dir" default=""/>
-  <arg name="loop" default="false"/>
-  <arg name="publish_depth" default="false"/>
-  <arg name="method" default="where"/>
-  <arg name="rviz" default="false"/>
-  <arg name="gestures" default="false"/>
-  <arg name="gestures_config" default="$(find where_pkg)/config/gestures/default.yaml"/>
+                 [sim_mode:=depth|detections] [depth_size:="[W, H]"] [oni_dir:=DIR]
+                 [loop:=true] [publish_depth:=true] [method:=where|paper|distance]
+                 [rviz:=true] [gestures:=true] [gestures_config:=FILE]
+       gestures:=true   where_gestures evaluates /where and publishes /where/gestures.
+       roslaunch's ros-args option lists the arguments, each with its doc (below).
 
-  <!-- The calibration (layout YAML), read by the units and the fusion node. -->
-  <rosparam command="load" file="$(arg config)" ns="psn"/>
+       The calibration replaces whatever /psn held (a previous launch on the same master),
+       and each node's private parameters are cleared before this file sets them: a second
+       launch with another config runs exactly that config. where_fusion, where_units, the
+       world and where_gestures are required: one that dies (a bad config, scenario or
+       method stops it at start) ends the launch, its message in the output. A unit that
+       dies is restarted by where_units; rviz may be closed.                              -->
+  <arg name="config" default="$(find where_pkg)/config/paper.yaml"
+       doc="the layout YAML (sensors and their calibration), loaded as /psn"/>
+  <arg name="scenario" default="$(find where_pkg)/config/scenarios/paper_walk.yaml"
+       doc="source sim: the scenario file the simulated world walks (/sim/scenario)"/>
+  <arg name="source" default="sim"
+       doc="what the units observe: sim (the simulated world) or openni2 (devices or .oni)"/>
+  <arg name="sim_mode" default="depth"
+       doc="source sim: depth (render depth images, run the detector) or detections (light)"/>
+  <arg name="depth_size" default="[320, 240]"
+       doc="source sim: [width, height] in pixels of the simulated depth images"/>
+  <arg name="oni_dir" default="$(eval arg('config').rpartition('/')[0])"
+       doc="source openni2: folder searched first for relative .oni names of the config"/>
+  <arg name="loop" default="false"
+       doc="source openni2: true plays each .oni recording again when it ends"/>
+  <arg name="publish_depth" default="false"
+       doc="true: each unit also publishes its depth image and camera info"/>
+  <arg name="method" default="where"
+       doc="fusion rule of where_fusion: where, paper or distance"/>
+  <arg name="rviz" default="false" doc="true: start rviz with launch/psn.rviz"/>
+  <arg name="gestures" default="false"
+       doc="true: start where_gestures (events on /where/gestures)"/>
+  <arg name="gestures_config" default="$(find where_pkg)/config/gestures/default.yaml"
+       doc="gestures: the where_gestures configuration file"/>
+
+  <!-- The calibration (layout YAML), read by the units and the fusion node. clear_params
+       deletes the old /psn first: a load alone merges into it. -->
+  <group ns="psn" clear_params="true">
+    <rosparam command="load" file="$(arg config)"/>
+  </group>
   <param name="/sim/scenario" value="$(arg scenario)" if="$(eval arg('source') == 'sim')"/>
   <!-- The depth human detector reports body centres: the layouts' default measurement
        (docs/method.md). Light simulated units (sim_mode detections) report the near
        surface; where learns that bias from the stream. -->
 
-  <!-- Ground truth on /sim/people. -->
+  <!-- Ground truth on /sim/people: without it the simulated units see nobody. -->
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
-        if="$(eval arg('source') == 'sim')"/>
+        required="true" clear_params="true" if="$(eval arg('source') == 'sim')"/>
 
-  <!-- /<id>/where_unit for every sensor id in /psn/sensors, publishing /<id>/detector. -->
-  <node pkg="where_pkg" type="where_units" name="where_units" output="screen">
+  <!-- /<id>/where_unit for every sensor id in /psn/sensors, publishing /<id>/detector.
+       Required: it stops the units when it ends. It restarts a unit that dies itself. -->
+  <node pkg="where_pkg" type="where_units" name="where_units" output="screen"
+        required="true" clear_params="true">
     <param name="source" value="$(arg source)"/>
     <param name="layout_ns" value="/psn"/>
     <param name="publish_depth" value="$(arg publish_depth)"/>
@@ -50,13 +75,14 @@
     <param name="loop" value="$(arg loop)" if="$(eval arg('source') == 'openni2')"/>
   </node>
 
-  <node pkg="where_pkg" type="where_fusion" name="where_fusion" output="screen">
+  <node pkg="where_pkg" type="where_fusion" name="where_fusion" output="screen"
+        required="true" clear_params="true">
     <param name="method" value="$(arg method)"/>
     <param name="layout_ns" value="/psn"/>
   </node>
 
   <node pkg="where_pkg" type="where_gestures" name="where_gestures" output="screen"
-        if="$(arg gestures)">
+        required="true" clear_params="true" if="$(arg gestures)">
     <param name="config" value="$(arg gestures_config)"/>
     <param name="layout_ns" value="/psn"/>
   </node>

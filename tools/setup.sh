@@ -8,21 +8,32 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 
+# Every dependency in package.xml, by its Debian (or ros-noetic-*) name; the rosdep key of
+# each name is in test/test_package_manifest.py, which checks these lists against it.
 if [ -f /opt/ros/noetic/setup.bash ]; then
-  ros_packages="ros-noetic-ros-base ros-noetic-rostest ros-noetic-message-generation
+  ros_packages="ros-noetic-ros-base ros-noetic-catkin ros-noetic-message-generation
     ros-noetic-message-runtime ros-noetic-std-msgs ros-noetic-geometry-msgs
-    ros-noetic-sensor-msgs ros-noetic-visualization-msgs ros-noetic-diagnostic-msgs
-    ros-noetic-tf2-ros python3-catkin-pkg"
+    ros-noetic-sensor-msgs ros-noetic-dynamic-reconfigure ros-noetic-rospy ros-noetic-rosgraph
+    ros-noetic-roslaunch ros-noetic-rosbag ros-noetic-tf2-ros ros-noetic-diagnostic-msgs
+    ros-noetic-visualization-msgs ros-noetic-rviz ros-noetic-rostest ros-noetic-rosnode
+    ros-noetic-rosparam ros-noetic-rostopic ros-noetic-rosbash ros-noetic-rosgraph-msgs
+    ros-noetic-genpy python3-catkin-pkg"
 else
-  ros_packages="ros-core-dev catkin python3-catkin-pkg python3-rospy python3-rostest
-    python3-rosbag python3-roslaunch rosbash ros-message-generation ros-message-runtime
+  # python3-paramiko: roslaunch's <machine> launches (psn_machines.launch) need it, and
+  # Debian has it only as a recommendation of python3-roslaunch.
+  ros_packages="ros-core-dev catkin python3-catkin-pkg python3-rospy python3-rosgraph
+    python3-rostest librostest-dev python3-rosbag python3-roslaunch python3-paramiko
+    python3-rosnode python3-rosparam python3-rostopic rosbash python3-genpy
+    python3-rosgraph-msgs ros-message-generation ros-message-runtime
     libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev libvisualization-msgs-dev
-    libdiagnostic-msgs-dev librostest-dev python3-std-msgs python3-geometry-msgs python3-sensor-msgs
-    python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros"
+    libdiagnostic-msgs-dev python3-std-msgs python3-geometry-msgs python3-sensor-msgs
+    python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros
+    python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev rviz"
 fi
-packages="$ros_packages python3-numpy python3-scipy python3-yaml python3-pytest
-  python3-hypothesis python3-matplotlib python3-pil python3-pandas python3-xmltodict flake8 python3-pip libopenni2-0 libopenni2-dev cmake g++ make
-  rviz xvfb x11-apps imagemagick"
+packages="$ros_packages python3-setuptools python3-rospkg python3-numpy python3-scipy
+  python3-yaml python3-pytest python3-hypothesis python3-matplotlib python3-pil python3-pandas
+  python3-xmltodict flake8 python3-pip libopenni2-0 libopenni2-dev cmake g++ make
+  xvfb x11-apps imagemagick"
 
 missing=""
 for p in $packages; do
