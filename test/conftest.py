@@ -45,13 +45,18 @@ def stop_group(process: subprocess.Popen, settle: float = 0.0) -> None:
     """Stop a process started with ``start_new_session=True`` and all it started: Ctrl-C,
     then SIGKILL if it hangs. ``settle``: seconds to wait first, for a ROS node that may be
     talking to the master (rospy can deadlock when SIGINT lands mid-call: its shutdown
-    waits for the same proxy lock)."""
-    if process.poll() is not None:
-        return
-    time.sleep(settle)
-    os.killpg(process.pid, signal.SIGINT)
+    waits for the same proxy lock). Whatever of the group is left then is killed."""
+    if process.poll() is None:
+        time.sleep(settle)
+        os.killpg(process.pid, signal.SIGINT)
+        try:
+            process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            pass
+    # What the group's leader started may outlive it (a node stuck as above, under a
+    # launch that has exited): nothing of the group stays behind.
     try:
-        process.wait(timeout=30)
-    except subprocess.TimeoutExpired:
         os.killpg(process.pid, signal.SIGKILL)
-        process.wait(timeout=30)
+    except ProcessLookupError:
+        pass
+    process.wait(timeout=30)
