@@ -139,8 +139,12 @@ class FusionCore:
         self.live = LiveFusion(layout, live_config)
         self.tracker = GlobalTracker(tracking)
         self.trails = Trails(TRAIL_S)
-        self.method = layout.fusion.method
         self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
+
+    @property
+    def method(self) -> str:
+        """The rule fusing now (live tuning may change it)."""
+        return self.layout.fusion.method
 
     def tuning(self) -> dict:
         """The settings live tuning may change, as they are now."""
@@ -163,7 +167,7 @@ class FusionCore:
                                               "max_age": max_age}, "reconfigure: ")
         if layout.fusion != self.layout.fusion:
             self.live.fuser = Fuser(layout)
-            self.layout, self.method = layout, method
+            self.layout = layout
         self.live.config = live_config
 
     def take(self, unit: str, msg: DetectionArray, now: float) -> str | None:
@@ -205,7 +209,6 @@ class FusionNode:
         self.core = FusionCore(layout, live_config,
                                params.get("tracking", GlobalTrackerConfig()))
         self.live = self.core.live
-        self.method = layout.fusion.method
         self.latencies: list[float] = []
         self.changed = threading.Condition()   # guards core's units, waiting_since, logged
         self.waiting_since: float | None = None   # first unfused arrival (perf_counter)
@@ -237,7 +240,7 @@ class FusionNode:
         self.worker = threading.Thread(target=self.fuse_forever, name="where_fusion",
                                        daemon=True)
         self.worker.start()
-        rospy.loginfo("where_fusion: %d units, method %s", len(self.subs), self.method)
+        rospy.loginfo("where_fusion: %d units, method %s", len(self.subs), self.core.method)
 
     def on_reconfigure(self, config, _level):
         """dynamic_reconfigure: apply the requested settings, or keep the old ones and say
@@ -252,7 +255,6 @@ class FusionNode:
             except ConfigError as err:
                 rospy.logwarn("where_fusion: reconfigure refused, settings kept: %s", err)
         self.tuned = True
-        self.method = self.core.method
         for key, value in self.core.tuning().items():
             config[key] = value
         return config
@@ -349,7 +351,7 @@ class FusionNode:
                       for unit in health]
         latency = np.array(self.latencies) * 1000.0
         fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
-                                  message=f"method {self.method}")
+                                  message=f"method {self.core.method}")
         values = {"fusion_errors": str(self.fusion_errors),
                   "stamp_delay_s": "unknown" if delay is None else f"{delay:.4f}"}
         if len(latency):
