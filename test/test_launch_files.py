@@ -19,7 +19,7 @@ import xml.etree.ElementTree as ET
 import pytest
 import yaml
 
-from conftest import CONFIG, ROOT
+from conftest import CONFIG, ROOT, stop_group
 
 pytestmark = pytest.mark.skipif(shutil.which("roslaunch") is None, reason="ROS not installed")
 
@@ -102,13 +102,7 @@ def launch(env, *args):
         try:
             yield proc, out
         finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-                try:
-                    proc.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                    proc.wait()
+            stop_group(proc)
             for pid in tagged(tag):
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
