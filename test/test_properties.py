@@ -30,8 +30,12 @@ def frames(draw, max_size=14):
     return detections
 
 
-def fused(method, detections):
-    return Fuser(FUSERS[method]).fuse(detections)
+def fused(method, detections, rejected=None):
+    fuser = Fuser(FUSERS[method])
+    humans = fuser.fuse(detections)
+    if rejected is not None:
+        rejected.extend(fuser.rejected)
+    return humans
 
 
 def key(det):
@@ -40,9 +44,10 @@ def key(det):
 
 @settings(max_examples=150, deadline=None)
 @given(frames(), st.sampled_from(METHODS))
-def test_every_detection_kept_or_merged_exactly_once(detections, method):
-    humans = fused(method, detections)
-    listed = [key(d) for h in humans for d in (h.kept, *h.merged)]
+def test_every_detection_kept_merged_or_rejected_exactly_once(detections, method):
+    rejected = []
+    humans = fused(method, detections, rejected)
+    listed = [key(d) for h in humans for d in (h.kept, *h.merged)] + [key(d) for d in rejected]
     assert sorted(listed) == sorted(key(d) for d in detections)
     assert len(humans) <= len(detections)
     assert (len(humans) == 0) == (len(detections) == 0)

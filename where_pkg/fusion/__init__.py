@@ -24,14 +24,15 @@ def build_rule(layout: Layout):
 def humans_from_owners(batch: DetectionBatch, owner: np.ndarray,
                        position: np.ndarray | None = None,
                        layout: Layout | None = None) -> list[FusedHuman]:
-    """One FusedHuman per kept detection (owner[i] == i), biggest ROI first; its position
+    """One FusedHuman per kept detection (owner[i] == i), biggest ROI first (owner -1: a
+    detection the rule judged false, in no human); its position
     from ``position`` (the rule's estimate) or else the kept detection's own; with the
     ``layout``, the kept detection's joints in psn."""
     position = batch.position if position is None else position
     order = batch.order.tolist()
     merged: dict[int, list[Detection]] = {}
     for i in order:
-        if owner[i] != i:
+        if owner[i] != i and owner[i] >= 0:
             merged.setdefault(int(owner[i]), []).append(batch.detections[i])
     return [FusedHuman(batch.detections[i], tuple(float(v) for v in position[i]),
                        tuple(merged.get(i, ())), _psn_joints(batch.detections[i], layout))
@@ -52,11 +53,15 @@ class Fuser:
         self.layout = layout
         self.method = layout.fusion.method
         self.rule = build_rule(layout)
+        #: The last frame's detections the rule judged false (in no human), canonical order.
+        self.rejected: list[Detection] = []
 
     def fuse(self, detections: Sequence[Detection]) -> list[FusedHuman]:
         """Fuse one frame; raises DetectionError naming a bad detection."""
         batch = to_batch(detections, self.layout)
         result = self.rule.fuse(batch)
+        self.rejected = [batch.detections[i] for i in batch.order.tolist()
+                         if result.owner[i] < 0]
         return humans_from_owners(batch, result.owner, result.position, self.layout)
 
     def reset(self) -> None:

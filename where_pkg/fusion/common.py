@@ -19,7 +19,8 @@ from ..layout import ConfigError
 @dataclass(frozen=True)
 class FusionResult:
     """What a rule decides for a frame: the owner of each detection (the index of the kept
-    detection it belongs to; owner[i] == i when i is kept) and, optionally, the rule's
+    detection it belongs to; owner[i] == i when i is kept; -1 when the rule judges it no
+    person at all, a false detection) and, optionally, the rule's
     position estimate (N, 3, psn) of each kept detection's person (None: its own position).
     """
 

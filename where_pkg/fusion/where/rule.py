@@ -13,6 +13,7 @@ from .assignment import Pairs, assign, chunks, mahalanobis2
 from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
                           unambiguous)
 from .errors import ErrorModel
+from .existence import ExistenceModel
 from .memory import AssociationMemory, multi_member_groups
 from .options import ISOLATION_RADIUS, WhereOptions
 from .visibility import SensorViews, log_probability
@@ -78,6 +79,7 @@ class WhereRule:
         self.errors = ErrorModel(self.prior_along, self.prior_across, self.views.depth_min,
                                  self.views.depth_max, window,
                                  o.calibration_min_pairs)
+        self.existence = ExistenceModel(self.views, o.calibration_window)
 
     # -- fusion -----------------------------------------------------------------------------
     def fuse(self, batch: DetectionBatch) -> FusionResult:
@@ -106,6 +108,7 @@ class WhereRule:
         learning = (i[close], j[close], pair_dist[close])
         reach = d2 - bonus < self.gate
         i, j, d2, bonus = i[reach], j[reach], d2[reach], bonus[reach]
+        candidates = (i, j)
         evidence = self._view_evidence(i, j, position, cov, sensor)
         within = d2 - bonus - evidence < self.gate
         pairs = Pairs(i[within], j[within], bonus[within], evidence[within])
@@ -123,6 +126,7 @@ class WhereRule:
                 fresh += int(local.max()) + 1
         self.memory.update(keys, multi_member_groups(labels), remembered)
         self.frame += 1
+        sigma = np.sqrt(0.5 * (cov[0] + cov[2]))
         if (o.self_calibration or o.learn_errors) and (
                 self.frame <= self.WARM_UP or self.frame % self.LEARN_EVERY == 0):
             self._learn(*learning, labels, position, centred, velocity, sensor, known)
@@ -131,6 +135,14 @@ class WhereRule:
         count = np.bincount(owner, minlength=n)
         estimate = np.stack([np.bincount(owner, position[:, k], minlength=n) for k in range(3)],
                             axis=1) / np.maximum(count, 1)[:, None]
+        if o.reject_false:
+            # Every frame: runs of misses are counted frame to frame.
+            self.existence.learn(labels, sensor, position, sigma, keys)
+            held, into = self.existence.held_jumps(labels, sensor, xy, keys, remembered)
+            false = self.existence.false_detections(labels, sensor, position, sigma, keys,
+                                                    candidates)
+            owner[false] = -1
+            owner[held] = owner[into]
         return FusionResult(owner, estimate)
 
     def _robust_d2(self, i, j, xy, cov, sensor) -> np.ndarray:
@@ -232,6 +244,10 @@ class WhereRule:
         the typical range of its pairs."""
         out = {}
         trusted = self.offsets.trusted
+        detection_rate = self.existence.detection_rate
+        witness = self.existence.witness
+        repeat = self.existence.repeat_miss_rate
+        acquire = self.existence.acquire_miss_rate
         for k, sid in enumerate(self.layout.sensor_ids):
             rng = self.errors.typical_range(k)
             along, across = self.errors.sigma(k, rng)
@@ -245,5 +261,11 @@ class WhereRule:
                 "range_m": round(rng, 2),
                 "sigma_along_m": round(along, 3),
                 "sigma_across_m": round(across, 3),
+                "detection_rate": round(float(detection_rate[k]), 3),
+                "witness": bool(witness[k]),
+                "repeat_miss_rate": round(float(repeat[k]), 3),
+                "acquire_miss_rate": round(float(acquire[k]), 3),
+                "rejected": int(self.existence.rejected[k]),
+                "held_jumps": int(self.existence.held[k]),
             }
         return out

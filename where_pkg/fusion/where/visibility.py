@@ -33,12 +33,15 @@ class SensorViews:
         self.sensor_xy = self.position[:, :2]
         self.tan_half_hfov = np.array([g.tan_half_fov[0] for g in geos])
         self.cos_half_hfov = np.cos(np.arctan(self.tan_half_hfov))
+        self.tan_half_vfov = np.array([g.tan_half_fov[1] for g in geos])
+        self.cos_half_vfov = np.cos(np.arctan(self.tan_half_vfov))
         self.depth_min = np.array([g.depth_range[0] for g in geos])
         self.depth_max = np.array([g.depth_range[1] for g in geos])
         self.right_edge = np.array([g.image_size[0] - 1.0 for g in geos])
         self.fx = np.array([g.fx for g in geos])
         # Optical x and z axes in psn, per sensor: a point's optical x = optical_x . (p - t).
         self.optical_x = layout.stacked_rotation[:, :, 0]
+        self.optical_y = layout.stacked_rotation[:, :, 1]
         self.optical_z = layout.stacked_rotation[:, :, 2]
         lateral = self.optical_x[:, :2]
         self.lateral = lateral / np.maximum(np.linalg.norm(lateral, axis=1), 1e-9)[:, None]
@@ -86,44 +89,57 @@ class SensorViews:
         return (z >= self.depth_min[sensors]) & (z <= self.depth_max[sensors]) & (x <= edge)
 
     def probability(self, points: np.ndarray, sensors: np.ndarray,
-                    sigma: np.ndarray) -> np.ndarray:
+                    sigma: np.ndarray, margin: float | None = None,
+                    vertical: bool = False) -> np.ndarray:
         """(N,) chance that a person at ``points[k]`` (psn, known to ``sigma[k]`` metres)
         lies in the view of ``sensors[k]``, with the calibration error of the frustum
         itself, counting a centre up to the view margin outside as seen (part of the body
-        is)."""
+        is); a negative ``margin`` asks instead for the centre that far inside, and
+        ``vertical`` for the point (a torso centre) inside the vertical view too (a tilted
+        unit sees only the head of someone close)."""
         x, z, rng = self._frustum(points, sensors)
         spread = np.sqrt(sigma ** 2 + self.translation_sigma ** 2
                          + (self.rotation_sigma * rng) ** 2)
         side = (self.tan_half_hfov[sensors] * z - x) * self.cos_half_hfov[sensors]
-        margin = self.view_margin
-        return (ndtr((side + margin) / spread)
-                * ndtr((z - self.depth_min[sensors] + margin) / spread)
-                * ndtr((self.depth_max[sensors] - z + margin) / spread))
+        margin = self.view_margin if margin is None else margin
+        p = (ndtr((side + margin) / spread)
+             * ndtr((z - self.depth_min[sensors] + margin) / spread)
+             * ndtr((self.depth_max[sensors] - z + margin) / spread))
+        if vertical:
+            rel = points - self.position[sensors]
+            y = np.abs((self.optical_y[sensors] * rel).sum(1))
+            up = (self.tan_half_vfov[sensors] * z - y) * self.cos_half_vfov[sensors]
+            p = p * ndtr((up + margin) / spread)
+        return p
 
     def occluded(self, points: np.ndarray, sensors: np.ndarray, xy: np.ndarray,
-                 sensor_of: np.ndarray) -> np.ndarray:
+                 sensor_of: np.ndarray | None, depth: float = OCCLUDER_DEPTH,
+                 half_width: float = OCCLUDER_HALF_WIDTH) -> np.ndarray:
         """(M,) whether a person at floor point ``points[k]`` would be hidden from
-        ``sensors[k]`` by one of that sensor's own detections (``xy``, ``sensor_of``): one
-        OCCLUDER_DEPTH nearer, within OCCLUDER_HALF_WIDTH of the line of sight."""
+        ``sensors[k]`` by one of that sensor's own detections (``xy``, ``sensor_of``; None:
+        by any detection, a person one unit saw hiding them from all): one ``depth``
+        nearer, within ``half_width`` of the line of sight."""
         if not len(points) or not len(xy):
             return np.zeros(len(points), dtype=bool)
-        # Each sensor's detections in a padded table, so every query meets only its own
-        # sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
-        order = np.argsort(sensor_of, kind="stable")
-        counts = np.bincount(sensor_of, minlength=len(self.sensor_xy))
-        slot = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
-        table = np.full((len(self.sensor_xy), max(int(counts.max()), 1), 2), np.nan)
-        table[sensor_of[order], slot] = xy[order]
         origin = self.sensor_xy[sensors]
+        if sensor_of is None:
+            rel = xy[None] - origin[:, None, :]                         # (M, N, 2)
+        else:
+            # Each sensor's detections in a padded table, so every query meets only its
+            # own sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
+            order = np.argsort(sensor_of, kind="stable")
+            counts = np.bincount(sensor_of, minlength=len(self.sensor_xy))
+            slot = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
+            table = np.full((len(self.sensor_xy), max(int(counts.max()), 1), 2), np.nan)
+            table[sensor_of[order], slot] = xy[order]
+            rel = table[sensors] - origin[:, None, :]                   # (M, D, 2)
         sight = points[:, :2] - origin
         reach = np.maximum(np.linalg.norm(sight, axis=1), 1e-9)
         unit = sight / reach[:, None]
-        rel = table[sensors] - origin[:, None, :]                       # (M, D, 2)
         along = rel[..., 0] * unit[:, None, 0] + rel[..., 1] * unit[:, None, 1]
         off = np.abs(rel[..., 0] * unit[:, None, 1] - rel[..., 1] * unit[:, None, 0])
         with np.errstate(invalid="ignore"):
-            hides = ((along > 0.0) & (along < reach[:, None] - OCCLUDER_DEPTH)
-                     & (off < OCCLUDER_HALF_WIDTH))
+            hides = ((along > 0.0) & (along < reach[:, None] - depth) & (off < half_width))
         return hides.any(axis=1)
 
 

@@ -1,0 +1,88 @@
+"""``where`` on reports that are not people: false detections the other units, looking,
+contradict, and reports of one person gone astray (jumps). Simulated units whose errors the
+layout does not state; each case against the same frames with the judgement off."""
+from __future__ import annotations
+
+import numpy as np
+
+from where_pkg.detections import Detection
+from where_pkg.fusion import Fuser
+from where_pkg.layout import layout_from_dict
+
+from test_where_learning import learnt, simulated
+
+
+def truth_errors(fuser, frames):
+    """Per frame: fused count less the people some unit saw; and how many of the reports
+    judged false were a person's (truth) and how many were false."""
+    errors, real, false = [], 0, 0
+    for frame in frames:
+        humans = fuser.fuse(frame.detections)
+        errors.append(len(humans) - sum(1 for p in frame.people if p.seen_by))
+        for det in fuser.rejected:
+            if frame.sources.get((det.sensor, det.name)) is None:
+                false += 1
+            else:
+                real += 1
+    return np.array(errors), real, false
+
+
+def fuser_for(layout, **options):
+    data = layout.with_fusion("where").to_dict()
+    data["fusion"]["where"] = options
+    return Fuser(layout_from_dict(data))
+
+
+def test_false_reports_in_plain_view_of_other_units_are_dropped():
+    # Six wall units around a room; each reports 0.1 false people a frame, living about
+    # ten frames each, anywhere in its view.
+    layout, frames = simulated("ring6_crowd.yaml", false_positive_rate=0.1, duration=10.0)
+    errors_off, _, _ = truth_errors(fuser_for(layout, reject_false=False), frames)
+    fuser = fuser_for(layout)
+    errors, real, false = truth_errors(fuser, frames)
+    ghosts = sum(1 for f in frames for d in f.detections
+                 if f.sources.get((d.sensor, d.name)) is None)
+    print(f"exact {np.mean(errors == 0):.3f} (off {np.mean(errors_off == 0):.3f}); "
+          f"rejected {false} false of {ghosts}, {real} real")
+    assert false >= 0.3 * ghosts
+    assert real <= 0.05 * false
+    assert np.mean(errors == 0) >= np.mean(errors_off == 0) + 0.03
+    report = fuser.report()
+    assert all(v["witness"] for v in report.values()), report
+    assert sum(v["rejected"] for v in report.values()) == real + false
+
+
+def test_nobody_real_is_dropped_when_units_only_miss():
+    # 30 % of people missed by each unit every frame: absences that are misses, not false
+    # reports. The learnt miss rates must explain them.
+    layout, frames = simulated("ring6_crowd.yaml", miss_rate=0.3, duration=10.0)
+    fuser = fuser_for(layout)
+    _, real, _ = truth_errors(fuser, frames)
+    reports = sum(len(f.detections) for f in frames)
+    rates = {sid: v["detection_rate"] for sid, v in fuser.report().items()}
+    assert all(0.55 < r < 0.8 for r in rates.values()), rates
+    assert real <= 0.001 * reports, (real, reports)
+
+
+def test_reports_that_jump_stay_with_their_person():
+    # 5 % of reports thrown 0.5 m (sigma per axis): skeleton jumps, wrong boxes.
+    layout, frames = simulated("ring6_crowd.yaml", outlier_rate=0.05, outlier_noise=0.5,
+                               duration=10.0)
+    fuser_off, errors_off = learnt(layout, frames, reject_false=False)
+    fuser, errors = learnt(layout, frames)
+    held = sum(v["held_jumps"] for v in fuser.report().values())
+    print(f"exact {np.mean(errors == 0):.3f} (off {np.mean(errors_off == 0):.3f}), held {held}")
+    assert held > 0
+    assert np.mean(errors > 0) <= 0.5 * np.mean(errors_off > 0)
+
+
+def test_a_lone_report_where_no_unit_has_learnt_its_rate_is_kept():
+    # One frame, nothing learnt: a report no other unit confirms is a person.
+    layout, frames = simulated("paper_crowd.yaml", duration=1.0)
+    fuser = fuser_for(layout)
+    frame = frames[0]
+    lone = Detection(layout.sensor_ids[0], "extra", (0.0, 0.0, 2.0), (300.0, 100.0, 40.0, 200.0))
+    humans = fuser.fuse([*frame.detections, lone])
+    assert fuser.rejected == []
+    assert any(h.kept.name == "extra" or any(d.name == "extra" for d in h.merged)
+               for h in humans)

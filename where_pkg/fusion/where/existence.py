@@ -1,0 +1,329 @@
+"""Which lone detections are false, and which are a known person's report gone astray
+(docs/method.md, "False reports and jumps").
+
+- **Witnesses.** Each unit's detection rate ``d`` is learnt from the stream: how often it
+  reports a person known to be real who stands well inside its view (the torso centre half
+  a body inside the frustum, vertically too) with no nearer report of its own hiding them.
+  A person is known to be real when two other units see them, or one other unit whose
+  track of them was confirmed by another unit before (false reports are not confirmed).
+  Only a unit whose rate is measured so is a witness: from independent snapshots where no
+  place is seen by three units, a miss and a false report cannot be told apart, and
+  nothing is judged.
+- **Misses come in runs.** A unit that missed a real person often misses them again in the
+  next frame (a lost skeleton, an occluder no unit reports). How often, ``r``, is learnt
+  per unit from the same people, so a run of absences is evidence only as far as the
+  unit's misses are independent.
+- **Evidence.** A lone report (no other unit's report joined it) of a real person means
+  every witness k that saw the place missed it: ``1 - d_k c_k`` the first frame, ``1 - c_k
+  (1 - r_k)`` each frame after, ``c_k`` the chance k sees the place well inside its view
+  (counted from WITNESS_VIEW) with nobody it or another unit saw, now or lately, nearer.
+  A false report is lone whatever the witnesses do. A track's evidence adds up over the
+  frames it stays lone; a frame in which another unit joins it clears it.
+- **Decision.** A report is false when that likelihood ratio outweighs the prior odds that
+  a report is false (FALSE_PRIOR).
+
+A unit is no witness of an absence when it reports someone who could be the same person
+(within the gate) in a group that already holds a report of the lone one's unit, or has a
+lone report of its own nearby: one person whose reports fell apart is two lone reports,
+not two false ones. A lone report whose track jumped away from the group it has been
+fused with lately is that person's report gone astray (a skeleton jump, a wrong box): it
+is held in that group (``held_jumps``), not made a second person.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .visibility import BODY_WIDTH, SensorViews
+
+#: Well inside a view: the centre (at torso height) this far inside the frustum, metres.
+INSIDE = -0.5 * BODY_WIDTH
+#: A unit's report hides what lies this much farther, metres, with their bodies overlapping
+#: in its image (centres within a body width of each other across the line of sight): for
+#: evidence of absence, partly hidden is hidden.
+HIDING_DEPTH = 0.1
+#: View probability above which a unit surely sees a place (the learning takes only these).
+CLEAR_VIEW = 0.9
+#: Least chance of seeing a place, well inside, for a unit's absence to count: evidence adds
+#: up over frames, and a place a unit barely sees is barely seen frame after frame (the
+#: frames are not independent trials).
+WITNESS_VIEW = 0.5
+#: Prior of the detection rate, and its weight in people looked at.
+DETECTION_PRIOR = 0.9
+PRIOR_WEIGHT = 30.0
+#: People seen by two other units a unit must have had in clear view to be a witness.
+MIN_LOOKED = 20.0
+#: Prior of the chance that a unit misses a real person again the frame after a miss, and
+#: its weight in such repeats: until measured, misses are taken to come in runs.
+REPEAT_PRIOR = 0.8
+REPEAT_WEIGHT = 10.0
+#: Prior of the chance that a unit misses someone new in the scene in their first frame
+#: (a body tracker takes a while to lock on), and its weight in new people.
+ACQUIRE_PRIOR = 0.5
+ACQUIRE_WEIGHT = 10.0
+#: Prior share of reports that are false: one in 200.
+FALSE_PRIOR = 0.005
+#: Evidence (ln likelihood ratio) beyond which a report is judged false.
+FALSE_EVIDENCE = math.log(FALSE_PRIOR / (1.0 - FALSE_PRIOR))
+#: A lone detection of another unit this close explains a unit's absence, metres.
+SPLIT_RADIUS = 1.0
+#: Frames a confirmed track that vanished is still taken to hide others: who stopped being
+#: reported (too close to a unit to be seen whole, say) may still stand there.
+GONE_FRAMES = 30
+#: A track that moved farther than this since its last frame is taken as a new one, metres.
+TRACK_STEP = 0.5
+#: A track that moved this far in one frame jumped (a person walks 5-10 cm a frame at
+#: 15-30 Hz; a skeleton jump or a wrong box moves its report decimetres), metres.
+JUMP_STEP = 0.3
+#: Strength (association memory, 0-1) of a remembered partner that holds a jumped report.
+HOLD_STRENGTH = 0.5
+
+
+@dataclass
+class Track:
+    """What the model keeps of a unit's track from its last frame."""
+
+    evidence: float        # ln likelihood ratio person : false report, while lone
+    confirmed: bool        # another unit's report joined it at least once
+    xy: np.ndarray         # its floor point
+    run: np.ndarray        # (S,) frames in a row each witness's absence counted against it
+    born_seen: np.ndarray | None   # (S,) the witnesses that saw it in its first frame, and
+    born_missed: np.ndarray | None  # which of them missed it (None once counted)
+
+
+class ExistenceModel:
+    """Per-unit detection and repeat-miss rates (with a forgetting window), per-track
+    evidence."""
+
+    def __init__(self, views: SensorViews, window: int):
+        n = len(views.sensor_xy)
+        self.views = views
+        self.keep = 1.0 - 1.0 / max(window, 1)
+        self.looked = np.zeros(n)           # real people in the unit's clear view
+        self.reported = np.zeros(n)         # ... whom the unit reported
+        self.again = np.zeros(n)            # real people it missed and still saw clearly
+        self.missed_again = np.zeros(n)     # ... whom it missed again
+        self.new = np.zeros(n)              # real people new in the scene it saw clearly
+        self.missed_new = np.zeros(n)       # ... whom it missed in their first frame
+        self.rejected = np.zeros(n, dtype=np.int64)   # reports judged false, all time
+        self.held = np.zeros(n, dtype=np.int64)       # jumps held in their group, all time
+        self.missed: set[tuple] = set()     # (member key, unit): last frame's misses
+        self.tracks: dict[tuple, Track] = {}
+        #: (sensor, name) -> (frame, floor point) of the confirmed tracks that vanished lately.
+        self.gone: dict[tuple, tuple[int, np.ndarray]] = {}
+        self.frame = 0
+
+    @property
+    def detection_rate(self) -> np.ndarray:
+        """(S,) each unit's chance of reporting a person well inside its view."""
+        return ((self.reported + DETECTION_PRIOR * PRIOR_WEIGHT)
+                / (self.looked + PRIOR_WEIGHT))
+
+    @property
+    def repeat_miss_rate(self) -> np.ndarray:
+        """(S,) each unit's chance of missing a real person again the frame after a miss."""
+        return ((self.missed_again + REPEAT_PRIOR * REPEAT_WEIGHT)
+                / (self.again + REPEAT_WEIGHT))
+
+    @property
+    def acquire_miss_rate(self) -> np.ndarray:
+        """(S,) each unit's chance of missing a real person in their first frame."""
+        return ((self.missed_new + ACQUIRE_PRIOR * ACQUIRE_WEIGHT)
+                / (self.new + ACQUIRE_WEIGHT))
+
+    @property
+    def witness(self) -> np.ndarray:
+        """(S,) the units whose detection rate is measured: only their absence counts."""
+        return self.looked >= MIN_LOOKED
+
+    def clear_view(self, points: np.ndarray, sigma: np.ndarray, xy: np.ndarray,
+                   sensor: np.ndarray | None) -> np.ndarray:
+        """(M, S) chance that each unit sees each point well inside its view, with no report
+        nearer hiding it (of its own; with ``sensor`` None, any of ``xy``)."""
+        m, s = len(points), len(self.views.sensor_xy)
+        units = np.tile(np.arange(s), m)
+        at = np.repeat(points, s, axis=0)
+        seen = self.views.probability(at, units, np.repeat(sigma, s), INSIDE, vertical=True)
+        hidden = self.views.occluded(at, units, xy, sensor, HIDING_DEPTH, BODY_WIDTH)
+        return np.where(hidden, 0.0, seen).reshape(m, s)
+
+    def _previous(self, keys: list[tuple], xy: np.ndarray) -> list[Track | None]:
+        """Each detection's track from the last frame, or None (a new track, or a name
+        reused by someone elsewhere)."""
+        out = []
+        for key, point in zip(keys, xy):
+            track = self.tracks.get(key)
+            out.append(track if track is not None
+                       and math.hypot(*(point - track.xy)) < TRACK_STEP else None)
+        return out
+
+    def learn(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
+              sigma: np.ndarray, keys: list[tuple]) -> None:
+        """Count one frame's groups (labels: a group id per detection): who, of the people
+        known to be real and in clear view, each unit reported, and who it missed again."""
+        for counts in (self.looked, self.reported, self.again, self.missed_again, self.new,
+                       self.missed_new):
+            counts *= self.keep
+        missed: set[tuple] = set()
+        if len(labels):
+            n_units = len(self.views.sensor_xy)
+            groups, group_of = np.unique(labels, return_inverse=True)
+            units = np.zeros((len(groups), n_units), dtype=bool)
+            units[group_of, sensor] = True
+            confirmed = np.array([track is not None and track.confirmed
+                                  for track in self._previous(keys, position[:, :2])])
+            vouched = np.zeros((len(groups), n_units), dtype=bool)
+            vouched[group_of[confirmed], sensor[confirmed]] = True
+            others = units.sum(1)[:, None] - units
+            real = (others >= 2) | ((others == 1) & (vouched.sum(1)[:, None] - vouched >= 1))
+            if real.any():
+                count = np.bincount(group_of)
+                centre = np.stack([np.bincount(group_of, position[:, k]) for k in range(3)],
+                                  axis=1) / count[:, None]
+                spread = np.sqrt(np.bincount(group_of, sigma ** 2)) / count
+                looked = real & (self.clear_view(centre, spread, position[:, :2], sensor)
+                                 > CLEAR_VIEW)
+                self.looked += looked.sum(0)
+                self.reported += (looked & units).sum(0)
+                members: dict[int, list[tuple]] = {}
+                for index, g in enumerate(group_of.tolist()):
+                    members.setdefault(g, []).append(keys[index])
+                for g, k in zip(*np.nonzero(looked & ~units)):
+                    missed.update((key, int(k)) for key in members[int(g)])
+                for g, k in zip(*np.nonzero(looked)):
+                    if any((key, int(k)) in self.missed for key in members[int(g)]):
+                        self.again[k] += 1
+                        self.missed_again[k] += not units[g, k]
+        self.missed = missed
+
+    def _learn_run(self, run: np.ndarray, confirming: np.ndarray) -> None:
+        """A lone track another unit has just joined: each witness that missed it ``run``
+        frames in a row and reports it now missed it again run - 1 times of run."""
+        ended = (run > 0) & confirming
+        self.again[ended] += run[ended]
+        self.missed_again[ended] += run[ended] - 1
+
+    def held_jumps(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
+                   keys: list[tuple], remembered: dict[tuple[int, int], float]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Lone reports whose track jumped this frame, away from the group it has been fused
+        with lately: (index, a member of that group) pairs. The jump is the same person's
+        report gone astray, not a second person, when that group has no report of the
+        jumped one's unit."""
+        lone = np.bincount(labels)[labels] == 1
+        best: dict[int, tuple[float, int]] = {}
+        for (a, b), strength in remembered.items():
+            if strength < HOLD_STRENGTH:
+                continue
+            for i, j in ((a, b), (b, a)):
+                if lone[i] and strength > best.get(i, (0.0, -1))[0]:
+                    best[i] = (strength, j)
+        held, into = [], []
+        for i, (_, j) in best.items():
+            track = self.tracks.get(keys[i])
+            if (track is None or math.hypot(*(xy[i] - track.xy)) < JUMP_STEP
+                    or (sensor[labels == labels[j]] == sensor[i]).any()):
+                continue
+            held.append(i)
+            into.append(j)
+        held = np.array(held, dtype=np.intp)
+        np.add.at(self.held, sensor[held], 1)
+        return held, np.array(into, dtype=np.intp)
+
+    def false_detections(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
+                         sigma: np.ndarray, keys: list[tuple],
+                         candidates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Indices of the lone detections judged false; updates the tracks' evidence.
+        ``candidates`` (i, j): the pairs within the gate."""
+        self.frame += 1
+        n_units = len(self.views.sensor_xy)
+        xy = position[:, :2]
+        size = np.bincount(labels)[labels]
+        lone = np.flatnonzero(size == 1)
+        previous = self._previous(keys, xy)
+        ratio = np.zeros(len(labels))
+        counted = np.zeros((len(labels), n_units), dtype=bool)
+        born = np.array([track is None for track in previous], dtype=bool)
+        seen_at_birth = np.zeros((len(labels), n_units), dtype=bool)
+        witness = self.witness
+        judged = np.flatnonzero((size == 1) | born) if witness.any() else lone[:0]
+        if len(judged):
+            # Anyone a unit saw, now or lately, may hide a place from a unit that misses them.
+            hiding = np.concatenate([xy, np.array([p for _, p in self.gone.values()])
+                                     .reshape(-1, 2)])
+            clear = self.clear_view(position[judged], sigma[judged], hiding, None)
+            clear[np.arange(len(judged)), sensor[judged]] = 0.0
+            clear[:, ~witness] = 0.0
+            clear[clear < WITNESS_VIEW] = 0.0
+            seen_at_birth[judged] = clear > 0.0
+            lone_rows = size[judged] == 1
+            clear, lone = clear[lone_rows], judged[lone_rows]
+            # A unit with a lone detection of its own nearby is no witness of absence.
+            apart = np.linalg.norm(xy[lone][:, None] - xy[lone][None], axis=2)
+            a, b = np.nonzero((apart < SPLIT_RADIUS)
+                              & (sensor[lone][:, None] != sensor[lone][None]))
+            clear[a, sensor[lone[b]]] = 0.0
+            # A unit whose report within the gate joined a group that has one of this
+            # unit's reports could have seen this person, not another: no witness either.
+            # (Had that group none, this report could have joined it and did not: a jump
+            # or a false report, and the unit a witness.)
+            row = np.full(len(labels), -1)
+            row[lone] = np.arange(len(lone))
+            taken = np.zeros((labels.max() + 1, n_units), dtype=bool)
+            taken[labels, sensor] = True
+            for i, j in (candidates, candidates[::-1]):
+                hit = (row[i] >= 0) & taken[labels[j], sensor[i]]
+                clear[row[i[hit]], sensor[j[hit]]] = 0.0
+            # First absence: the unit's miss rate (its acquisition miss rate for someone no
+            # other unit has confirmed yet); each absence after: its repeat-miss rate.
+            run = np.zeros((len(lone), n_units), dtype=bool)
+            for row_index, i in enumerate(lone.tolist()):
+                if previous[i] is not None:
+                    run[row_index] = previous[i].run > 0
+            unconfirmed = np.array([previous[i] is None or not previous[i].confirmed
+                                    for i in lone.tolist()], dtype=bool)
+            first = np.where(unconfirmed[:, None], self.acquire_miss_rate[None],
+                             1.0 - self.detection_rate[None])
+            miss = np.where(run, 1.0 - clear * (1.0 - self.repeat_miss_rate[None]),
+                            1.0 - clear * (1.0 - first))
+            ratio[lone] = np.log(np.maximum(np.prod(miss, axis=1), 1e-12))
+            counted[lone] = clear > 0.0
+        group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
+        group_units[labels, sensor] = True
+        tracks = {}
+        for k, (key, track) in enumerate(zip(keys, previous)):
+            alone = size[k] == 1
+            evidence = ratio[k] + (track.evidence if track is not None and alone else 0.0)
+            confirmed = not alone or (track is not None and track.confirmed)
+            if track is None:
+                born_seen = seen_at_birth[k]
+                born_missed = born_seen & ~group_units[labels[k]]
+                run = counted[k].astype(np.int64)
+            else:
+                born_seen, born_missed = track.born_seen, track.born_missed
+                run = np.where(counted[k], track.run + 1, 0)
+                if not alone:
+                    self._learn_run(track.run, group_units[labels[k]])
+            if confirmed and born_seen is not None:
+                # A new person now known to be real: who of the witnesses that saw their
+                # first frame missed it.
+                self.new += born_seen
+                self.missed_new += born_missed
+                born_seen = born_missed = None
+            tracks[key] = Track(evidence, confirmed, xy[k].copy(), run, born_seen, born_missed)
+        for key, track in self.tracks.items():
+            if key not in tracks and track.confirmed:
+                self.gone[key] = (self.frame, track.xy)
+        for key in keys:
+            self.gone.pop(key, None)
+        self.gone = {key: v for key, v in self.gone.items()
+                     if self.frame - v[0] <= GONE_FRAMES}
+        self.tracks = tracks
+        false = np.flatnonzero([tracks[key].evidence < FALSE_EVIDENCE for key in keys])
+        np.add.at(self.rejected, sensor[false], 1)
+        return false
+
+
+__all__ = ["ExistenceModel", "Track"]
