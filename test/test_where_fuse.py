@@ -146,3 +146,26 @@ def test_reports_what_where_learnt(tmp_path):
     bad = run(["--config", PAPER, str(det), "-o", str(tmp_path / "o.jsonl"), "--report",
                str(tmp_path / "no" / "such" / "dir.json")])
     assert bad.returncode == 2 and "cannot write" in bad.stderr
+
+
+def test_reports_judged_false_are_listed_not_lost(tmp_path):
+    # Six wall units, each reporting 0.1 false people a frame: where_fuse lists the reports
+    # it judges false, and every input report is a human, merged, or listed rejected.
+    from test_where_learning import simulated
+    layout, frames = simulated("ring6_crowd.yaml", false_positive_rate=0.1, duration=6.0)
+    layout_file = tmp_path / "layout.yaml"
+    layout_file.write_text(yaml.safe_dump(layout.to_dict()))
+    src = tmp_path / "in.jsonl"
+    src.write_text("".join(json.dumps({"stamp": f.stamp, "detections": [
+        detection_record(d) for d in f.detections]}) + "\n" for f in frames))
+    out = run(["--config", str(layout_file), "--method", "where", str(src), "-o",
+               str(tmp_path / "out.jsonl")])
+    assert out.returncode == 0, out.stderr
+    assert "judged false" in out.stderr
+    lines = [json.loads(x) for x in (tmp_path / "out.jsonl").read_text().splitlines()]
+    assert sum(len(x.get("rejected", [])) for x in lines) > 0
+    for frame, line in zip(frames, lines):
+        listed = sorted([(h["sensor"], h["name"]) for h in line["humans"]]
+                        + [(m["sensor"], m["name"]) for h in line["humans"] for m in h["merged"]]
+                        + [(r["sensor"], r["name"]) for r in line.get("rejected", [])])
+        assert listed == sorted((d.sensor, d.name) for d in frame.detections)

@@ -86,9 +86,13 @@ def human_record(human: FusedHuman) -> dict:
 
 
 def format_output(stamp: float | None, humans: Sequence[FusedHuman],
-                  error: str | None = None) -> str:
-    """One output line for one input frame."""
+                  error: str | None = None, rejected: Sequence[Detection] = ()) -> str:
+    """One output line for one input frame; ``rejected``: the reports the rule judged
+    false (listed, so that nothing is lost; absent when there are none)."""
     record: dict[str, Any] = {"stamp": stamp, "humans": [human_record(h) for h in humans]}
+    if rejected:
+        record["rejected"] = [{"sensor": d.sensor, "name": d.name, "roi": list(d.roi)}
+                              for d in rejected]
     if error is not None:
         record["error"] = error
     return json.dumps(record, separators=(",", ":"))

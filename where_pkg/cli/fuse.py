@@ -72,7 +72,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"where_fuse: learnt {sensor}: {v['pairs']} pairs, shift {v['shift_m']} m, "
                   f"turn {v['turn_deg']} deg, bias {v['bias_m']} m, lag {v['lag_frames']} "
                   f"frames, noise {v['sigma_along_m']} m along / {v['sigma_across_m']} m "
-                  f"across at {v['range_m']} m", file=sys.stderr)
+                  f"across at {v['range_m']} m, detects {v['detection_rate']:.0%} of people "
+                  f"in view ({'a witness' if v['witness'] else 'not yet a witness'}), "
+                  f"{v['rejected']} reports judged false, {v['held_jumps']} jumps held",
+                  file=sys.stderr)
     if args.report:
         text = json.dumps(learnt, indent=2, sort_keys=True)
         if args.report == "-":
@@ -98,7 +101,8 @@ def fuse_stream(fuser: Fuser, source: IO[str], sink: IO[str], name: str,
         frames += 1
         try:
             stamp, detections = parse_frame(line)
-            out = format_output(stamp, fuser.fuse(detections))
+            humans = fuser.fuse(detections)
+            out = format_output(stamp, humans, rejected=fuser.rejected)
         except (FrameFormatError, DetectionError) as err:
             bad += 1
             if not quiet:

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse import csr_matrix
 
 #: Scale of the rank tie-break added to assignment costs (Mahalanobis^2 units).
 TIE_BREAK = 1e-6
@@ -14,12 +15,38 @@ TIE_BREAK = 1e-6
 class Pairs:
     """Candidate pairs (i < j) of a frame that could be one person: the stream credit of
     each (association memory, >= 0) and the view evidence (visibility, absence and
-    occlusion, either sign), both in Mahalanobis^2 units taken off its cost."""
+    occlusion, either sign), both in Mahalanobis^2 units taken off its cost, and that
+    cost."""
 
     i: np.ndarray
     j: np.ndarray
     bonus: np.ndarray
     evidence: np.ndarray
+    cost: np.ndarray        # the pair's cost less both credits (below the gate)
+
+
+def told_apart(i: np.ndarray, j: np.ndarray, sensor: np.ndarray, n_sensors: int,
+               near: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(P,) whether a third unit tells the two detections of each pair (i, j) apart: it has
+    one report that could be i's person and not j's, and another that could be j's and not
+    i's. A unit reports a person once, so i and j are then two people, however close.
+    ``near``: the pairs that could be one person (default: the pairs (i, j) themselves)."""
+    n = len(sensor)
+    if not len(i):
+        return np.zeros(0, dtype=bool)
+    a, b = (i, j) if near is None else near
+    ones = np.ones(2 * len(a))
+    pairs = csr_matrix((ones, (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
+    pairs.data[:] = 1.0
+    unit = csr_matrix((np.ones(n), (np.arange(n), sensor)), shape=(n, n_sensors))
+    near_i, near_j = pairs[i], pairs[j]
+    both = near_i.multiply(near_j)
+    only_i = ((near_i - both) @ unit).toarray() > 0
+    only_j = ((near_j - both) @ unit).toarray() > 0
+    apart = only_i & only_j
+    rows = np.arange(len(i))
+    apart[rows, sensor[i]] = apart[rows, sensor[j]] = False
+    return apart.any(axis=1)
 
 
 def inverse2(cov: np.ndarray) -> np.ndarray:
@@ -62,13 +89,14 @@ def chunks(members: np.ndarray, labels: np.ndarray, xy: np.ndarray, chunk_size: 
 
 def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
            global_rank: np.ndarray, inflation: np.ndarray, gate: float) -> np.ndarray:
-    """Group one chunk's detections sensor by sensor, each sensor by a global (Hungarian)
-    assignment against the groups so far; returns a group label per detection.
+    """Group one chunk's detections sensor by sensor (in each component the unit with the
+    most reports first, then by id), each sensor by a global (Hungarian) assignment against
+    the groups so far; returns a group label per detection.
 
     A detection may join a group when it is within the gate of the group's fused position
     (less the strongest stream credit and the weakest view evidence of its pairs with the
     members) and a compatible pair with every member. Components never mix, so step k
-    takes the k-th sensor (in id order) of every component at once: a chunk needs as many
+    takes the k-th sensor (in that order) of every component at once: a chunk needs as many
     steps as its most-seen component has sensors, not as the chunk has sensors.
     ``inflation`` (S, S): the factor on the covariance of a pair of units' detections; a
     detection and a group take the largest with the group's units.
@@ -104,10 +132,23 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
     g_units = np.zeros((m, n_sensors), dtype=bool)
     rank = global_rank[idx]
     count = 0
-    codes, which = np.unique(component * n_sensors + sensor, return_inverse=True)
+    codes, which, reports = np.unique(component * n_sensors + sensor, return_inverse=True,
+                                      return_counts=True)
     comp_of_code = codes // n_sensors
+    # Within a component, the unit with the most reports goes first: it tells the most
+    # people apart, and the groups it seeds are what the others join. Among units with as
+    # many, the one whose reports agree best with the others' (least mean pair cost): a unit
+    # that sees one of two close people only must not seed a group with another that sees
+    # only the other, while three agree on one of them.
+    cost_sum = np.bincount(li, pairs.cost[inside], m) + np.bincount(lj, pairs.cost[inside], m)
+    cost_count = np.bincount(li, minlength=m) + np.bincount(lj, minlength=m)
+    agreement = (np.bincount(which, cost_sum, len(codes))
+                 / np.maximum(np.bincount(which, cost_count, len(codes)), 1))
+    order = np.lexsort((codes % n_sensors, agreement, -reports, comp_of_code))
+    turn = np.empty(len(codes), dtype=np.intp)
+    turn[order] = np.arange(len(codes))
     first_of_comp = np.searchsorted(comp_of_code, comp_of_code)
-    step = (np.arange(len(codes)) - first_of_comp)[which]
+    step = (turn - first_of_comp)[which]
     by_step = np.argsort(step, kind="stable")
     for rows in np.split(by_step, np.flatnonzero(np.diff(step[by_step])) + 1):
         if count:

@@ -15,6 +15,8 @@ from .fading import FadingPairs, add_at
 #: Powers of (range / the sensor's far range) whose sum, weighted, is the variance.
 ALONG_POWERS = (0, 2, 4)
 ACROSS_POWERS = (0, 2)
+#: Share of a Gaussian's pairs beyond ErrorModel.CAP (chi-square(2) 99 %).
+GAUSSIAN_BEYOND = 0.01
 
 
 def _basis(scaled: np.ndarray, powers) -> np.ndarray:
@@ -198,7 +200,10 @@ class ErrorModel(FadingPairs):
         self.inflation = np.maximum(1.0, (summed + 2.0 * self.PAIR_PRIOR)
                                     / (2.0 * (count + self.PAIR_PRIOR)))
         total, beyond, size = self.tail_counts
-        self.tail_share = np.clip((beyond + self.TAIL_PRIOR * self.TAIL_PRIOR_PAIRS)
+        # A pair beyond CAP is one unit's far report (either), or the Gaussian's own 1 %:
+        # each unit's share is half of what is left.
+        excess = np.maximum(beyond - GAUSSIAN_BEYOND * total, 0.0) / 2.0
+        self.tail_share = np.clip((excess + self.TAIL_PRIOR * self.TAIL_PRIOR_PAIRS)
                                   / (total + self.TAIL_PRIOR_PAIRS),
                                   self.TAIL_LEAST, self.TAIL_MOST)
         # Each unit's share of a pair's broad scatter: half of it.

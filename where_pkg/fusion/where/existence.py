@@ -10,12 +10,15 @@
   place is seen by three units, a miss and a false report cannot be told apart, and
   nothing is judged.
 - **Misses come in runs.** A unit that missed a real person often misses them again in the
-  next frame (a lost skeleton, an occluder no unit reports). How often, ``r``, is learnt
-  per unit from the same people, so a run of absences is evidence only as far as the
-  unit's misses are independent.
+  next frame (a lost skeleton, an occluder no unit reports), and a body tracker takes a
+  while to lock on to someone new. How often, ``r`` (again, after a miss) and ``a`` (in a
+  new person's first frame), is learnt per unit from the same people and from lone tracks
+  another unit joins later, so a run of absences is evidence only as far as the unit's
+  misses are independent.
 - **Evidence.** A lone report (no other unit's report joined it) of a real person means
-  every witness k that saw the place missed it: ``1 - d_k c_k`` the first frame, ``1 - c_k
-  (1 - r_k)`` each frame after, ``c_k`` the chance k sees the place well inside its view
+  every witness k that saw the place missed it: ``1 - c_k (1 - m_k)``, ``m_k`` being
+  ``1 - d_k`` the first frame (``a_k`` while no other unit has confirmed the track) and
+  ``r_k`` each frame after, ``c_k`` the chance k sees the place well inside its view
   (counted from WITNESS_VIEW) with nobody it or another unit saw, now or lately, nearer.
   A false report is lone whatever the witnesses do. A track's evidence adds up over the
   frames it stays lone; a frame in which another unit joins it clears it.
@@ -88,7 +91,7 @@ class Track:
     evidence: float        # ln likelihood ratio person : false report, while lone
     confirmed: bool        # another unit's report joined it at least once
     xy: np.ndarray         # its floor point
-    run: np.ndarray        # (S,) frames in a row each witness's absence counted against it
+    run: np.ndarray        # (S,) frames each witness's absence counted against it, lone
     born_seen: np.ndarray | None   # (S,) the witnesses that saw it in its first frame, and
     born_missed: np.ndarray | None  # which of them missed it (None once counted)
 
@@ -303,7 +306,9 @@ class ExistenceModel:
                 run = counted[k].astype(np.int64)
             else:
                 born_seen, born_missed = track.born_seen, track.born_missed
-                run = np.where(counted[k], track.run + 1, 0)
+                # A run of absences goes on through frames the witness did not see the
+                # place (a miss, a gap, a miss is a repeat); another unit joining ends it.
+                run = track.run + counted[k] if alone else np.zeros_like(track.run)
                 if not alone:
                     self._learn_run(track.run, group_units[labels[k]])
             if confirmed and born_seen is not None:
