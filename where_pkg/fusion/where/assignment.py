@@ -5,7 +5,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import csr_matrix
 
 #: Scale of the rank tie-break added to assignment costs (Mahalanobis^2 units).
 TIE_BREAK = 1e-6
@@ -15,38 +14,12 @@ TIE_BREAK = 1e-6
 class Pairs:
     """Candidate pairs (i < j) of a frame that could be one person: the stream credit of
     each (association memory, >= 0) and the view evidence (visibility, absence and
-    occlusion, either sign), both in Mahalanobis^2 units taken off its cost, and that
-    cost."""
+    occlusion, either sign), both in Mahalanobis^2 units taken off its cost."""
 
     i: np.ndarray
     j: np.ndarray
     bonus: np.ndarray
     evidence: np.ndarray
-    cost: np.ndarray        # the pair's cost less both credits (below the gate)
-
-
-def told_apart(i: np.ndarray, j: np.ndarray, sensor: np.ndarray, n_sensors: int,
-               near: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-    """(P,) whether a third unit tells the two detections of each pair (i, j) apart: it has
-    one report that could be i's person and not j's, and another that could be j's and not
-    i's. A unit reports a person once, so i and j are then two people, however close.
-    ``near``: the pairs that could be one person (default: the pairs (i, j) themselves)."""
-    n = len(sensor)
-    if not len(i):
-        return np.zeros(0, dtype=bool)
-    a, b = (i, j) if near is None else near
-    ones = np.ones(2 * len(a))
-    pairs = csr_matrix((ones, (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
-    pairs.data[:] = 1.0
-    unit = csr_matrix((np.ones(n), (np.arange(n), sensor)), shape=(n, n_sensors))
-    near_i, near_j = pairs[i], pairs[j]
-    both = near_i.multiply(near_j)
-    only_i = ((near_i - both) @ unit).toarray() > 0
-    only_j = ((near_j - both) @ unit).toarray() > 0
-    apart = only_i & only_j
-    rows = np.arange(len(i))
-    apart[rows, sensor[i]] = apart[rows, sensor[j]] = False
-    return apart.any(axis=1)
 
 
 def inverse2(cov: np.ndarray) -> np.ndarray:
@@ -136,15 +109,10 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
                                       return_counts=True)
     comp_of_code = codes // n_sensors
     # Within a component, the unit with the most reports goes first: it tells the most
-    # people apart, and the groups it seeds are what the others join. Among units with as
-    # many, the one whose reports agree best with the others' (least mean pair cost): a unit
-    # that sees one of two close people only must not seed a group with another that sees
-    # only the other, while three agree on one of them.
-    cost_sum = np.bincount(li, pairs.cost[inside], m) + np.bincount(lj, pairs.cost[inside], m)
-    cost_count = np.bincount(li, minlength=m) + np.bincount(lj, minlength=m)
-    agreement = (np.bincount(which, cost_sum, len(codes))
-                 / np.maximum(np.bincount(which, cost_count, len(codes)), 1))
-    order = np.lexsort((codes % n_sensors, agreement, -reports, comp_of_code))
+    # people apart, and the groups it seeds are what the others join (in id order, two units
+    # that each saw one of two close people paired first, and the unit that saw both was
+    # left with two lone reports).
+    order = np.lexsort((codes % n_sensors, -reports, comp_of_code))
     turn = np.empty(len(codes), dtype=np.intp)
     turn[order] = np.arange(len(codes))
     first_of_comp = np.searchsorted(comp_of_code, comp_of_code)

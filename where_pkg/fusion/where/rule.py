@@ -9,7 +9,7 @@ from ...detections import DetectionBatch
 from ...layout import SURFACE, Layout
 from ..common import FusionResult, close_pairs, component_labels, owners_from_labels, \
     sorted_by_rank
-from .assignment import Pairs, assign, chunks, mahalanobis2, told_apart
+from .assignment import Pairs, assign, chunks, mahalanobis2
 from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
                           unambiguous)
 from .errors import ErrorModel
@@ -105,22 +105,13 @@ class WhereRule:
         # Pairs to learn from are chosen by distance, not by the gate (a unit off by more than
         # its prior is what they must teach): keep them before the gate cuts.
         close = pair_dist < o.calibration_radius
-        li, lj, ld = i[close], j[close], pair_dist[close]
+        learning = (i[close], j[close], pair_dist[close])
         reach = d2 - bonus < self.gate
         i, j, d2, bonus = i[reach], j[reach], d2[reach], bonus[reach]
         candidates = (i, j)
         evidence = self._view_evidence(i, j, position, cov, sensor)
-        cost = d2 - bonus - evidence
-        within = cost < self.gate
-        i, j, bonus, evidence, cost = (i[within], j[within], bonus[within], evidence[within],
-                                       cost[within])
-        # A third unit that reports each of a pair's people separately tells them apart.
-        kept = ~told_apart(i, j, sensor, len(self.sensor_xy))
-        pairs = Pairs(i[kept], j[kept], bonus[kept], evidence[kept], cost[kept])
-        # ... and such a pair is no lesson either (it would teach the error model's tail
-        # that reports of one person stand 0.4 m apart, and the tail would then merge them).
-        mixed = told_apart(li, lj, sensor, len(self.sensor_xy), (pairs.i, pairs.j))
-        learning = (li[~mixed], lj[~mixed], ld[~mixed])
+        within = d2 - bonus - evidence < self.gate
+        pairs = Pairs(i[within], j[within], bonus[within], evidence[within])
         labels = component_labels(n, pairs.i, pairs.j)
         # A lone detection, or two of different sensors that only have each other, need no
         # assignment; larger groups of candidates are solved sensor by sensor.
