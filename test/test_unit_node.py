@@ -215,6 +215,7 @@ def test_calibration_errors_name_what_is_wrong(psn_param):
 
 def test_scenario_is_found_by_bare_name_and_a_missing_one_is_named():
     assert resolve_scenario("paper_walk.yaml").samefile(WALK)
+    assert resolve_scenario("paper_walk").samefile(WALK)   # as a user types it
     with pytest.raises(ConfigError, match="~scenario: no scenario file 'nope.yaml'"):
         load_named_scenario("nope.yaml", "~scenario")
 

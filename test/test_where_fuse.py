@@ -169,3 +169,12 @@ def test_reports_judged_false_are_listed_not_lost(tmp_path):
                         + [(m["sensor"], m["name"]) for h in line["humans"] for m in h["merged"]]
                         + [(r["sensor"], r["name"]) for r in line.get("rejected", [])])
         assert listed == sorted((d.sensor, d.name) for d in frame.detections)
+
+
+def test_config_by_bare_name():
+    # A user types the shipped layout's name, with or without its extension.
+    for name in ("paper", "paper.yaml"):
+        out = run(["--config", name, "--quiet", "-"], stdin="")
+        assert out.returncode == 0, out.stderr
+    out = run(["--config", "nosuch", "-"], stdin="")
+    assert out.returncode == 2 and "nosuch" in out.stderr

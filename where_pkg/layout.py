@@ -225,14 +225,18 @@ def named_layout(value: str, where: str) -> Layout:
 
 
 def find_file(value: str, folders, where: str, what: str = "") -> str:
-    """``value`` if absolute, else the first existing ``folder/value``; ConfigError naming
-    ``where`` and the folders looked in when there is none."""
-    candidates = [value] if os.path.isabs(value) else [os.path.join(d, value) for d in folders]
+    """``value`` if absolute, else the first existing ``folder/value`` (a name with no
+    extension also as ``value.yaml``); ConfigError naming ``where`` and the folders looked
+    in when there is none."""
+    names = [value] + ([value + ".yaml"] if not os.path.splitext(value)[1] else [])
+    candidates = ([n for n in names] if os.path.isabs(value)
+                  else [os.path.join(d, n) for d in folders for n in names])
     for path in candidates:
         if os.path.isfile(path):
             return path
+    folders_seen = list(dict.fromkeys(os.path.dirname(os.path.abspath(p)) for p in candidates))
     raise ConfigError(f"{where}: no {what + ' ' if what else ''}file {value!r} (looked in: "
-                      f"{[os.path.dirname(os.path.abspath(p)) for p in candidates]})")
+                      f"{folders_seen})")
 
 
 def refuse_unknown(mapping: Mapping, known, where: str) -> None:

@@ -13,6 +13,9 @@
   and the sensors' declared ``measurement`` are the priors.
 - Units name their tracks; an association of two unit tracks that held over past frames
   lowers their cost now (memory.py).
+- A lone report that units which have learnt how well they see its place do not confirm,
+  frame after frame, is judged false; a lone report whose track jumped away from the group
+  it has been fused with stays in that group (existence.py).
 """
 from ..common import options_from_mapping
 from ..registry import RuleSpec, register
@@ -24,4 +27,4 @@ __all__ = ["CalibrationError", "WhereOptions", "WhereRule"]
 register(RuleSpec("where", WhereRule,
                   lambda raw, where: options_from_mapping(WhereOptions, raw, where),
                   "ours: soft frustum visibility, learnt error model, one detection "
-                  "per sensor, global assignment, stream evidence"))
+                  "per sensor, global assignment, stream evidence, false reports judged"))
