@@ -63,7 +63,9 @@ def test_nobody_real_is_dropped_when_units_only_miss():
     _, real, _ = truth_errors(fuser, frames)
     reports = sum(len(f.detections) for f in frames)
     rates = {sid: v["detection_rate"] for sid, v in fuser.report().items()}
-    assert all(0.55 < r < 0.8 for r in rates.values()), rates
+    # 0.7 is what the units report of the people they see; the prior (0.9, worth 30 people)
+    # still weighs after 10 s, and more for the units that see fewer people.
+    assert all(0.55 < r < 0.85 for r in rates.values()), rates
     assert real <= 0.001 * reports, (real, reports)
 
 

@@ -30,7 +30,7 @@ A unit is no witness of an absence when it reports someone who could be the same
 lone report of its own nearby: one person whose reports fell apart is two lone reports,
 not two false ones. A lone report whose track jumped away from the group it has been
 fused with lately is that person's report gone astray (a skeleton jump, a wrong box): it
-is held in that group (``held_jumps``), not made a second person.
+is held in that group, not made a second person.
 """
 from __future__ import annotations
 
@@ -91,7 +91,8 @@ class Track:
     evidence: float        # ln likelihood ratio person : false report, while lone
     confirmed: bool        # another unit's report joined it at least once
     xy: np.ndarray         # its floor point
-    run: np.ndarray        # (S,) frames each witness's absence counted against it, lone
+    run: np.ndarray | None  # (S,) frames each witness's absence counted against it while
+    #                         lone (None: none since another unit last joined it)
     born_seen: np.ndarray | None   # (S,) the witnesses that saw it in its first frame, and
     born_missed: np.ndarray | None  # which of them missed it (None once counted)
 
@@ -141,16 +142,48 @@ class ExistenceModel:
         """(S,) the units whose detection rate is measured: only their absence counts."""
         return self.looked >= MIN_LOOKED
 
-    def clear_view(self, points: np.ndarray, sigma: np.ndarray, xy: np.ndarray,
-                   sensor: np.ndarray | None) -> np.ndarray:
-        """(M, S) chance that each unit sees each point well inside its view, with no report
-        nearer hiding it (of its own; with ``sensor`` None, any of ``xy``)."""
+    def clear_view(self, points: np.ndarray, sigma: np.ndarray, hiding: np.ndarray
+                   ) -> np.ndarray:
+        """(M, S) chance that each unit sees each point well inside its view, with nobody
+        at ``hiding`` (floor points anyone reported) nearer hiding it."""
         m, s = len(points), len(self.views.sensor_xy)
         units = np.tile(np.arange(s), m)
         at = np.repeat(points, s, axis=0)
         seen = self.views.probability(at, units, np.repeat(sigma, s), INSIDE, vertical=True)
-        hidden = self.views.occluded(at, units, xy, sensor, HIDING_DEPTH, BODY_WIDTH)
+        hidden = self.views.occluded(at, units, hiding, None, HIDING_DEPTH, BODY_WIDTH)
         return np.where(hidden, 0.0, seen).reshape(m, s)
+
+    def judge(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
+              sigma: np.ndarray, keys: list[tuple], candidates: tuple[np.ndarray, np.ndarray],
+              remembered: dict[tuple[int, int], float], learn: bool = True
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One frame's groups (labels) judged: learn from them (with ``learn``), then
+        (false, held, into): the reports judged false, and the jumped reports held in the
+        group of ``into``. ``candidates`` (i, j): the pairs within the gate;
+        ``remembered``: the association memory's pairs of this frame."""
+        xy = position[:, :2]
+        previous = self._previous(keys, xy)
+        # Where each unit clearly sees: for every report when learning, else only for the
+        # lone ones and new tracks (the others need no judging).
+        rows = np.arange(len(sensor))
+        if not learn:
+            size = np.bincount(labels)[labels]
+            rows = np.flatnonzero((size == 1) | np.array([t is None for t in previous]))
+        seen = np.zeros((len(sensor), len(self.views.sensor_xy)))
+        if len(rows) and (learn or self.witness.any()):
+            # Anyone a unit saw, now or lately, may hide a place from a unit that misses
+            # them.
+            hiding = np.concatenate([xy, np.array([p for _, p in self.gone.values()])
+                                     .reshape(-1, 2)])
+            seen[rows] = self.clear_view(position[rows], sigma[rows], hiding)
+        if learn:
+            self._learn(labels, sensor, keys, previous, seen)
+        seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
+        held, into = self._held_jumps(labels, sensor, xy, keys, remembered)
+        false = np.setdiff1d(self._false(labels, sensor, xy, keys, previous, seen,
+                                         candidates), held)
+        np.add.at(self.rejected, sensor[false], 1)
+        return false, held, into
 
     def _previous(self, keys: list[tuple], xy: np.ndarray) -> list[Track | None]:
         """Each detection's track from the last frame, or None (a new track, or a name
@@ -162,10 +195,10 @@ class ExistenceModel:
                        and math.hypot(*(point - track.xy)) < TRACK_STEP else None)
         return out
 
-    def learn(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
-              sigma: np.ndarray, keys: list[tuple]) -> None:
-        """Count one frame's groups (labels: a group id per detection): who, of the people
-        known to be real and in clear view, each unit reported, and who it missed again."""
+    def _learn(self, labels: np.ndarray, sensor: np.ndarray, keys: list[tuple],
+               previous: list[Track | None], seen: np.ndarray) -> None:
+        """Count one frame's groups: who, of the people known to be real and in clear view
+        (``seen``, per report), each unit reported, and who it missed again."""
         for counts in (self.looked, self.reported, self.again, self.missed_again, self.new,
                        self.missed_new):
             counts *= self.keep
@@ -175,19 +208,16 @@ class ExistenceModel:
             groups, group_of = np.unique(labels, return_inverse=True)
             units = np.zeros((len(groups), n_units), dtype=bool)
             units[group_of, sensor] = True
-            confirmed = np.array([track is not None and track.confirmed
-                                  for track in self._previous(keys, position[:, :2])])
+            confirmed = np.array([track is not None and track.confirmed for track in previous])
             vouched = np.zeros((len(groups), n_units), dtype=bool)
             vouched[group_of[confirmed], sensor[confirmed]] = True
             others = units.sum(1)[:, None] - units
             real = (others >= 2) | ((others == 1) & (vouched.sum(1)[:, None] - vouched >= 1))
             if real.any():
-                count = np.bincount(group_of)
-                centre = np.stack([np.bincount(group_of, position[:, k]) for k in range(3)],
-                                  axis=1) / count[:, None]
-                spread = np.sqrt(np.bincount(group_of, sigma ** 2)) / count
-                looked = real & (self.clear_view(centre, spread, position[:, :2], sensor)
-                                 > CLEAR_VIEW)
+                # A group's place as each unit sees it: the clearest of its reports.
+                clear = np.zeros((len(groups), n_units))
+                np.maximum.at(clear, group_of, seen)
+                looked = real & (clear > CLEAR_VIEW)
                 self.looked += looked.sum(0)
                 self.reported += (looked & units).sum(0)
                 members: dict[int, list[tuple]] = {}
@@ -208,9 +238,9 @@ class ExistenceModel:
         self.again[ended] += run[ended]
         self.missed_again[ended] += run[ended] - 1
 
-    def held_jumps(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
-                   keys: list[tuple], remembered: dict[tuple[int, int], float]
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def _held_jumps(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
+                    keys: list[tuple], remembered: dict[tuple[int, int], float]
+                    ) -> tuple[np.ndarray, np.ndarray]:
         """Lone reports whose track jumped this frame, away from the group it has been fused
         with lately: (index, a member of that group) pairs. The jump is the same person's
         report gone astray, not a second person, when that group has no report of the
@@ -235,34 +265,20 @@ class ExistenceModel:
         np.add.at(self.held, sensor[held], 1)
         return held, np.array(into, dtype=np.intp)
 
-    def false_detections(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
-                         sigma: np.ndarray, keys: list[tuple],
-                         candidates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """Indices of the lone detections judged false; updates the tracks' evidence.
-        ``candidates`` (i, j): the pairs within the gate."""
+    def _false(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
+               keys: list[tuple], previous: list[Track | None], seen: np.ndarray,
+               candidates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Indices of the lone reports judged false; updates the tracks' evidence."""
         self.frame += 1
         n_units = len(self.views.sensor_xy)
-        xy = position[:, :2]
         size = np.bincount(labels)[labels]
         lone = np.flatnonzero(size == 1)
-        previous = self._previous(keys, xy)
         ratio = np.zeros(len(labels))
         counted = np.zeros((len(labels), n_units), dtype=bool)
-        born = np.array([track is None for track in previous], dtype=bool)
-        seen_at_birth = np.zeros((len(labels), n_units), dtype=bool)
         witness = self.witness
-        judged = np.flatnonzero((size == 1) | born) if witness.any() else lone[:0]
-        if len(judged):
-            # Anyone a unit saw, now or lately, may hide a place from a unit that misses them.
-            hiding = np.concatenate([xy, np.array([p for _, p in self.gone.values()])
-                                     .reshape(-1, 2)])
-            clear = self.clear_view(position[judged], sigma[judged], hiding, None)
-            clear[np.arange(len(judged)), sensor[judged]] = 0.0
-            clear[:, ~witness] = 0.0
-            clear[clear < WITNESS_VIEW] = 0.0
-            seen_at_birth[judged] = clear > 0.0
-            lone_rows = size[judged] == 1
-            clear, lone = clear[lone_rows], judged[lone_rows]
+        seen_by_witness = np.where(witness[None] & (seen >= WITNESS_VIEW), seen, 0.0)
+        if len(lone) and witness.any():
+            clear = seen_by_witness[lone]
             # A unit with a lone detection of its own nearby is no witness of absence.
             apart = np.linalg.norm(xy[lone][:, None] - xy[lone][None], axis=2)
             a, b = np.nonzero((apart < SPLIT_RADIUS)
@@ -282,42 +298,51 @@ class ExistenceModel:
             # First absence: the unit's miss rate (its acquisition miss rate for someone no
             # other unit has confirmed yet); each absence after: its repeat-miss rate.
             run = np.zeros((len(lone), n_units), dtype=bool)
+            unconfirmed = np.ones(len(lone), dtype=bool)
             for row_index, i in enumerate(lone.tolist()):
                 if previous[i] is not None:
-                    run[row_index] = previous[i].run > 0
-            unconfirmed = np.array([previous[i] is None or not previous[i].confirmed
-                                    for i in lone.tolist()], dtype=bool)
+                    unconfirmed[row_index] = not previous[i].confirmed
+                    if previous[i].run is not None:
+                        run[row_index] = previous[i].run > 0
             first = np.where(unconfirmed[:, None], self.acquire_miss_rate[None],
                              1.0 - self.detection_rate[None])
             miss = np.where(run, 1.0 - clear * (1.0 - self.repeat_miss_rate[None]),
                             1.0 - clear * (1.0 - first))
             ratio[lone] = np.log(np.maximum(np.prod(miss, axis=1), 1e-12))
             counted[lone] = clear > 0.0
+        seen_at_birth = seen_by_witness > 0.0
         group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
         group_units[labels, sensor] = True
         tracks = {}
         for k, (key, track) in enumerate(zip(keys, previous)):
-            alone = size[k] == 1
-            evidence = ratio[k] + (track.evidence if track is not None and alone else 0.0)
-            confirmed = not alone or (track is not None and track.confirmed)
             if track is None:
                 born_seen = seen_at_birth[k]
                 born_missed = born_seen & ~group_units[labels[k]]
-                run = counted[k].astype(np.int64)
             else:
                 born_seen, born_missed = track.born_seen, track.born_missed
-                # A run of absences goes on through frames the witness did not see the
-                # place (a miss, a gap, a miss is a repeat); another unit joining ends it.
-                run = track.run + counted[k] if alone else np.zeros_like(track.run)
-                if not alone:
+            if size[k] > 1:
+                # Joined by another unit: the track is confirmed, its run of absences ends.
+                if track is not None and track.run is not None:
                     self._learn_run(track.run, group_units[labels[k]])
+                if born_seen is not None:
+                    # A new person now known to be real: who of the witnesses that saw
+                    # their first frame missed it.
+                    self.new += born_seen
+                    self.missed_new += born_missed
+                tracks[key] = Track(0.0, True, xy[k], None, None, None)
+                continue
+            # A run of absences goes on through frames the witness did not see the place
+            # (a miss, a gap, a miss is a repeat).
+            if track is None:
+                evidence, confirmed, run = ratio[k], False, counted[k].astype(np.int64)
+            else:
+                evidence, confirmed = track.evidence + ratio[k], track.confirmed
+                run = counted[k] + (0 if track.run is None else track.run)
             if confirmed and born_seen is not None:
-                # A new person now known to be real: who of the witnesses that saw their
-                # first frame missed it.
                 self.new += born_seen
                 self.missed_new += born_missed
                 born_seen = born_missed = None
-            tracks[key] = Track(evidence, confirmed, xy[k].copy(), run, born_seen, born_missed)
+            tracks[key] = Track(evidence, confirmed, xy[k], run, born_seen, born_missed)
         for key, track in self.tracks.items():
             if key not in tracks and track.confirmed:
                 self.gone[key] = (self.frame, track.xy)
@@ -326,9 +351,7 @@ class ExistenceModel:
         self.gone = {key: v for key, v in self.gone.items()
                      if self.frame - v[0] <= GONE_FRAMES}
         self.tracks = tracks
-        false = np.flatnonzero([tracks[key].evidence < FALSE_EVIDENCE for key in keys])
-        np.add.at(self.rejected, sensor[false], 1)
-        return false
+        return np.flatnonzero([tracks[key].evidence < FALSE_EVIDENCE for key in keys])
 
 
 __all__ = ["ExistenceModel", "Track"]

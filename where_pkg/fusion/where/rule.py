@@ -127,8 +127,8 @@ class WhereRule:
         self.memory.update(keys, multi_member_groups(labels), remembered)
         self.frame += 1
         sigma = np.sqrt(0.5 * (cov[0] + cov[2]))
-        if (o.self_calibration or o.learn_errors) and (
-                self.frame <= self.WARM_UP or self.frame % self.LEARN_EVERY == 0):
+        teaching = self.frame <= self.WARM_UP or self.frame % self.LEARN_EVERY == 0
+        if (o.self_calibration or o.learn_errors) and teaching:
             self._learn(*learning, labels, position, centred, velocity, sensor, known)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
@@ -136,11 +136,8 @@ class WhereRule:
         estimate = np.stack([np.bincount(owner, position[:, k], minlength=n) for k in range(3)],
                             axis=1) / np.maximum(count, 1)[:, None]
         if o.reject_false:
-            # Every frame: runs of misses are counted frame to frame.
-            self.existence.learn(labels, sensor, position, sigma, keys)
-            held, into = self.existence.held_jumps(labels, sensor, xy, keys, remembered)
-            false = self.existence.false_detections(labels, sensor, position, sigma, keys,
-                                                    candidates)
+            false, held, into = self.existence.judge(labels, sensor, position, sigma, keys,
+                                                     candidates, remembered, teaching)
             owner[false] = -1
             owner[held] = owner[into]
         return FusionResult(owner, estimate)
