@@ -38,6 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .visibility import BODY_WIDTH, SensorViews
 
@@ -75,6 +76,10 @@ SPLIT_RADIUS = 1.0
 #: Frames a confirmed track that vanished is still taken to hide others: who stopped being
 #: reported (too close to a unit to be seen whole, say) may still stand there.
 GONE_FRAMES = 30
+#: Up to this many units every unit is tested for every point; above, only those in reach.
+DENSE_UNITS = 16
+#: View probability above which a person may hide others from a unit.
+NEAR_VIEW = 0.01
 #: A track that moved farther than this since its last frame is taken as a new one, metres.
 TRACK_STEP = 0.5
 #: A track that moved this far in one frame jumped (a person walks 5-10 cm a frame at
@@ -90,7 +95,7 @@ class Track:
 
     evidence: float        # ln likelihood ratio person : false report, while lone
     confirmed: bool        # another unit's report joined it at least once
-    xy: np.ndarray         # its floor point
+    position: np.ndarray   # its point (psn)
     run: np.ndarray | None  # (S,) frames each witness's absence counted against it while
     #                         lone (None: none since another unit last joined it)
     born_seen: np.ndarray | None   # (S,) the witnesses that saw it in its first frame, and
@@ -104,6 +109,7 @@ class ExistenceModel:
     def __init__(self, views: SensorViews, window: int):
         n = len(views.sensor_xy)
         self.views = views
+        self.sensor_tree = cKDTree(views.sensor_xy)
         self.keep = 1.0 - 1.0 / max(window, 1)
         self.looked = np.zeros(n)           # real people in the unit's clear view
         self.reported = np.zeros(n)         # ... whom the unit reported
@@ -142,16 +148,40 @@ class ExistenceModel:
         """(S,) the units whose detection rate is measured: only their absence counts."""
         return self.looked >= MIN_LOOKED
 
+    def _within_reach(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(point index, unit) pairs with the point within the unit's far range on the
+        floor: all pairs for a few units, found with a k-d tree for many."""
+        m, s = len(points), len(self.views.sensor_xy)
+        if s <= DENSE_UNITS:
+            return np.repeat(np.arange(m), s), np.tile(np.arange(s), m)
+        reach = self.views.depth_max.max() + 1.0
+        lists = self.sensor_tree.query_ball_point(points[:, :2], reach)
+        counts = np.fromiter((len(x) for x in lists), dtype=np.intp, count=m)
+        units = (np.fromiter((u for x in lists for u in x), dtype=np.intp,
+                             count=int(counts.sum())))
+        return np.repeat(np.arange(m), counts), units
+
     def clear_view(self, points: np.ndarray, sigma: np.ndarray, hiding: np.ndarray
                    ) -> np.ndarray:
-        """(M, S) chance that each unit sees each point well inside its view, with nobody
-        at ``hiding`` (floor points anyone reported) nearer hiding it."""
-        m, s = len(points), len(self.views.sensor_xy)
-        units = np.tile(np.arange(s), m)
-        at = np.repeat(points, s, axis=0)
-        seen = self.views.probability(at, units, np.repeat(sigma, s), INSIDE, vertical=True)
-        hidden = self.views.occluded(at, units, hiding, None, HIDING_DEPTH, BODY_WIDTH)
-        return np.where(hidden, 0.0, seen).reshape(m, s)
+        """(M, S) chance that each unit sees each point well inside its view (counted from
+        WITNESS_VIEW, else 0), with nobody at ``hiding`` (psn points anyone reported) in
+        that unit's view nearer hiding it."""
+        seen = np.zeros((len(points), len(self.views.sensor_xy)))
+        at, units = self._within_reach(points)
+        p = self.views.probability(points[at], units, sigma[at], INSIDE, vertical=True)
+        keep = p >= WITNESS_VIEW
+        at, units, p = at[keep], units[keep], p[keep]
+        if len(at) and len(hiding):
+            # Who may hide what from a unit: the people in (or near) its view, each unit a
+            # table of its own, so the work grows with the views' crowds, not the frame's.
+            h_at, h_units = self._within_reach(hiding)
+            near = self.views.probability(hiding[h_at], h_units,
+                                          np.zeros(len(h_at))) > NEAR_VIEW
+            hidden = self.views.occluded(points[at], units, hiding[h_at[near], :2],
+                                         h_units[near], HIDING_DEPTH, BODY_WIDTH)
+            p[hidden] = 0.0
+        seen[at, units] = p
+        return seen
 
     def judge(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
               sigma: np.ndarray, keys: list[tuple], candidates: tuple[np.ndarray, np.ndarray],
@@ -173,14 +203,14 @@ class ExistenceModel:
         if len(rows) and (learn or self.witness.any()):
             # Anyone a unit saw, now or lately, may hide a place from a unit that misses
             # them.
-            hiding = np.concatenate([xy, np.array([p for _, p in self.gone.values()])
-                                     .reshape(-1, 2)])
+            hiding = np.concatenate([position, np.array([p for _, p in self.gone.values()])
+                                     .reshape(-1, 3)])
             seen[rows] = self.clear_view(position[rows], sigma[rows], hiding)
         if learn:
             self._learn(labels, sensor, keys, previous, seen)
         seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered)
-        false = np.setdiff1d(self._false(labels, sensor, xy, keys, previous, seen,
+        false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
                                          candidates), held)
         np.add.at(self.rejected, sensor[false], 1)
         return false, held, into
@@ -192,7 +222,7 @@ class ExistenceModel:
         for key, point in zip(keys, xy):
             track = self.tracks.get(key)
             out.append(track if track is not None
-                       and math.hypot(*(point - track.xy)) < TRACK_STEP else None)
+                       and math.hypot(*(point - track.position[:2])) < TRACK_STEP else None)
         return out
 
     def _learn(self, labels: np.ndarray, sensor: np.ndarray, keys: list[tuple],
@@ -215,8 +245,9 @@ class ExistenceModel:
             real = (others >= 2) | ((others == 1) & (vouched.sum(1)[:, None] - vouched >= 1))
             if real.any():
                 # A group's place as each unit sees it: the clearest of its reports.
-                clear = np.zeros((len(groups), n_units))
-                np.maximum.at(clear, group_of, seen)
+                order = np.argsort(group_of, kind="stable")
+                starts = np.flatnonzero(np.r_[True, np.diff(group_of[order]) > 0])
+                clear = np.maximum.reduceat(seen[order], starts, axis=0)
                 looked = real & (clear > CLEAR_VIEW)
                 self.looked += looked.sum(0)
                 self.reported += (looked & units).sum(0)
@@ -256,7 +287,7 @@ class ExistenceModel:
         held, into = [], []
         for i, (_, j) in best.items():
             track = self.tracks.get(keys[i])
-            if (track is None or math.hypot(*(xy[i] - track.xy)) < JUMP_STEP
+            if (track is None or math.hypot(*(xy[i] - track.position[:2])) < JUMP_STEP
                     or (sensor[labels == labels[j]] == sensor[i]).any()):
                 continue
             held.append(i)
@@ -265,11 +296,12 @@ class ExistenceModel:
         np.add.at(self.held, sensor[held], 1)
         return held, np.array(into, dtype=np.intp)
 
-    def _false(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
+    def _false(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
                keys: list[tuple], previous: list[Track | None], seen: np.ndarray,
                candidates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """Indices of the lone reports judged false; updates the tracks' evidence."""
         self.frame += 1
+        xy = position[:, :2]
         n_units = len(self.views.sensor_xy)
         size = np.bincount(labels)[labels]
         lone = np.flatnonzero(size == 1)
@@ -329,7 +361,7 @@ class ExistenceModel:
                     # their first frame missed it.
                     self.new += born_seen
                     self.missed_new += born_missed
-                tracks[key] = Track(0.0, True, xy[k], None, None, None)
+                tracks[key] = Track(0.0, True, position[k], None, None, None)
                 continue
             # A run of absences goes on through frames the witness did not see the place
             # (a miss, a gap, a miss is a repeat).
@@ -342,10 +374,11 @@ class ExistenceModel:
                 self.new += born_seen
                 self.missed_new += born_missed
                 born_seen = born_missed = None
-            tracks[key] = Track(evidence, confirmed, xy[k], run, born_seen, born_missed)
+            tracks[key] = Track(evidence, confirmed, position[k], run, born_seen,
+                                born_missed)
         for key, track in self.tracks.items():
             if key not in tracks and track.confirmed:
-                self.gone[key] = (self.frame, track.xy)
+                self.gone[key] = (self.frame, track.position)
         for key in keys:
             self.gone.pop(key, None)
         self.gone = {key: v for key, v in self.gone.items()
