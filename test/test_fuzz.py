@@ -223,8 +223,8 @@ def test_bad_messages_are_refused_counted_and_good_ones_still_fused(cases):
         good = wire(good_msg(other, now - 0.01))
         good._connection_header = {"callerid": ALLOWED.format(sensor=other)}
         assert core.take(other, good, now) is None
-        stamp, detections, received = core.frames(now)
-        humans, out = core.fuse(now, stamp, detections, received)
+        stamp, detections, received, used = core.frames(now)
+        humans, out = core.fuse(now, stamp, detections, received, used)
         assert any(d.sensor == other for h in humans for d in (h.kept, *h.merged))
         assert all(math.isfinite(v) for h in humans for v in h.position)
         assert out.humans and math.isfinite(out.header.stamp.to_sec())

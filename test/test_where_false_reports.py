@@ -4,6 +4,7 @@ layout does not state; each case against the same frames with the judgement off.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from where_pkg.detections import Detection
 from where_pkg.fusion import Fuser
@@ -91,3 +92,26 @@ def test_a_lone_report_where_no_unit_has_learnt_its_rate_is_kept():
     assert fuser.rejected == []
     assert any(h.kept.name == "extra" or any(d.name == "extra" for d in h.merged)
                for h in humans)
+
+
+@pytest.mark.parametrize("told", [False, True])
+def test_a_unit_that_goes_silent_is_no_witness(told):
+    # id2 is cut off after 5 s (its frames stop: a dead link, a crashed node). Its learnt
+    # rate must not turn the people only it confirmed (the paper layout: most people seen
+    # by two units) into false reports. A live fusion says which units delivered frames
+    # (``present``); offline, a unit with no report has no frame. (test_multihost caught it:
+    # /where 6 % right while a link was cut.)
+    layout, frames = simulated("paper_crowd.yaml", duration=10.0)
+    fuser = fuser_for(layout)
+    cut = len(frames) // 2
+    others = [s for s in layout.sensor_ids if s != "id2"]
+    right = []
+    for k, frame in enumerate(frames):
+        if k == cut:
+            assert fuser.report()["id2"]["witness"]     # what it says would count
+        detections = [d for d in frame.detections if k < cut or d.sensor != "id2"]
+        humans = fuser.fuse(detections, others if (told and k >= cut) else None)
+        if k >= cut:
+            seen = sum(1 for p in frame.people if set(p.seen_by) - {"id2"})
+            right.append(len(humans) == seen)
+    assert np.mean(right) >= 0.95, np.mean(right)

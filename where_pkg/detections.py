@@ -4,7 +4,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -69,6 +69,9 @@ class DetectionBatch:
     optical: np.ndarray         # (N, 3) the unit's optical frame, metres
     roi: np.ndarray             # (N, 4) x, y, w, h pixels
     roi_size: np.ndarray = field(init=False)
+    #: (S,) the units whose frame this is, with reports or none (None: not known; a rule
+    #: then takes the units with a report): a unit with no frame is no evidence of absence.
+    present: np.ndarray | None = None
 
     def __post_init__(self):
         self.roi_size = self.roi[:, 2] * self.roi[:, 3]
@@ -114,8 +117,10 @@ def validate_detection(det: Detection, layout: Layout) -> None:
                              f"positive, got {list(det.roi)}")
 
 
-def to_batch(detections: Sequence[Detection], layout: Layout) -> DetectionBatch:
-    """Validate detections and put them in psn with the calibration."""
+def to_batch(detections: Sequence[Detection], layout: Layout,
+             present: Iterable[str] | None = None) -> DetectionBatch:
+    """Validate detections and put them in psn with the calibration; ``present``: the ids
+    of the units whose frames these are (reports or none), where known."""
     for det in detections:
         validate_detection(det, layout)
     n = len(detections)
@@ -124,4 +129,9 @@ def to_batch(detections: Sequence[Detection], layout: Layout) -> DetectionBatch:
     roi = np.array([d.roi for d in detections], dtype=float).reshape(n, 4)
     rotation = layout.stacked_rotation[sensor]
     position = np.einsum("nij,nj->ni", rotation, optical) + layout.stacked_position[sensor]
-    return DetectionBatch(detections, sensor, position, optical, roi)
+    mask = None
+    if present is not None:
+        mask = np.zeros(len(layout.sensor_ids), dtype=bool)
+        mask[[layout.index[sid] for sid in present if sid in layout.index]] = True
+        mask[sensor] = True
+    return DetectionBatch(detections, sensor, position, optical, roi, present=mask)

@@ -414,7 +414,7 @@ class LiveFusion:
     def fuse(self, now: float) -> tuple[float | None, list[FusedHuman], list[str]]:
         """(stamp of the newest frame used, fused humans, ids of the units used)."""
         stamp, detections, used = self.frames(now)
-        return stamp, self.fuser.fuse(detections), used
+        return stamp, self.fuser.fuse(detections, used), used
 
     def health(self, now: float) -> list[UnitHealth]:
         out = []

@@ -1,7 +1,7 @@
 """Fusion of unit detections into one set of people; rules are picked by name (registry)."""
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -56,9 +56,12 @@ class Fuser:
         #: The last frame's detections the rule judged false (in no human), canonical order.
         self.rejected: list[Detection] = []
 
-    def fuse(self, detections: Sequence[Detection]) -> list[FusedHuman]:
-        """Fuse one frame; raises DetectionError naming a bad detection."""
-        batch = to_batch(detections, self.layout)
+    def fuse(self, detections: Sequence[Detection],
+             present: Iterable[str] | None = None) -> list[FusedHuman]:
+        """Fuse one frame; raises DetectionError naming a bad detection. ``present``: the
+        units whose frames these are, reports or none (a live fusion knows; offline, the
+        units with a report are taken as the frame's)."""
+        batch = to_batch(detections, self.layout, present)
         result = self.rule.fuse(batch)
         self.rejected = [batch.detections[i] for i in batch.order.tolist()
                          if result.owner[i] < 0]

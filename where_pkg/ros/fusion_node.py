@@ -182,17 +182,19 @@ class FusionCore:
         return reason
 
     def frames(self, now: float):
-        """(stamp, detections, received humans) of the live units' latest frames."""
+        """(stamp, detections, received humans, ids of the units) of the live units' latest
+        frames."""
         stamp, detections, used = self.live.frames(now)
         received = {}
         for sid in used:
             received.update(self.received.get(sid, {}))
-        return stamp, detections, received
+        return stamp, detections, received, used
 
-    def fuse(self, now: float, stamp: float | None, detections, received
+    def fuse(self, now: float, stamp: float | None, detections, received, used=None
              ) -> tuple[list, WhereArray]:
-        """Fuse ``frames``' result: the named humans and the /where message."""
-        humans = self.live.fuser.fuse(detections)
+        """Fuse ``frames``' result: the named humans and the /where message. ``used``: the
+        live units (a silent or cut-off unit is no witness of anyone's absence)."""
+        humans = self.live.fuser.fuse(detections, used)
         # The tracker and trails belong to the fusion thread: no lock held while naming.
         stamp = now if stamp is None else stamp
         humans = self.tracker.update(stamp, humans)
@@ -299,9 +301,9 @@ class FusionNode:
                         return
                 arrived, self.waiting_since = self.waiting_since, None
                 now = rospy.get_time()
-                stamp, detections, received = self.core.frames(now)
+                stamp, detections, received, used = self.core.frames(now)
             try:
-                self.fuse_and_publish(arrived, now, stamp, detections, received)
+                self.fuse_and_publish(arrived, now, stamp, detections, received, used)
             except Exception:   # noqa: BLE001 (reported, counted, shown as ERROR)
                 if rospy.is_shutdown():   # Ctrl-C closed the topics under this fusion
                     return
@@ -312,11 +314,11 @@ class FusionNode:
                 rospy.logerr_throttle(LOG_PERIOD, "where_fusion: fusion failed (%d so far):\n%s",
                                       self.fusion_errors, traceback.format_exc())
 
-    def fuse_and_publish(self, arrived: float, now: float, stamp, detections, received
-                         ) -> None:
+    def fuse_and_publish(self, arrived: float, now: float, stamp, detections, received,
+                         used) -> None:
         """One fusion of the frames taken under the lock: /where, and markers and the top
         view when due."""
-        humans, out = self.core.fuse(now, stamp, detections, received)
+        humans, out = self.core.fuse(now, stamp, detections, received, used)
         self.where_pub.publish(out)
         self.latencies.append(time.perf_counter() - arrived)
         del self.latencies[:-LATENCY_WINDOW]

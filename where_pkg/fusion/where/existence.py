@@ -185,12 +185,17 @@ class ExistenceModel:
 
     def judge(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
               sigma: np.ndarray, keys: list[tuple], candidates: tuple[np.ndarray, np.ndarray],
-              remembered: dict[tuple[int, int], float], learn: bool = True
+              remembered: dict[tuple[int, int], float], learn: bool = True,
+              present: np.ndarray | None = None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One frame's groups (labels) judged: learn from them (with ``learn``), then
         (false, held, into): the reports judged false, and the jumped reports held in the
         group of ``into``. ``candidates`` (i, j): the pairs within the gate;
-        ``remembered``: the association memory's pairs of this frame."""
+        ``remembered``: the association memory's pairs of this frame; ``present`` (S,):
+        the units whose frame this is (default: those with a report). A unit without a
+        frame (silent, cut off, late) neither witnesses nor learns."""
+        if present is None:
+            present = np.bincount(sensor, minlength=len(self.views.sensor_xy)) > 0
         xy = position[:, :2]
         previous = self._previous(keys, xy)
         # Where each unit clearly sees: for every report when learning, else only for the
@@ -200,18 +205,18 @@ class ExistenceModel:
             size = np.bincount(labels)[labels]
             rows = np.flatnonzero((size == 1) | np.array([t is None for t in previous]))
         seen = np.zeros((len(sensor), len(self.views.sensor_xy)))
-        if len(rows) and (learn or self.witness.any()):
+        if len(rows) and (learn or (self.witness & present).any()):
             # Anyone a unit saw, now or lately, may hide a place from a unit that misses
             # them.
             hiding = np.concatenate([position, np.array([p for _, p in self.gone.values()])
                                      .reshape(-1, 3)])
             seen[rows] = self.clear_view(position[rows], sigma[rows], hiding)
         if learn:
-            self._learn(labels, sensor, keys, previous, seen)
+            self._learn(labels, sensor, keys, previous, seen * present[None])
         seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered)
-        false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
-                                         candidates), held)
+        false = np.setdiff1d(self._false(labels, sensor, position, keys, previous,
+                                         seen * present[None], candidates), held)
         np.add.at(self.rejected, sensor[false], 1)
         return false, held, into
 

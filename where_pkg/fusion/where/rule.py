@@ -137,7 +137,8 @@ class WhereRule:
                             axis=1) / np.maximum(count, 1)[:, None]
         if o.reject_false:
             false, held, into = self.existence.judge(labels, sensor, position, sigma, keys,
-                                                     candidates, remembered, teaching)
+                                                     candidates, remembered, teaching,
+                                                     batch.present)
             owner[false] = -1
             owner[held] = owner[into]
         return FusionResult(owner, estimate)
