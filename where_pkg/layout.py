@@ -229,7 +229,7 @@ def find_file(value: str, folders, where: str, what: str = "") -> str:
     extension also as ``value.yaml``); ConfigError naming ``where`` and the folders looked
     in when there is none."""
     names = [value] + ([value + ".yaml"] if not os.path.splitext(value)[1] else [])
-    candidates = ([n for n in names] if os.path.isabs(value)
+    candidates = (names if os.path.isabs(value)
                   else [os.path.join(d, n) for d in folders for n in names])
     for path in candidates:
         if os.path.isfile(path):

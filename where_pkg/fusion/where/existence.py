@@ -128,20 +128,17 @@ class ExistenceModel:
     @property
     def detection_rate(self) -> np.ndarray:
         """(S,) each unit's chance of reporting a person well inside its view."""
-        return ((self.reported + DETECTION_PRIOR * PRIOR_WEIGHT)
-                / (self.looked + PRIOR_WEIGHT))
+        return _rate(self.reported, self.looked, DETECTION_PRIOR, PRIOR_WEIGHT)
 
     @property
     def repeat_miss_rate(self) -> np.ndarray:
         """(S,) each unit's chance of missing a real person again the frame after a miss."""
-        return ((self.missed_again + REPEAT_PRIOR * REPEAT_WEIGHT)
-                / (self.again + REPEAT_WEIGHT))
+        return _rate(self.missed_again, self.again, REPEAT_PRIOR, REPEAT_WEIGHT)
 
     @property
     def acquire_miss_rate(self) -> np.ndarray:
         """(S,) each unit's chance of missing a real person in their first frame."""
-        return ((self.missed_new + ACQUIRE_PRIOR * ACQUIRE_WEIGHT)
-                / (self.new + ACQUIRE_WEIGHT))
+        return _rate(self.missed_new, self.new, ACQUIRE_PRIOR, ACQUIRE_WEIGHT)
 
     @property
     def witness(self) -> np.ndarray:
@@ -194,29 +191,33 @@ class ExistenceModel:
         ``remembered``: the association memory's pairs of this frame; ``present`` (S,):
         the units whose frame this is (default: those with a report). A unit without a
         frame (silent, cut off, late) neither witnesses nor learns."""
+        n_units = len(self.views.sensor_xy)
         if present is None:
-            present = np.bincount(sensor, minlength=len(self.views.sensor_xy)) > 0
+            present = np.bincount(sensor, minlength=n_units) > 0
         xy = position[:, :2]
         previous = self._previous(keys, xy)
+        size = np.bincount(labels)[labels]          # reports in each report's group
+        group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
+        group_units[labels, sensor] = True          # the units in each group (by label)
         # Where each unit clearly sees: for every report when learning, else only for the
         # lone ones and new tracks (the others need no judging).
         rows = np.arange(len(sensor))
         if not learn:
-            size = np.bincount(labels)[labels]
             rows = np.flatnonzero((size == 1) | np.array([t is None for t in previous]))
-        seen = np.zeros((len(sensor), len(self.views.sensor_xy)))
+        seen = np.zeros((len(sensor), n_units))
         if len(rows) and (learn or (self.witness & present).any()):
             # Anyone a unit saw, now or lately, may hide a place from a unit that misses
             # them.
             hiding = np.concatenate([position, np.array([p for _, p in self.gone.values()])
                                      .reshape(-1, 3)])
             seen[rows] = self.clear_view(position[rows], sigma[rows], hiding)
+        seen *= present[None]
         if learn:
-            self._learn(labels, sensor, keys, previous, seen * present[None])
+            self._learn(labels, sensor, keys, previous, seen)
         seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
-        held, into = self._held_jumps(labels, sensor, xy, keys, remembered)
-        false = np.setdiff1d(self._false(labels, sensor, position, keys, previous,
-                                         seen * present[None], candidates), held)
+        held, into = self._held_jumps(labels, sensor, xy, keys, remembered, size == 1)
+        false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
+                                         candidates, size, group_units), held)
         np.add.at(self.rejected, sensor[false], 1)
         return false, held, into
 
@@ -275,13 +276,12 @@ class ExistenceModel:
         self.missed_again[ended] += run[ended] - 1
 
     def _held_jumps(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
-                    keys: list[tuple], remembered: dict[tuple[int, int], float]
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    keys: list[tuple], remembered: dict[tuple[int, int], float],
+                    lone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lone reports whose track jumped this frame, away from the group it has been fused
         with lately: (index, a member of that group) pairs. The jump is the same person's
         report gone astray, not a second person, when that group has no report of the
-        jumped one's unit."""
-        lone = np.bincount(labels)[labels] == 1
+        jumped one's unit. ``lone`` (N,): the reports no other unit's joined."""
         best: dict[int, tuple[float, int]] = {}
         for (a, b), strength in remembered.items():
             if strength < HOLD_STRENGTH:
@@ -303,17 +303,18 @@ class ExistenceModel:
 
     def _false(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
                keys: list[tuple], previous: list[Track | None], seen: np.ndarray,
-               candidates: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """Indices of the lone reports judged false; updates the tracks' evidence."""
+               candidates: tuple[np.ndarray, np.ndarray], size: np.ndarray,
+               group_units: np.ndarray) -> np.ndarray:
+        """Indices of the lone reports judged false; updates the tracks' evidence. ``size``:
+        the reports in each report's group; ``group_units``: the units in each group."""
         self.frame += 1
         xy = position[:, :2]
         n_units = len(self.views.sensor_xy)
-        size = np.bincount(labels)[labels]
         lone = np.flatnonzero(size == 1)
         ratio = np.zeros(len(labels))
         counted = np.zeros((len(labels), n_units), dtype=bool)
         witness = self.witness
-        seen_by_witness = np.where(witness[None] & (seen >= WITNESS_VIEW), seen, 0.0)
+        seen_by_witness = seen * witness[None]     # clear_view left 0 below WITNESS_VIEW
         if len(lone) and witness.any():
             clear = seen_by_witness[lone]
             # A unit with a lone detection of its own nearby is no witness of absence.
@@ -327,10 +328,8 @@ class ExistenceModel:
             # or a false report, and the unit a witness.)
             row = np.full(len(labels), -1)
             row[lone] = np.arange(len(lone))
-            taken = np.zeros((labels.max() + 1, n_units), dtype=bool)
-            taken[labels, sensor] = True
             for i, j in (candidates, candidates[::-1]):
-                hit = (row[i] >= 0) & taken[labels[j], sensor[i]]
+                hit = (row[i] >= 0) & group_units[labels[j], sensor[i]]
                 clear[row[i[hit]], sensor[j[hit]]] = 0.0
             # First absence: the unit's miss rate (its acquisition miss rate for someone no
             # other unit has confirmed yet); each absence after: its repeat-miss rate.
@@ -348,8 +347,6 @@ class ExistenceModel:
             ratio[lone] = np.log(np.maximum(np.prod(miss, axis=1), 1e-12))
             counted[lone] = clear > 0.0
         seen_at_birth = seen_by_witness > 0.0
-        group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
-        group_units[labels, sensor] = True
         tracks = {}
         for k, (key, track) in enumerate(zip(keys, previous)):
             if track is None:
@@ -357,28 +354,27 @@ class ExistenceModel:
                 born_missed = born_seen & ~group_units[labels[k]]
             else:
                 born_seen, born_missed = track.born_seen, track.born_missed
-            if size[k] > 1:
-                # Joined by another unit: the track is confirmed, its run of absences ends.
+            joined = size[k] > 1
+            confirmed = joined or (track is not None and track.confirmed)
+            if confirmed and born_seen is not None:
+                # A new person now known to be real: who of the witnesses that saw their
+                # first frame missed it.
+                self.new += born_seen
+                self.missed_new += born_missed
+                born_seen = born_missed = None
+            if joined:
+                # Joined by another unit: its run of absences ends.
                 if track is not None and track.run is not None:
                     self._learn_run(track.run, group_units[labels[k]])
-                if born_seen is not None:
-                    # A new person now known to be real: who of the witnesses that saw
-                    # their first frame missed it.
-                    self.new += born_seen
-                    self.missed_new += born_missed
                 tracks[key] = Track(0.0, True, position[k], None, None, None)
                 continue
             # A run of absences goes on through frames the witness did not see the place
             # (a miss, a gap, a miss is a repeat).
             if track is None:
-                evidence, confirmed, run = ratio[k], False, counted[k].astype(np.int64)
+                evidence, run = ratio[k], counted[k].astype(np.int64)
             else:
-                evidence, confirmed = track.evidence + ratio[k], track.confirmed
+                evidence = track.evidence + ratio[k]
                 run = counted[k] + (0 if track.run is None else track.run)
-            if confirmed and born_seen is not None:
-                self.new += born_seen
-                self.missed_new += born_missed
-                born_seen = born_missed = None
             tracks[key] = Track(evidence, confirmed, position[k], run, born_seen,
                                 born_missed)
         for key, track in self.tracks.items():
@@ -390,6 +386,11 @@ class ExistenceModel:
                      if self.frame - v[0] <= GONE_FRAMES}
         self.tracks = tracks
         return np.flatnonzero([tracks[key].evidence < FALSE_EVIDENCE for key in keys])
+
+
+def _rate(hits: np.ndarray, trials: np.ndarray, prior: float, weight: float) -> np.ndarray:
+    """hits / trials with ``weight`` trials of ``prior`` added."""
+    return (hits + prior * weight) / (trials + weight)
 
 
 __all__ = ["ExistenceModel", "Track"]

@@ -113,26 +113,23 @@ class SensorViews:
         return p
 
     def occluded(self, points: np.ndarray, sensors: np.ndarray, xy: np.ndarray,
-                 sensor_of: np.ndarray | None, depth: float = OCCLUDER_DEPTH,
+                 sensor_of: np.ndarray, depth: float = OCCLUDER_DEPTH,
                  half_width: float = OCCLUDER_HALF_WIDTH) -> np.ndarray:
         """(M,) whether a person at floor point ``points[k]`` would be hidden from
-        ``sensors[k]`` by one of that sensor's own detections (``xy``, ``sensor_of``; None:
-        by any detection, a person one unit saw hiding them from all): one ``depth``
-        nearer, within ``half_width`` of the line of sight."""
+        ``sensors[k]`` by one of the detections listed for that sensor (``xy``,
+        ``sensor_of``; a detection may be listed for several): one ``depth`` nearer, within
+        ``half_width`` of the line of sight."""
         if not len(points) or not len(xy):
             return np.zeros(len(points), dtype=bool)
         origin = self.sensor_xy[sensors]
-        if sensor_of is None:
-            rel = xy[None] - origin[:, None, :]                         # (M, N, 2)
-        else:
-            # Each sensor's detections in a padded table, so every query meets only its
-            # own sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
-            order = np.argsort(sensor_of, kind="stable")
-            counts = np.bincount(sensor_of, minlength=len(self.sensor_xy))
-            slot = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
-            table = np.full((len(self.sensor_xy), max(int(counts.max()), 1), 2), np.nan)
-            table[sensor_of[order], slot] = xy[order]
-            rel = table[sensors] - origin[:, None, :]                   # (M, D, 2)
+        # Each sensor's detections in a padded table, so every query meets only its own
+        # sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
+        order = np.argsort(sensor_of, kind="stable")
+        counts = np.bincount(sensor_of, minlength=len(self.sensor_xy))
+        slot = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
+        table = np.full((len(self.sensor_xy), max(int(counts.max()), 1), 2), np.nan)
+        table[sensor_of[order], slot] = xy[order]
+        rel = table[sensors] - origin[:, None, :]                       # (M, D, 2)
         sight = points[:, :2] - origin
         reach = np.maximum(np.linalg.norm(sight, axis=1), 1e-9)
         unit = sight / reach[:, None]
