@@ -115,3 +115,42 @@ def test_a_unit_that_goes_silent_is_no_witness(told):
             seen = sum(1 for p in frame.people if set(p.seen_by) - {"id2"})
             right.append(len(humans) == seen)
     assert np.mean(right) >= 0.95, np.mean(right)
+
+
+def test_one_persons_reports_beyond_the_gate_are_one_when_the_others_saw_nobody_else():
+    # Every report 0.1 m off (sigma per axis, the layout says 0.05): pairs of one person's
+    # reports often fall beyond the gate. Where the other units, looking, reported nobody
+    # else, two people would mean that each of them missed one: they are one person.
+    layout, frames = simulated("ring6_crowd.yaml", position_noise=0.1, lateral_noise=0.0,
+                               duration=10.0)
+    _, errors_off = learnt(layout, frames, reject_false=False)
+    _, errors = learnt(layout, frames)
+    warm = slice(60, None)            # witnesses are learnt in the first two seconds
+    over_off, over = np.mean(errors_off[warm] > 0), np.mean(errors[warm] > 0)
+    print(f"duplicates in {over:.3f} of the frames (off {over_off:.3f}); "
+          f"too few in {np.mean(errors[warm] < 0):.3f}")
+    assert over <= over_off / 3
+    assert np.mean(errors[warm] < 0) <= 0.02
+
+
+def test_two_people_in_line_between_facing_units_stay_two_with_witnesses():
+    # As test_rules' case, 0.7-1.3 m apart (issue 12: 1.2 m apart in a live /where), once
+    # every unit is a witness: each hides the other from the unit behind them, so neither
+    # unit's absence of the other is a miss.
+    layout, frames = simulated("paper_crowd.yaml", duration=10.0)
+    fuser = fuser_for(layout)
+    for frame in frames:
+        fuser.fuse(frame.detections)
+    assert all(v["witness"] for v in fuser.report().values())
+    for step in range(60):
+        gap = 1.0 + 0.3 * np.sin(step / 10)
+        pair = [seen_from(layout, "id1", "q01", [2.5 - gap / 2, 1.5, 1.0]),
+                seen_from(layout, "id3", "q02", [2.5 + gap / 2, 1.5, 1.0])]
+        assert len(fuser.fuse(pair, layout.sensor_ids)) == 2, step
+
+
+def seen_from(layout, sensor, name, psn):
+    """``sensor``'s report of a person centred at psn point ``psn`` (as calibrated)."""
+    geo = layout.geometry(sensor)
+    return Detection(sensor, name, tuple(geo.to_optical(np.asarray(psn, dtype=float))),
+                     (300.0, 100.0, 60.0, 200.0))

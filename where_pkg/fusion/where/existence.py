@@ -183,27 +183,32 @@ class ExistenceModel:
     def judge(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
               sigma: np.ndarray, keys: list[tuple], candidates: tuple[np.ndarray, np.ndarray],
               remembered: dict[tuple[int, int], float], learn: bool = True,
-              present: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              present: np.ndarray | None = None, apart: tuple | None = None,
+              gate: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One frame's groups (labels) judged: learn from them (with ``learn``), then
-        (false, held, into): the reports judged false, and the jumped reports held in the
-        group of ``into``. ``candidates`` (i, j): the pairs within the gate;
-        ``remembered``: the association memory's pairs of this frame; ``present`` (S,):
-        the units whose frame this is (default: those with a report). A unit without a
-        frame (silent, cut off, late) neither witnesses nor learns."""
+        (labels, false, held, into): the groups with those that are one person unseen
+        merged, the reports judged false, and the jumped reports held in the group of
+        ``into``. ``candidates`` (i, j): the pairs within the gate; ``remembered``: the
+        association memory's pairs of this frame; ``present`` (S,): the units whose frame
+        this is (default: those with a report); ``apart`` (a, b, cost): pairs of groups that
+        could be one person beyond the ``gate``, and the cost of their worst pair of reports.
+        A unit without a frame (silent, cut off, late) neither witnesses nor learns."""
         n_units = len(self.views.sensor_xy)
         if present is None:
             present = np.bincount(sensor, minlength=n_units) > 0
+        if apart is None:
+            apart = (np.zeros(0, dtype=np.intp),) * 2 + (np.zeros(0),)
         xy = position[:, :2]
         previous = self._previous(keys, xy)
         size = np.bincount(labels)[labels]          # reports in each report's group
-        group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
-        group_units[labels, sensor] = True          # the units in each group (by label)
         # Where each unit clearly sees: for every report when learning, else only for the
-        # lone ones and new tracks (the others need no judging).
+        # lone ones, new tracks and the groups that may be one person (the others need no
+        # judging).
         rows = np.arange(len(sensor))
         if not learn:
-            rows = np.flatnonzero((size == 1) | np.array([t is None for t in previous]))
+            maybe_one = np.isin(labels, np.concatenate(apart[:2]))
+            rows = np.flatnonzero((size == 1) | maybe_one
+                                  | np.array([t is None for t in previous]))
         seen = np.zeros((len(sensor), n_units))
         if len(rows) and (learn or (self.witness & present).any()):
             # Anyone a unit saw, now or lately, may hide a place from a unit that misses
@@ -215,11 +220,68 @@ class ExistenceModel:
         if learn:
             self._learn(labels, sensor, keys, previous, seen)
         seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
+        labels = self._merge_unseen(labels, sensor, seen, candidates, present, apart, gate)
+        size = np.bincount(labels)[labels]
+        group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
+        group_units[labels, sensor] = True          # the units in each group (by label)
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered, size == 1)
         false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
                                          candidates, size, group_units), held)
         np.add.at(self.rejected, sensor[false], 1)
-        return false, held, into
+        return labels, false, held, into
+
+    def _merge_unseen(self, labels: np.ndarray, sensor: np.ndarray, seen: np.ndarray,
+                      candidates: tuple[np.ndarray, np.ndarray], present: np.ndarray,
+                      apart: tuple, gate: float) -> np.ndarray:
+        """Labels with the pairs of groups in ``apart`` merged that are more likely one
+        person whose reports fell beyond the gate than two people each missed by the
+        other's units.
+
+        Two people at a and at b mean that each witness among a's units, seeing b's place
+        clearly, missed b's person (chance 1 - c d), and each of b's units missed a's:
+        -2 ln of the product is what the two-people reading costs over the gate, on top
+        of what the gate already says of two people. A unit with another report that
+        could be the other group's person (within the gate of one of its reports) missed
+        nobody, and a place hidden from it by someone nearer is no miss."""
+        a, b, cost = apart
+        witness = self.witness & present
+        if not len(a) or not witness.any():
+            return labels
+        groups = labels.max() + 1
+        n_units = len(self.views.sensor_xy)
+        units = np.zeros((groups, n_units), dtype=bool)
+        units[labels, sensor] = True
+        # The clearest view each unit has of each group's place.
+        clear = np.zeros((groups, n_units))
+        np.maximum.at(clear, labels, seen)
+        # links[g, k]: k's reports within the gate of one of group g's, and the groups
+        # they are in.
+        links: dict[tuple[int, int], set[int]] = {}
+        for i, j in (candidates, candidates[::-1]):
+            for g, k, own in zip(labels[j].tolist(), sensor[i].tolist(), labels[i].tolist()):
+                links.setdefault((g, k), set()).add(own)
+        miss = -2.0 * np.log1p(-np.minimum(clear * self.detection_rate[None], 1.0 - 1e-6))
+        miss *= witness[None]
+        margin = []
+        for g, h, c in zip(a.tolist(), b.tolist(), cost.tolist()):
+            two = 0.0
+            for mine, other in ((g, h), (h, g)):
+                for k in np.flatnonzero(units[mine] & witness).tolist():
+                    if links.get((other, k), set()) - {mine}:
+                        continue
+                    two += miss[other, k]
+            margin.append(c - gate - two)
+        merged = labels.copy()
+        taken: set[int] = set()
+        for index in np.argsort(margin, kind="stable").tolist():
+            g, h = int(a[index]), int(b[index])
+            if margin[index] >= 0.0:
+                break
+            if g in taken or h in taken:
+                continue
+            taken.update((g, h))
+            merged[labels == h] = g
+        return merged
 
     def _previous(self, keys: list[tuple], xy: np.ndarray) -> list[Track | None]:
         """Each detection's track from the last frame, or None (a new track, or a name

@@ -9,11 +9,11 @@ from ...detections import DetectionBatch
 from ...layout import SURFACE, Layout
 from ..common import FusionResult, close_pairs, component_labels, owners_from_labels, \
     sorted_by_rank
-from .assignment import Pairs, assign, chunks, mahalanobis2
+from .assignment import Pairs, assign, chunks, inverse2, mahalanobis2
 from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
                           unambiguous)
 from .errors import ErrorModel
-from .existence import ExistenceModel
+from .existence import SPLIT_RADIUS, ExistenceModel
 from .memory import AssociationMemory, multi_member_groups
 from .options import ISOLATION_RADIUS, WhereOptions
 from .visibility import SensorViews, log_probability
@@ -124,24 +124,88 @@ class WhereRule:
                                self.errors.inflation, self.gate)
                 labels[chunk] = local + fresh
                 fresh += int(local.max()) + 1
-        self.memory.update(keys, multi_member_groups(labels), remembered)
         self.frame += 1
         sigma = np.sqrt(0.5 * (cov[0] + cov[2]))
         teaching = self.frame <= self.WARM_UP or self.frame % self.LEARN_EVERY == 0
         if (o.self_calibration or o.learn_errors) and teaching:
             self._learn(*learning, labels, position, centred, velocity, sensor, known)
+        false = held = into = np.zeros(0, dtype=np.intp)
+        if o.reject_false:
+            apart = None
+            if self.existence.witness.any():
+                labels = np.unique(labels, return_inverse=True)[1]    # 0 .. groups - 1
+                apart = self._groups_apart(labels, position, cov, sensor, remembered)
+            labels, false, held, into = self.existence.judge(
+                labels, sensor, position, sigma, keys, candidates, remembered, teaching,
+                batch.present, apart, self.gate)
+        self.memory.update(keys, multi_member_groups(labels), remembered)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
         count = np.bincount(owner, minlength=n)
         estimate = np.stack([np.bincount(owner, position[:, k], minlength=n) for k in range(3)],
                             axis=1) / np.maximum(count, 1)[:, None]
-        if o.reject_false:
-            false, held, into = self.existence.judge(labels, sensor, position, sigma, keys,
-                                                     candidates, remembered, teaching,
-                                                     batch.present)
-            owner[false] = -1
-            owner[held] = owner[into]
+        owner[false] = -1
+        owner[held] = owner[into]
         return FusionResult(owner, estimate)
+
+    def _groups_apart(self, labels, position, cov, sensor, remembered):
+        """Pairs of groups (labels a, b) that could be one person the assignment kept
+        apart (a pair of reports beyond the gate, one of each): no unit in both, centres
+        within SPLIT_RADIUS; and their cost as the assignment counts a detection joining a
+        group, the groups' fused positions apart (or their worst pair of reports, if less)
+        less the strongest stream credit and the weakest view evidence of their pairs."""
+        xy = position[:, :2]
+        groups = labels.max() + 1
+        count = np.bincount(labels, minlength=groups)
+        centre = np.stack([np.bincount(labels, xy[:, k], minlength=groups) for k in range(2)],
+                          axis=1) / np.maximum(count, 1)[:, None]
+        a, b, _ = close_pairs(centre, SPLIT_RADIUS)
+        units = np.zeros((groups, len(self.sensor_xy)), dtype=bool)
+        units[labels, sensor] = True
+        keep = ~(units[a] & units[b]).any(axis=1)
+        a, b = a[keep], b[keep]
+        if not len(a):
+            return a, b, np.zeros(0)
+        # Every pair of reports across each pair of groups (i < j).
+        order = np.argsort(labels, kind="stable")
+        start = np.cumsum(count) - count
+        members = {g: order[start[g]:start[g] + count[g]] for g in set(a) | set(b)}
+        i = np.concatenate([np.repeat(members[g], count[h]) for g, h in zip(a, b)])
+        j = np.concatenate([np.tile(members[h], count[g]) for g, h in zip(a, b)])
+        i, j = np.minimum(i, j), np.maximum(i, j)
+        pair = np.repeat(np.arange(len(a)), count[a] * count[b])
+        worst = np.full(len(a), -np.inf)
+        np.maximum.at(worst, pair, self._robust_d2(i, j, xy, cov, sensor))
+        credit = np.zeros(len(a))
+        np.maximum.at(credit, pair, self.memory.bonus(remembered, i, j,
+                                                      self.options.memory_bonus))
+        # The groups' fused positions (information form) and how far apart they are.
+        rows = np.flatnonzero(np.isin(labels, np.concatenate([a, b])))
+        info = inverse2(np.stack([np.stack([cov[0, rows], cov[1, rows]], -1),
+                                  np.stack([cov[1, rows], cov[2, rows]], -1)], -2))
+        g_info = np.zeros((groups, 2, 2))
+        np.add.at(g_info, labels[rows], info)
+        g_vec = np.zeros((groups, 2))
+        np.add.at(g_vec, labels[rows], np.einsum("nij,nj->ni", info, xy[rows]))
+        g_cov = inverse2(g_info[np.concatenate([a, b])])
+        g_mean = np.einsum("gij,gj->gi", g_cov, g_vec[np.concatenate([a, b])])
+        delta = g_mean[:len(a)] - g_mean[len(a):]
+        total = g_cov[:len(a)] + g_cov[len(a):]
+        widen = np.ones(len(a))
+        np.maximum.at(widen, pair, self.errors.inflation[sensor[i], sensor[j]])
+        fused = np.minimum(mahalanobis2(delta[:, 0], delta[:, 1], total[:, 0, 0],
+                                        total[:, 0, 1], total[:, 1, 1]) / widen, worst)
+        # The view evidence (the dearest part) only where the witnesses' absences could
+        # outweigh the rest: at most each unit of either group a miss of the other's person.
+        miss = -2.0 * np.log1p(-np.minimum(self.existence.detection_rate, 1.0 - 1e-6))
+        miss *= self.existence.witness
+        most = ((units[a] | units[b]) * miss[None]).sum(axis=1)
+        hope = fused - credit < self.gate + most
+        a, b, cost, pair_hope = a[hope], b[hope], (fused - credit)[hope], hope[pair]
+        evidence = np.zeros(len(a))
+        np.minimum.at(evidence, np.cumsum(hope)[pair[pair_hope]] - 1,
+                      self._view_evidence(i[pair_hope], j[pair_hope], position, cov, sensor))
+        return a, b, cost - evidence
 
     def _robust_d2(self, i, j, xy, cov, sensor) -> np.ndarray:
         """Pairs' cost: -2 ln of their residual's likelihood (less its constant) under each
