@@ -15,7 +15,8 @@
   lowers their cost now (memory.py).
 - A lone report that units which have learnt how well they see its place do not confirm,
   frame after frame, is judged false; a lone report whose track jumped away from the group
-  it has been fused with stays in that group (existence.py).
+  it has been fused with stays in that group; two groups kept apart that are more likely
+  one person than two each missed by the other's witnesses are merged (existence.py).
 """
 from ..common import options_from_mapping
 from ..registry import RuleSpec, register

@@ -25,6 +25,11 @@
 - **Decision.** A report is false when that likelihood ratio outweighs the prior odds that
   a report is false (FALSE_PRIOR).
 
+- **One person kept apart.** Two groups with no unit in common that could be one person
+  whose reports fell beyond the gate are merged when two people would mean that the
+  witnesses of each missed the other's person, which is less likely than the distance
+  between them (``_merge_unseen``).
+
 A unit is no witness of an absence when it reports someone who could be the same person
 (within the gate) in a group that already holds a report of the lone one's unit, or has a
 lone report of its own nearby: one person whose reports fell apart is two lone reports,

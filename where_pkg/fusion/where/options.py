@@ -46,7 +46,8 @@ class WhereOptions:
     chunk_size: int = 128          # detections solved together (bounds the dense work)
     self_calibration: bool = True  # learn each sensor's systematic offset from the stream
     learn_errors: bool = True      # learn each sensor's noise along and across its rays
-    reject_false: bool = True      # drop lone reports the other units, looking, contradict
+    reject_false: bool = True      # judge by the other units, looking: drop the lone reports
+    #                                they contradict, merge what they say is one person
     calibration_radius: float = 0.6  # farthest apart a lone pair it learns from may be, m
     calibration_window: int = 300  # frames the learnt estimates average over
     calibration_min_pairs: int = 10  # pairs a sensor took part in before it is corrected
