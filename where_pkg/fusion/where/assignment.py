@@ -32,6 +32,14 @@ def inverse2(cov: np.ndarray) -> np.ndarray:
     return out
 
 
+def matrices(cov: np.ndarray) -> np.ndarray:
+    """(N, 2, 2) symmetric matrices from their (3, N) entries (xx, xy, yy)."""
+    out = np.empty((cov.shape[1], 2, 2))
+    out[:, 0, 0], out[:, 1, 1] = cov[0], cov[2]
+    out[:, 0, 1] = out[:, 1, 0] = cov[1]
+    return out
+
+
 def mahalanobis2(dx, dy, sxx, sxy, syy) -> np.ndarray:
     """(dx, dy) Sigma^-1 (dx, dy)^T for symmetric Sigma = [[sxx, sxy], [sxy, syy]], by the
     closed-form 2x2 inverse (arrays of any matching shape)."""
@@ -77,9 +85,7 @@ def assign(idx, component, sensor_of, xy_all, cov_all, pairs: Pairs, n: int,
     n_sensors = len(inflation)
     m = len(idx)
     sensor, pts = sensor_of[idx], xy_all[idx]
-    cov = np.empty((m, 2, 2))
-    cov[:, 0, 0], cov[:, 1, 1] = cov_all[0, idx], cov_all[2, idx]
-    cov[:, 0, 1] = cov[:, 1, 0] = cov_all[1, idx]
+    cov = matrices(cov_all[:, idx])
     info = inverse2(cov)
     info_vec = np.einsum("nij,nj->ni", info, pts)
     local = np.full(n, -1)

@@ -150,6 +150,13 @@ class ExistenceModel:
         """(S,) the units whose detection rate is measured: only their absence counts."""
         return self.looked >= MIN_LOOKED
 
+    def miss_cost(self, clear: np.ndarray) -> np.ndarray:
+        """(..., S) -2 ln(1 - c d): what each witness's absence, seeing a place with chance
+        ``clear`` (..., S), costs the reading that a person stands there (0 for a unit that
+        is no witness)."""
+        seen = np.minimum(clear * self.detection_rate, 1.0 - 1e-6)
+        return -2.0 * np.log1p(-seen) * self.witness
+
     def _within_reach(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point index, unit) pairs with the point within the unit's far range on the
         floor: all pairs for a few units, found with a k-d tree for many."""
@@ -265,8 +272,7 @@ class ExistenceModel:
         for i, j in (candidates, candidates[::-1]):
             for g, k, own in zip(labels[j].tolist(), sensor[i].tolist(), labels[i].tolist()):
                 links.setdefault((g, k), set()).add(own)
-        miss = -2.0 * np.log1p(-np.minimum(clear * self.detection_rate[None], 1.0 - 1e-6))
-        miss *= witness[None]
+        miss = self.miss_cost(clear) * present[None]
         margin = []
         for g, h, c in zip(a.tolist(), b.tolist(), cost.tolist()):
             two = 0.0

@@ -9,7 +9,7 @@ from ...detections import DetectionBatch
 from ...layout import SURFACE, Layout
 from ..common import FusionResult, close_pairs, component_labels, owners_from_labels, \
     sorted_by_rank
-from .assignment import Pairs, assign, chunks, inverse2, mahalanobis2
+from .assignment import Pairs, assign, chunks, inverse2, mahalanobis2, matrices
 from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
                           unambiguous)
 from .errors import ErrorModel
@@ -181,8 +181,7 @@ class WhereRule:
                                                       self.options.memory_bonus))
         # The groups' fused positions (information form) and how far apart they are.
         rows = np.flatnonzero(np.isin(labels, np.concatenate([a, b])))
-        info = inverse2(np.stack([np.stack([cov[0, rows], cov[1, rows]], -1),
-                                  np.stack([cov[1, rows], cov[2, rows]], -1)], -2))
+        info = inverse2(matrices(cov[:, rows]))
         g_info = np.zeros((groups, 2, 2))
         np.add.at(g_info, labels[rows], info)
         g_vec = np.zeros((groups, 2))
@@ -197,8 +196,7 @@ class WhereRule:
                                         total[:, 0, 1], total[:, 1, 1]) / widen, worst)
         # The view evidence (the dearest part) only where the witnesses' absences could
         # outweigh the rest: at most each unit of either group a miss of the other's person.
-        miss = -2.0 * np.log1p(-np.minimum(self.existence.detection_rate, 1.0 - 1e-6))
-        miss *= self.existence.witness
+        miss = self.existence.miss_cost(np.ones(len(self.sensor_xy)))
         most = ((units[a] | units[b]) * miss[None]).sum(axis=1)
         hope = fused - credit < self.gate + most
         a, b, cost, pair_hope = a[hope], b[hope], (fused - credit)[hope], hope[pair]
