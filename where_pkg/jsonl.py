@@ -75,14 +75,18 @@ def detection_record(det: Detection) -> dict:
             "roi": [float(v) for v in det.roi], "confidence": det.confidence}
 
 
+def _reference(det: Detection) -> dict:
+    """Which report a detection was, in output objects: its unit, name and ROI."""
+    return {"sensor": det.sensor, "name": det.name, "roi": list(det.roi)}
+
+
 def human_record(human: FusedHuman) -> dict:
     """A fused human as an output object: kept detection, psn position, provenance."""
     kept = human.kept
     return {"name": kept.name, "sensor": kept.sensor,
             "position": [round(v, POSITION_DECIMALS) for v in human.position],
             "roi": list(kept.roi),
-            "merged": [{"sensor": d.sensor, "name": d.name, "roi": list(d.roi)}
-                       for d in human.merged]}
+            "merged": [_reference(d) for d in human.merged]}
 
 
 def format_output(stamp: float | None, humans: Sequence[FusedHuman],
@@ -91,8 +95,7 @@ def format_output(stamp: float | None, humans: Sequence[FusedHuman],
     false (listed, so that nothing is lost; absent when there are none)."""
     record: dict[str, Any] = {"stamp": stamp, "humans": [human_record(h) for h in humans]}
     if rejected:
-        record["rejected"] = [{"sensor": d.sensor, "name": d.name, "roi": list(d.roi)}
-                              for d in rejected]
+        record["rejected"] = [_reference(d) for d in rejected]
     if error is not None:
         record["error"] = error
     return json.dumps(record, separators=(",", ":"))
