@@ -203,7 +203,8 @@ class ExistenceModel:
         ``into``. ``candidates`` (i, j): the pairs within the gate; ``remembered``: the
         association memory's pairs of this frame; ``present`` (S,): the units whose frame
         this is (default: those with a report); ``apart`` (a, b, cost): pairs of groups that
-        could be one person beyond the ``gate``, and the cost of their worst pair of reports.
+        could be one person beyond the ``gate``, and what merging them costs (the rule's
+        ``_groups_apart``).
         A unit without a frame (silent, cut off, late) neither witnesses nor learns."""
         n_units = len(self.views.sensor_xy)
         if present is None:
@@ -272,7 +273,7 @@ class ExistenceModel:
         for i, j in (candidates, candidates[::-1]):
             for g, k, own in zip(labels[j].tolist(), sensor[i].tolist(), labels[i].tolist()):
                 links.setdefault((g, k), set()).add(own)
-        miss = self.miss_cost(clear) * present[None]
+        miss = self.miss_cost(clear)            # only present witnesses are summed below
         margin = []
         for g, h, c in zip(a.tolist(), b.tolist(), cost.tolist()):
             two = 0.0
