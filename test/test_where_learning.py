@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from where_pkg.fusion import Fuser
+from where_pkg.fusion.where.calibration import consensus_pairs
+from where_pkg.fusion.where.errors import ErrorModel
 from where_pkg.layout import layout_from_dict
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
 
@@ -66,3 +68,46 @@ def test_report_noise_is_learnt(sigma):
     learnt_sigma = np.median([0.5 * (v["sigma_along_m"] + v["sigma_across_m"])
                               for v in fuser.report().values()])
     assert 0.6 * sigma < learnt_sigma < 1.3 * sigma
+
+
+@pytest.mark.parametrize("scatter, tight", [(0.02, False), (0.2, True)])
+def test_a_far_report_teaches_noise_only_where_the_consensus_scatters_as_far(scatter, tight):
+    # Units 0-2 agree on one person; unit 3's only report lies 0.45 m off. Where the three
+    # agree within 2 cm it is a unit off (the offsets learn it) or a hidden neighbour (two
+    # people side by side, each hidden from the other's units): no lesson for the noise.
+    # Where they scatter by 0.2 m, it is that person's report like theirs.
+    angles = np.radians([0.0, 120.0, 240.0])
+    members = np.array([2.0, 2.0]) + scatter * np.stack([np.cos(angles), np.sin(angles)], 1)
+    xy = np.vstack([members, [[2.45, 2.0]]])
+    labels, sensor = np.array([0, 0, 0, 1]), np.array([0, 1, 2, 3])
+    i, j, is_tight = consensus_pairs(labels, sensor, xy, radius=0.6)
+    assert sorted(j.tolist()) == [0, 1, 2] and set(i.tolist()) == {3}
+    assert is_tight.tolist() == [tight] * 3
+
+
+def test_pairs_outside_the_core_teach_the_tail_not_the_noise():
+    # Three units' pairs 2 cm apart, and in every frame one pair of units 0 and 2 0.5 m
+    # apart that is only for the tail (a far report next to a tight consensus): the
+    # Gaussian part learns the same as without them, those two units' tail share grows.
+    def model_after(far_pairs: bool):
+        s = 3
+        model = ErrorModel(np.tile([0.05 ** 2, 0.0, 0.0], (s, 1)),
+                           np.tile([0.05 ** 2, 0.0], (s, 1)), np.full(s, 0.5), np.full(s, 5.0),
+                           window=300, min_pairs=5)
+        rng = np.random.default_rng(1)
+        for _ in range(60):
+            a, b = np.array([0, 1, 2, 0]), np.array([1, 2, 0, 2])
+            residual = rng.normal(0.0, 0.02, (4, 2))
+            core = np.ones(4, dtype=bool)
+            if far_pairs:
+                residual[3] = [0.5, 0.0]
+                core[3] = False
+            else:
+                a, b, residual, core = a[:3], b[:3], residual[:3], core[:3]
+            rays = np.tile([[2.0, 0.0]], (len(a), 1))
+            model.add(a, b, residual, rays, rays, np.zeros((3, len(a))), core)
+        return model
+    plain, with_far = model_after(False), model_after(True)
+    for k in range(3):
+        assert with_far.sigma(k, 2.0) == pytest.approx(plain.sigma(k, 2.0))
+    assert (with_far.tail_share > plain.tail_share).tolist() == [True, False, True]

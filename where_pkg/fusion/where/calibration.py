@@ -7,6 +7,7 @@ near surface of a body rather than its centre is off along its rays, in every fr
 from __future__ import annotations
 
 import numpy as np
+from scipy.special import fdtri
 
 from .fading import FadingPairs, add_at
 from .options import ISOLATION_RADIUS
@@ -15,6 +16,9 @@ from .options import ISOLATION_RADIUS
 SEPARATION = 0.3
 #: Fewest units whose detections make a group a consensus (see consensus_pairs).
 CONSENSUS_UNITS = 3
+#: Level of the test of a consensus pair against the members' own scatter (the share of
+#: that person's reports it keeps; see consensus_pairs).
+CONSENSUS_LEVEL = 0.99
 
 
 class OffsetEstimator(FadingPairs):
@@ -304,8 +308,9 @@ def unambiguous(nearest: NearestBySensor, i, j, d, sensor) -> np.ndarray:
 
 
 def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
-                    radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (i, j) to learn from in a dense crowd, where few pairs are lone.
+                    radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i, j) to learn from in a dense crowd, where few pairs are lone, and which of
+    them are tight (see below).
 
     A group that CONSENSUS_UNITS or more units agree on fixes where that person is. A
     detection of another unit near that consensus, within ``radius``, the nearest of its
@@ -321,7 +326,7 @@ def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
     units = np.bincount(seen // n_sensors)
     anchors = np.flatnonzero(units >= CONSENSUS_UNITS)
     if not len(anchors):
-        return empty, empty
+        return empty, empty, np.zeros(0, dtype=bool)
     anchor_of = np.full(len(units), -1)
     anchor_of[anchors] = np.arange(len(anchors))
     member = anchor_of[labels] >= 0
@@ -352,18 +357,27 @@ def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
     gap = d + SEPARATION
     take = ((d < radius) & (second >= gap) & (other >= gap)
             & ~in_group[k * n_sensors + sensor[best]])
-    best, k = best[take], k[take]
+    best, k, d = best[take], k[take], d[take]
     if not len(best):
-        return empty, empty
+        return empty, empty, np.zeros(0, dtype=bool)
+    # Tight: as near the centre as the members' own scatter allows. Were it that person's,
+    # the outsider's d^2 / (1 + 1/n) over the members' sum of squares / (n - 1) would be
+    # F(2, 2n - 2). A tight consensus and a far outsider is a unit off, or the hidden
+    # neighbour (two people side by side, each hidden from the other's units), not noise.
+    sizes = np.bincount(k_of, minlength=len(anchors))
+    spread = np.bincount(k_of, np.sum((xy[member] - centre[k_of]) ** 2, axis=1),
+                         minlength=len(anchors))
+    n = sizes[k]
+    ratio = (d ** 2 / (1.0 + 1.0 / n)) / np.maximum(spread[k] / (n - 1), 1e-12)
+    tight = ratio < fdtri(2.0, 2.0 * (n - 1), CONSENSUS_LEVEL)
     members = np.flatnonzero(member)
     by_anchor = members[np.argsort(k_of, kind="stable")]
-    sizes = np.bincount(k_of, minlength=len(anchors))
     starts = np.cumsum(sizes) - sizes
     repeat = sizes[k]
     out_i = np.repeat(best, repeat)
     offsets = np.arange(repeat.sum()) - np.repeat(np.cumsum(repeat) - repeat, repeat)
     out_j = by_anchor[np.repeat(starts[k], repeat) + offsets]
-    return out_i, out_j
+    return out_i, out_j, np.repeat(tight, repeat)
 
 
 __all__ = ["ISOLATION_RADIUS", "NearestBySensor", "OffsetEstimator", "VelocityMemory",

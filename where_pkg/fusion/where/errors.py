@@ -138,12 +138,15 @@ class ErrorModel(FadingPairs):
 
     # -- learning ---------------------------------------------------------------------------
     def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray, ray_a: np.ndarray,
-            ray_b: np.ndarray, known: np.ndarray) -> None:
+            ray_b: np.ndarray, known: np.ndarray, core: np.ndarray | None = None) -> None:
         """Keep one frame's pairs: sensors a[k] and b[k] saw one person ``residual[k]`` (2,)
         apart, along rays ray_a[k], ray_b[k] (from each sensor to its report); ``known``
         (3, K): the part of the residual's covariance that is not the reports' noise (how
-        far the corrections may still be off)."""
-        if self.queue(a, b, residual, ray_a, ray_b, known.T):
+        far the corrections may still be off); ``core`` (K,), default all: the pairs that
+        teach the Gaussian part, the others count only towards the tail."""
+        if core is None:
+            core = np.ones(len(a), dtype=bool)
+        if self.queue(a, b, residual, ray_a, ray_b, known.T, core):
             self._fold()
             self._solve()
 
@@ -156,7 +159,7 @@ class ErrorModel(FadingPairs):
         self.pair_counts *= fade
         if batch is None:
             return
-        frame, a, b, e, ray_a, ray_b, known = batch
+        frame, a, b, e, ray_a, ray_b, known, core = batch
         known = known.T
         r2a = np.maximum(np.sum(ray_a ** 2, axis=1), 0.01)
         r2b = np.maximum(np.sum(ray_b ** 2, axis=1), 0.01)
@@ -169,8 +172,8 @@ class ErrorModel(FadingPairs):
         moment = np.stack([e[:, 0] ** 2, e[:, 0] * e[:, 1], e[:, 1] ** 2]) * capped - known
         age = self.age(frame)
         # Each pair of units: how much larger its residuals are than their model says.
-        ratio = np.minimum(d2, self.PAIR_CAP) * age
-        add_at(self.pair_counts[0], (a, b), age)
+        ratio = np.minimum(d2, self.PAIR_CAP) * age * core
+        add_at(self.pair_counts[0], (a, b), age * core)
         add_at(self.pair_counts[1], (a, b), ratio)
         beyond = (d2 > self.CAP) * age
         size = 0.5 * np.sum(e ** 2, axis=1) * beyond
@@ -187,11 +190,11 @@ class ErrorModel(FadingPairs):
             for k, (powers, target) in enumerate(((ALONG_POWERS, along),
                                                   (ACROSS_POWERS, across))):
                 rows = _basis(scaled, powers)
-                add_at(self.normal[k], mine, age[:, None, None]
+                add_at(self.normal[k], mine, (age * core)[:, None, None]
                        * np.einsum("np,nq->npq", rows, rows))
-                add_at(self.rhs[k], mine, (age * target)[:, None] * rows)
-            add_at(self.pairs, mine, 1.0)
-            add_at(self.range_sum, mine, np.sqrt(r2))
+                add_at(self.rhs[k], mine, (age * core * target)[:, None] * rows)
+            add_at(self.pairs, mine, core.astype(float))
+            add_at(self.range_sum, mine, np.sqrt(r2) * core)
 
     def _solve(self) -> None:
         count = self.pair_counts[0] + self.pair_counts[0].T

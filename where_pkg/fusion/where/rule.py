@@ -287,15 +287,19 @@ class WhereRule:
                                         np.concatenate([sensor[lj], sensor[li]]))
             overlap = surely[:len(li)] & surely[len(li):]
             li, lj = li[overlap], lj[overlap]
-        ci, cj = consensus_pairs(labels, sensor, xy, o.calibration_radius)
+        ci, cj, tight = consensus_pairs(labels, sensor, xy, o.calibration_radius)
         a, b = np.concatenate([li, ci]), np.concatenate([lj, cj])
         if o.self_calibration:
             self.offsets.add(sensor[a], sensor[b], centred[a], centred[b], velocity[a],
                              velocity[b])
+        # The noise's Gaussian core only from the consensus pairs as near as the members' own
+        # scatter: a far one is a unit off (the offsets learn it), a jump (the tail counts
+        # it) or a hidden neighbour, not noise.
+        core = np.concatenate([np.ones(len(li), dtype=bool), tight])
         if o.learn_errors:
             origin = self.sensor_xy[sensor]
             self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
-                            xy[b] - origin[b], known[:, a] + known[:, b])
+                            xy[b] - origin[b], known[:, a] + known[:, b], core)
 
     # -- what it learnt ---------------------------------------------------------------------
     def report(self) -> dict[str, dict]:
