@@ -35,6 +35,17 @@ def centre_reporting(layout, method):
     return layout_from_dict(data)
 
 
+def gate_only(layout, centres=True):
+    """``where`` on ``layout`` (told its units report centres, with ``centres``) without the
+    judging of the units' absences (docs/method.md step 7): the gate and its evidence
+    alone. Two people whom two units both look at, each reported by one unit only, are one
+    person by the absences: the hand-made scenes of the gate's own tests are such."""
+    data = (centre_reporting(layout, "where") if centres
+            else layout.with_fusion("where")).to_dict()
+    data["fusion"]["where"] = {"reject_false": False}
+    return layout_from_dict(data)
+
+
 def fuse(layout, method, detections):
     humans = Fuser(centre_reporting(layout, method)).fuse(detections)
     return sorted((h.kept.sensor, h.kept.name, tuple(sorted((d.sensor, d.name) for d in h.merged)))
@@ -137,13 +148,15 @@ def test_where_keeps_two_people_in_line_between_facing_units(paper_layout):
 
 def test_where_gate_grows_with_range():
     # The same 0.33 m disagreement across the rays: a calibration error at 4 m, two
-    # people at 1.5 m.
-    def count(depth):
-        return len(fuse(SIDE_BY_SIDE, "where",
-                        [seen(SIDE_BY_SIDE, "a", "p1", [depth, 0.165, 1.0]),
-                         seen(SIDE_BY_SIDE, "b", "p1", [depth, -0.165, 1.0])]))
-    assert count(4.2) == 1
-    assert count(1.5) == 2
+    # people at 1.5 m, by the gate alone. Judged by the units' absences as well, 1.5 m is
+    # one person: both units look clearly at both places, and two people would mean that
+    # each missed one.
+    def count(depth, layout):
+        return len(Fuser(layout).fuse([seen(SIDE_BY_SIDE, "a", "p1", [depth, 0.165, 1.0]),
+                                       seen(SIDE_BY_SIDE, "b", "p1", [depth, -0.165, 1.0])]))
+    assert count(4.2, gate_only(SIDE_BY_SIDE)) == 1
+    assert count(1.5, gate_only(SIDE_BY_SIDE)) == 2
+    assert count(1.5, centre_reporting(SIDE_BY_SIDE, "where")) == 1
 
 
 def test_where_assignment_is_global():
@@ -157,14 +170,14 @@ def test_where_assignment_is_global():
 
 
 def test_where_uses_stream_evidence():
-    fuser = Fuser(SIDE_BY_SIDE.with_fusion("where"))
+    fuser = Fuser(gate_only(SIDE_BY_SIDE, centres=False))
     for _ in range(20):
         assert len(fuser.fuse([seen(SIDE_BY_SIDE, "a", "p1", [2.0, 0.1, 1.0]),
                                seen(SIDE_BY_SIDE, "b", "p7", [2.0, -0.1, 1.0])])) == 1
     apart = [seen(SIDE_BY_SIDE, "a", "p1", [2.0, 0.175, 1.0]),
              seen(SIDE_BY_SIDE, "b", "p7", [2.0, -0.175, 1.0])]
-    assert len(Fuser(SIDE_BY_SIDE.with_fusion("where")).fuse(apart)) == 2  # one frame: two
-    assert len(fuser.fuse(apart)) == 1                                      # after 20: one
+    assert len(Fuser(gate_only(SIDE_BY_SIDE, centres=False)).fuse(apart)) == 2  # at first
+    assert len(fuser.fuse(apart)) == 1                                   # after 20 frames
 
 
 def test_where_partial_view_at_image_border_widens_gate():
@@ -172,8 +185,8 @@ def test_where_partial_view_at_image_border_widens_gate():
     inside = seen(SIDE_BY_SIDE, "a", "p1", [2.0, 0.16, 1.0])
     lateral = [seen(SIDE_BY_SIDE, "b", "p1", [2.0, -0.16, 1.0], roi)
                for roi in [(200, 50, 60, 200), (0, 50, 40, 200)]]
-    assert len(fuse(SIDE_BY_SIDE, "where", [inside, lateral[0]])) == 2
-    assert len(fuse(SIDE_BY_SIDE, "where", [inside, lateral[1]])) == 1
+    assert len(Fuser(gate_only(SIDE_BY_SIDE)).fuse([inside, lateral[0]])) == 2
+    assert len(Fuser(gate_only(SIDE_BY_SIDE)).fuse([inside, lateral[1]])) == 1
 
 
 def test_where_puts_near_surface_detections_back_on_the_body(paper_layout):

@@ -133,6 +133,21 @@ def test_one_persons_reports_beyond_the_gate_are_one_when_the_others_saw_nobody_
     assert np.mean(errors[warm] < 0) <= 0.02
 
 
+def test_one_persons_reports_beyond_the_gate_are_one_before_any_unit_is_a_witness():
+    # The first two seconds of the same stream (other seeds): the error model has not yet
+    # learnt that the units err twice what the prior says, and no unit's detection rate is
+    # measured. Counted at the prior rate, the units' absences already tell one person
+    # kept twice from two people.
+    over = over_off = 0
+    for seed in (3, 4, 5, 6):
+        layout, frames = simulated("ring6_crowd.yaml", seed=seed, position_noise=0.1,
+                                   lateral_noise=0.0, duration=2.0)
+        over += int(np.sum(learnt(layout, frames)[1] > 0))
+        over_off += int(np.sum(learnt(layout, frames, reject_false=False)[1] > 0))
+    print(f"frames with a duplicate: {over} (judging off: {over_off})")
+    assert over <= 0.45 * over_off
+
+
 def test_two_people_in_line_between_facing_units_stay_two_with_witnesses():
     # As test_rules' case, 0.7-1.3 m apart (issue 12: 1.2 m apart in a live /where), once
     # every unit is a witness: each hides the other from the unit behind them, so neither

@@ -26,9 +26,12 @@
   a report is false (FALSE_PRIOR).
 
 - **One person kept apart.** Two groups with no unit in common that could be one person
-  whose reports fell beyond the gate are merged when two people would mean that the
-  witnesses of each missed the other's person, which is less likely than the distance
-  between them (``_merge_unseen``).
+  whose reports fell beyond the gate are merged when two people would mean that the units
+  of each missed the other's person, which is less likely than the distance between them
+  (``_merge_unseen``). Here every unit counts from the first frame, at the prior detection
+  rate until its own is measured: before the error model has learnt a unit noisier than
+  its prior, one person kept twice is the commonest error, and the prior rate is the
+  best guess there is.
 
 A unit is no witness of an absence when it reports someone who could be the same person
 (within the gate) in a group that already holds a report of the lone one's unit, or has a
@@ -151,11 +154,11 @@ class ExistenceModel:
         return self.looked >= MIN_LOOKED
 
     def miss_cost(self, clear: np.ndarray) -> np.ndarray:
-        """(..., S) -2 ln(1 - c d): what each witness's absence, seeing a place with chance
-        ``clear`` (..., S), costs the reading that a person stands there (0 for a unit that
-        is no witness)."""
+        """(..., S) -2 ln(1 - c d): what each unit's absence, seeing a place with chance
+        ``clear`` (..., S), costs the reading that a person stands there, ``d`` its
+        detection rate (the prior's until it is a witness)."""
         seen = np.minimum(clear * self.detection_rate, 1.0 - 1e-6)
-        return -2.0 * np.log1p(-seen) * self.witness
+        return -2.0 * np.log1p(-seen)
 
     def _within_reach(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point index, unit) pairs with the point within the unit's far range on the
@@ -223,7 +226,7 @@ class ExistenceModel:
             rows = np.flatnonzero((size == 1) | maybe_one
                                   | np.array([t is None for t in previous]))
         seen = np.zeros((len(sensor), n_units))
-        if len(rows) and (learn or (self.witness & present).any()):
+        if len(rows) and (learn or present.any()):
             # Anyone a unit saw, now or lately, may hide a place from a unit that misses
             # them.
             hiding = np.concatenate([position, np.array([p for _, p in self.gone.values()])
@@ -250,15 +253,14 @@ class ExistenceModel:
         person whose reports fell beyond the gate than two people each missed by the
         other's units.
 
-        Two people at a and at b mean that each witness among a's units, seeing b's place
-        clearly, missed b's person (chance 1 - c d), and each of b's units missed a's:
+        Two people at a and at b mean that each of a's units, seeing b's place clearly,
+        missed b's person (chance 1 - c d), and each of b's units missed a's:
         -2 ln of the product is what the two-people reading costs over the gate, on top
         of what the gate already says of two people. A unit with another report that
         could be the other group's person (within the gate of one of its reports) missed
         nobody, and a place hidden from it by someone nearer is no miss."""
         a, b, cost = apart
-        witness = self.witness & present
-        if not len(a) or not witness.any():
+        if not len(a) or not present.any():
             return labels
         groups = labels.max() + 1
         n_units = len(self.views.sensor_xy)
@@ -273,12 +275,12 @@ class ExistenceModel:
         for i, j in (candidates, candidates[::-1]):
             for g, k, own in zip(labels[j].tolist(), sensor[i].tolist(), labels[i].tolist()):
                 links.setdefault((g, k), set()).add(own)
-        miss = self.miss_cost(clear)            # only present witnesses are summed below
+        miss = self.miss_cost(clear)            # only present units are summed below
         margin = []
         for g, h, c in zip(a.tolist(), b.tolist(), cost.tolist()):
             two = 0.0
             for mine, other in ((g, h), (h, g)):
-                for k in np.flatnonzero(units[mine] & witness).tolist():
+                for k in np.flatnonzero(units[mine] & present).tolist():
                     if links.get((other, k), set()) - {mine}:
                         continue
                     two += miss[other, k]

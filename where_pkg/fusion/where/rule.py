@@ -131,10 +131,8 @@ class WhereRule:
             self._learn(*learning, labels, position, centred, velocity, sensor, known)
         false = held = into = np.zeros(0, dtype=np.intp)
         if o.reject_false:
-            apart = None
-            if self.existence.witness.any():
-                labels = np.unique(labels, return_inverse=True)[1]    # 0 .. groups - 1
-                apart = self._groups_apart(labels, position, cov, sensor, remembered)
+            labels = np.unique(labels, return_inverse=True)[1]    # 0 .. groups - 1
+            apart = self._groups_apart(labels, position, cov, sensor, remembered)
             labels, false, held, into = self.existence.judge(
                 labels, sensor, position, sigma, keys, candidates, remembered, teaching,
                 batch.present, apart, self.gate)
