@@ -43,6 +43,22 @@ def owners_from_labels(labels: np.ndarray, order: np.ndarray) -> np.ndarray:
     return np.array([first[label] for label in label_list], dtype=np.intp)
 
 
+def group_means(labels: np.ndarray, points: np.ndarray, groups: int) -> np.ndarray:
+    """(groups, D) the mean of each group's points (N, D) by label (0 for an empty one)."""
+    count = np.bincount(labels, minlength=groups)
+    sums = np.stack([np.bincount(labels, points[:, k], minlength=groups)
+                     for k in range(points.shape[1])], axis=1)
+    return sums / np.maximum(count, 1)[:, None]
+
+
+def units_in_groups(labels: np.ndarray, sensor: np.ndarray, groups: int,
+                    n_units: int) -> np.ndarray:
+    """(groups, n_units) whether each group (by label) holds a report of each unit."""
+    units = np.zeros((groups, n_units), dtype=bool)
+    units[labels, sensor] = True
+    return units
+
+
 #: Below this many points a dense distance matrix beats building a k-d tree.
 DENSE_LIMIT = 64
 #: Up to this many edges, components are found by a Python union-find.

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import fdtri
 
+from ..common import group_means
 from .fading import FadingPairs, add_at
 from .options import ISOLATION_RADIUS
 
@@ -331,8 +332,7 @@ def consensus_pairs(labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
     anchor_of[anchors] = np.arange(len(anchors))
     member = anchor_of[labels] >= 0
     k_of = anchor_of[labels[member]]
-    centre = np.stack([np.bincount(k_of, xy[member, c], minlength=len(anchors))
-                       for c in range(2)], axis=1) / np.bincount(k_of)[:, None]
+    centre = group_means(k_of, xy[member], len(anchors))
     dist = np.linalg.norm(xy[:, None, :] - centre[None], axis=2)     # (N, K)
     # Per (anchor, sensor): the sensor's nearest detection and the next one's distance.
     i, k = np.nonzero(dist < radius + SEPARATION)

@@ -138,14 +138,12 @@ class ErrorModel(FadingPairs):
 
     # -- learning ---------------------------------------------------------------------------
     def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray, ray_a: np.ndarray,
-            ray_b: np.ndarray, known: np.ndarray, core: np.ndarray | None = None) -> None:
+            ray_b: np.ndarray, known: np.ndarray, core: np.ndarray) -> None:
         """Keep one frame's pairs: sensors a[k] and b[k] saw one person ``residual[k]`` (2,)
         apart, along rays ray_a[k], ray_b[k] (from each sensor to its report); ``known``
         (3, K): the part of the residual's covariance that is not the reports' noise (how
-        far the corrections may still be off); ``core`` (K,), default all: the pairs that
-        teach the Gaussian part, the others count only towards the tail."""
-        if core is None:
-            core = np.ones(len(a), dtype=bool)
+        far the corrections may still be off); ``core`` (K,): the pairs that teach the
+        Gaussian part, the others count only towards the tail."""
         if self.queue(a, b, residual, ray_a, ray_b, known.T, core):
             self._fold()
             self._solve()

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..common import units_in_groups
 from .visibility import BODY_WIDTH, SensorViews
 
 #: Well inside a view: the centre (at torso height) this far inside the frustum, metres.
@@ -226,7 +227,7 @@ class ExistenceModel:
             rows = np.flatnonzero((size == 1) | maybe_one
                                   | np.array([t is None for t in previous]))
         seen = np.zeros((len(sensor), n_units))
-        if len(rows) and (learn or present.any()):
+        if len(rows) and present.any():             # (a unit without a frame sees nothing)
             # Anyone a unit saw, now or lately, may hide a place from a unit that misses
             # them.
             hiding = np.concatenate([position, np.array([p for _, p in self.gone.values()])
@@ -238,8 +239,7 @@ class ExistenceModel:
         seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
         labels = self._merge_unseen(labels, sensor, seen, candidates, present, apart, gate)
         size = np.bincount(labels)[labels]
-        group_units = np.zeros((labels.max() + 1, n_units), dtype=bool)
-        group_units[labels, sensor] = True          # the units in each group (by label)
+        group_units = units_in_groups(labels, sensor, labels.max() + 1, n_units)
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered, size == 1)
         false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
                                          candidates, size, group_units), held)
@@ -264,8 +264,7 @@ class ExistenceModel:
             return labels
         groups = labels.max() + 1
         n_units = len(self.views.sensor_xy)
-        units = np.zeros((groups, n_units), dtype=bool)
-        units[labels, sensor] = True
+        units = units_in_groups(labels, sensor, groups, n_units)
         # The clearest view each unit has of each group's place.
         clear = np.zeros((groups, n_units))
         np.maximum.at(clear, labels, seen)
@@ -318,8 +317,7 @@ class ExistenceModel:
         if len(labels):
             n_units = len(self.views.sensor_xy)
             groups, group_of = np.unique(labels, return_inverse=True)
-            units = np.zeros((len(groups), n_units), dtype=bool)
-            units[group_of, sensor] = True
+            units = units_in_groups(group_of, sensor, len(groups), n_units)
             confirmed = np.array([track is not None and track.confirmed for track in previous])
             vouched = np.zeros((len(groups), n_units), dtype=bool)
             vouched[group_of[confirmed], sensor[confirmed]] = True

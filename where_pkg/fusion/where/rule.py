@@ -7,8 +7,8 @@ import numpy as np
 
 from ...detections import DetectionBatch
 from ...layout import SURFACE, Layout
-from ..common import FusionResult, close_pairs, component_labels, owners_from_labels, \
-    sorted_by_rank
+from ..common import FusionResult, close_pairs, component_labels, group_means, \
+    owners_from_labels, sorted_by_rank, units_in_groups
 from .assignment import Pairs, assign, chunks, inverse2, mahalanobis2, matrices
 from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
                           unambiguous)
@@ -139,9 +139,7 @@ class WhereRule:
         self.memory.update(keys, multi_member_groups(labels), remembered)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
-        count = np.bincount(owner, minlength=n)
-        estimate = np.stack([np.bincount(owner, position[:, k], minlength=n) for k in range(3)],
-                            axis=1) / np.maximum(count, 1)[:, None]
+        estimate = group_means(owner, position, n)
         owner[false] = -1
         owner[held] = owner[into]
         return FusionResult(owner, estimate)
@@ -155,11 +153,8 @@ class WhereRule:
         xy = position[:, :2]
         groups = labels.max() + 1
         count = np.bincount(labels, minlength=groups)
-        centre = np.stack([np.bincount(labels, xy[:, k], minlength=groups) for k in range(2)],
-                          axis=1) / np.maximum(count, 1)[:, None]
-        a, b, _ = close_pairs(centre, SPLIT_RADIUS)
-        units = np.zeros((groups, len(self.sensor_xy)), dtype=bool)
-        units[labels, sensor] = True
+        a, b, _ = close_pairs(group_means(labels, xy, groups), SPLIT_RADIUS)
+        units = units_in_groups(labels, sensor, groups, len(self.sensor_xy))
         keep = ~(units[a] & units[b]).any(axis=1)
         a, b = a[keep], b[keep]
         if not len(a):
@@ -178,14 +173,15 @@ class WhereRule:
         np.maximum.at(credit, pair, self.memory.bonus(remembered, i, j,
                                                       self.options.memory_bonus))
         # The groups' fused positions (information form) and how far apart they are.
-        rows = np.flatnonzero(np.isin(labels, np.concatenate([a, b])))
+        both = np.concatenate([a, b])
+        rows = np.flatnonzero(np.isin(labels, both))
         info = inverse2(matrices(cov[:, rows]))
         g_info = np.zeros((groups, 2, 2))
         np.add.at(g_info, labels[rows], info)
         g_vec = np.zeros((groups, 2))
         np.add.at(g_vec, labels[rows], np.einsum("nij,nj->ni", info, xy[rows]))
-        g_cov = inverse2(g_info[np.concatenate([a, b])])
-        g_mean = np.einsum("gij,gj->gi", g_cov, g_vec[np.concatenate([a, b])])
+        g_cov = inverse2(g_info[both])
+        g_mean = np.einsum("gij,gj->gi", g_cov, g_vec[both])
         delta = g_mean[:len(a)] - g_mean[len(a):]
         total = g_cov[:len(a)] + g_cov[len(a):]
         widen = np.ones(len(a))
