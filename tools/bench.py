@@ -250,7 +250,8 @@ def run_step(step: Step, args: list[str], timeout: float = STEP_TIMEOUT_S,
     start = time.monotonic()
     process = subprocess.Popen([sys.executable, os.path.join(ROOT, step.script), *args],
                                cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)
+                               text=True, start_new_session=True,
+                               preexec_fn=_interruptible)
     try:
         while True:
             left = timeout - (time.monotonic() - start)
@@ -270,6 +271,14 @@ def run_step(step: Step, args: list[str], timeout: float = STEP_TIMEOUT_S,
         _interrupt(process)
         raise
     return Outcome(step, args, returncode, stdout, stderr, time.monotonic() - start)
+
+
+def _interruptible() -> None:
+    """In the script's process, before it starts: SIGINT back to its default. A job a
+    non-interactive shell puts in the background inherits SIGINT ignored, and Python then
+    never raises KeyboardInterrupt: the timeout's SIGINT would leave the script's roscore
+    behind."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _interrupt(process: subprocess.Popen) -> tuple[str, str]:
