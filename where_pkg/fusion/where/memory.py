@@ -78,3 +78,80 @@ def multi_member_groups(labels: np.ndarray) -> list[list[int]]:
     for index, label in enumerate(labels.tolist()):
         groups.setdefault(label, []).append(index)
     return [g for g in groups.values() if len(g) > 1]
+
+
+class PairHistory:
+    """Each pair of unit tracks' recent mean floor difference, and how many frames' worth of
+    independent noise it averages (a fading mean over ``frames``).
+
+    One frame's difference of one person's two reports is as noisy as each report; the
+    mean over a few frames is not, while two people side by side stay their spacing apart
+    whatever the window. A pair whose difference changed by more than RESTART in a frame
+    is taken afresh (a unit gave a name to someone else, or swapped two).
+    """
+
+    #: Change of a pair's difference in one frame, metres, beyond which it starts afresh.
+    RESTART = 0.5
+    #: Frames a pair may miss (one of its tracks unreported) before it starts afresh.
+    GAP = 3
+    #: Frames between clear-outs of the pairs gone stale.
+    CLEAR_EVERY = 30
+
+    def __init__(self, frames: int):
+        self.keep = 1.0 - 1.0 / frames if frames else 0.0
+        self.slot: dict[tuple, int] = {}     # (key a, key b), a < b -> row
+        # Per row: the mean difference (a - b), the sum of the weights and of their
+        # squares, and the last frame it was seen.
+        self.mean = np.zeros((0, 2))
+        self.weight = np.zeros(0)
+        self.squares = np.zeros(0)
+        self.last = np.zeros(0, dtype=np.int64)
+        self.frame = 0
+
+    def update(self, keys: list[tuple], i: np.ndarray, j: np.ndarray, delta: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Add this frame's differences ``delta`` (P, 2) = xy[i] - xy[j] of the pairs (i, j),
+        and return each pair's mean difference (P, 2) (in the same sense) and the number
+        of frames its weights are worth (P,) (1 for a pair new this frame)."""
+        self.frame += 1
+        if not self.keep or not len(i):
+            return np.array(delta, dtype=float), np.ones(len(i))
+        first = [keys[a] for a in i.tolist()]
+        second = [keys[b] for b in j.tolist()]
+        flip = np.fromiter((x > y for x, y in zip(first, second)), dtype=bool, count=len(i))
+        slot = self.slot
+        rows = np.fromiter((slot.setdefault((y, x) if f else (x, y), len(slot))
+                            for x, y, f in zip(first, second, flip.tolist())),
+                           dtype=np.intp, count=len(i))
+        self._grow(len(slot))
+        sense = np.where(flip, -1.0, 1.0)[:, None]
+        d = sense * delta
+        gap = self.frame - self.last[rows]
+        fresh = ((self.weight[rows] == 0.0) | (gap > self.GAP + 1)
+                 | (np.hypot(*(d - self.mean[rows]).T) > self.RESTART))
+        fade = np.where(fresh, 0.0, self.keep ** gap)
+        weight = self.weight[rows] * fade + 1.0
+        squares = self.squares[rows] * fade * fade + 1.0
+        mean = self.mean[rows] * (fade * self.weight[rows] / weight)[:, None] \
+            + d / weight[:, None]
+        self.mean[rows], self.weight[rows], self.squares[rows] = mean, weight, squares
+        self.last[rows] = self.frame
+        if self.frame % self.CLEAR_EVERY == 0:
+            self._clear_stale()
+        return sense * mean, weight * weight / squares
+
+    def _grow(self, size: int) -> None:
+        extra = size - len(self.weight)
+        if extra > 0:
+            self.mean = np.concatenate([self.mean, np.zeros((extra, 2))])
+            self.weight = np.concatenate([self.weight, np.zeros(extra)])
+            self.squares = np.concatenate([self.squares, np.zeros(extra)])
+            self.last = np.concatenate([self.last, np.zeros(extra, dtype=np.int64)])
+
+    def _clear_stale(self) -> None:
+        live = self.frame - self.last <= self.GAP + 1
+        pairs = [pair for pair, row in self.slot.items() if live[row]]
+        rows = np.array([self.slot[pair] for pair in pairs], dtype=np.intp)
+        self.slot = {pair: k for k, pair in enumerate(pairs)}
+        self.mean, self.weight = self.mean[rows], self.weight[rows]
+        self.squares, self.last = self.squares[rows], self.last[rows]

@@ -14,7 +14,7 @@ from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, cons
                           unambiguous)
 from .errors import ErrorModel
 from .existence import SPLIT_RADIUS, ExistenceModel
-from .memory import AssociationMemory, multi_member_groups
+from .memory import AssociationMemory, PairHistory, multi_member_groups
 from .options import ISOLATION_RADIUS, WhereOptions
 from .visibility import SensorViews, log_probability
 
@@ -71,6 +71,7 @@ class WhereRule:
         o = self.options
         self.frame = 0
         self.memory = AssociationMemory(o.memory_frames)
+        self.history = PairHistory(o.memory_frames)
         self.velocities = VelocityMemory()
         window = max(1, o.calibration_window // self.LEARN_EVERY)   # in frames learnt from
         #                                                              once warmed up
@@ -93,7 +94,8 @@ class WhereRule:
         position, centred, velocity, ray, r2, cut_sigma = self._centres(batch, keys)
         xy = position[:, :2]
         known = self.offsets.uncertainty(xy, sensor, velocity)
-        cov = self.errors.covariance(sensor, ray, r2, cut_sigma ** 2) + known
+        noise = self.errors.covariance(sensor, ray, r2, cut_sigma ** 2)
+        cov = noise + known
         remembered = self.memory.pairs(keys)
         # Pairs that could be one person: other sensors, within the error gate less the
         # credit of a remembered association and the view evidence.
@@ -102,6 +104,8 @@ class WhereRule:
         i, j, pair_dist = all_i[other], all_j[other], dist[other]
         bonus = self.memory.bonus(remembered, i, j, o.memory_bonus)
         d2 = self._robust_d2(i, j, xy, cov, sensor)
+        window = self._window_d2(i, j, keys, xy, noise, known, sensor)
+        bonus = np.maximum(bonus, d2 - window)
         # Pairs to learn from are chosen by distance, not by the gate (a unit off by more than
         # its prior is what they must teach): keep them before the gate cuts.
         close = pair_dist < o.calibration_radius
@@ -198,6 +202,15 @@ class WhereRule:
         np.minimum.at(evidence, np.cumsum(hope)[pair[pair_hope]] - 1,
                       self._view_evidence(i[pair_hope], j[pair_hope], position, cov, sensor))
         return a, b, cost - evidence
+
+    def _window_d2(self, i, j, keys, xy, noise, known, sensor) -> np.ndarray:
+        """Pairs' Mahalanobis^2 over their tracks' recent frames: the mean difference
+        against the noise averaged over those frames plus what no averaging removes (the
+        calibration's uncertainty)."""
+        mean, frames = self.history.update(keys, i, j, xy[i] - xy[j])
+        total = (((noise[:, i] + noise[:, j]) / frames + known[:, i] + known[:, j])
+                 * self.errors.inflation[sensor[i], sensor[j]])
+        return mahalanobis2(*mean.T, *total)
 
     def _robust_d2(self, i, j, xy, cov, sensor) -> np.ndarray:
         """Pairs' cost: -2 ln of their residual's likelihood (less its constant) under each
