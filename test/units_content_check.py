@@ -61,9 +61,19 @@ class UnitsContent(unittest.TestCase):
         subs = [rospy.Subscriber("/sim/people", DetectionArray, on_people, queue_size=50)]
         subs += [rospy.Subscriber(f"/{sid}/detector", DetectionArray, on_detector, sid,
                                   queue_size=50) for sid in cls.layout.sensor_ids]
+        # The window opens once the world and every unit are up (units start one after
+        # another, and on a loaded machine the last may be seconds behind the first): it
+        # measures what each unit publishes, not how long it took to start.
         deadline = rospy.Time.now() + rospy.Duration(60.0)
-        while not cls.people and rospy.Time.now() < deadline and not rospy.is_shutdown():
+
+        def all_up():
+            with lock:
+                return bool(cls.people) and all(cls.frames.get(sid)
+                                                for sid in cls.layout.sensor_ids)
+        while not all_up() and rospy.Time.now() < deadline and not rospy.is_shutdown():
             rospy.sleep(0.1)
+        with lock:
+            cls.frames.clear()
         rospy.sleep(float(rospy.get_param("~duration", 5.0)))
         for sub in subs:
             sub.unregister()
