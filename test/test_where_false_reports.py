@@ -10,6 +10,7 @@ from where_pkg.detections import Detection
 from where_pkg.fusion import Fuser
 from where_pkg.layout import layout_from_dict
 
+from test_rules import centre_reporting, seen
 from test_where_learning import learnt, simulated
 
 
@@ -80,6 +81,24 @@ def test_reports_that_jump_stay_with_their_person():
     print(f"exact {np.mean(errors == 0):.3f} (off {np.mean(errors_off == 0):.3f}), held {held}")
     assert held > 0
     assert np.mean(errors > 0) <= 0.5 * np.mean(errors_off > 0)
+
+
+def test_a_report_that_jumped_away_and_stays_there_is_held_while_it_stays(paper_layout):
+    # One person in the overlap of id1 and id2 for 30 frames; then id1's skeleton jumps
+    # 1 m to where id2 cannot see, beyond the gate, and stays there 4 frames before it comes
+    # back (a KinectMultiTrack skeleton stayed two frames). Only the jump frame moves it
+    # 0.3 m or more. On 065fe6b the last three were a second person.
+    fuser = Fuser(centre_reporting(paper_layout, "where"))
+    counts = []
+    for t in range(40):
+        centre = np.array([3.6 + 0.01 * t, 0.1, 1.0])
+        a = centre.copy()
+        if 30 <= t < 34:
+            a[1] += 1.0 + 0.02 * (t - 30)
+        counts.append(len(fuser.fuse([seen(paper_layout, "id1", "p", a),
+                                      seen(paper_layout, "id2", "q", centre)])))
+    assert counts == [1] * 40
+    assert fuser.report()["id1"]["held_jumps"] == 4
 
 
 def test_a_lone_report_where_no_unit_has_learnt_its_rate_is_kept():

@@ -38,7 +38,8 @@ A unit is no witness of an absence when it reports someone who could be the same
 lone report of its own nearby: one person whose reports fell apart is two lone reports,
 not two false ones. A lone report whose track jumped away from the group it has been
 fused with lately is that person's report gone astray (a skeleton jump, a wrong box): it
-is held in that group, not made a second person.
+is held in that group, not made a second person, and stays held while it stays away and
+lone, as long as the association memory still pairs it with that group.
 """
 from __future__ import annotations
 
@@ -130,6 +131,7 @@ class ExistenceModel:
         self.held = np.zeros(n, dtype=np.int64)       # jumps held in their group, all time
         self.missed: set[tuple] = set()     # (member key, unit): last frame's misses
         self.tracks: dict[tuple, Track] = {}
+        self.jumped: set[tuple] = set()     # the tracks held as jumps last frame
         #: (sensor, name) -> (frame, floor point) of the confirmed tracks that vanished lately.
         self.gone: dict[tuple, tuple[int, np.ndarray]] = {}
         self.frame = 0
@@ -352,10 +354,11 @@ class ExistenceModel:
     def _held_jumps(self, labels: np.ndarray, sensor: np.ndarray, xy: np.ndarray,
                     keys: list[tuple], remembered: dict[tuple[int, int], float],
                     lone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lone reports whose track jumped this frame, away from the group it has been fused
-        with lately: (index, a member of that group) pairs. The jump is the same person's
-        report gone astray, not a second person, when that group has no report of the
-        jumped one's unit. ``lone`` (N,): the reports no other unit's joined."""
+        """Lone reports whose track jumped this frame (or was held so last frame), away
+        from the group it has been fused with lately: (index, a member of that group)
+        pairs. The jump is the same person's report gone astray, not a second person, when
+        that group has no report of the jumped one's unit. ``lone`` (N,): the reports no
+        other unit's joined."""
         best: dict[int, tuple[float, int]] = {}
         for (a, b), strength in remembered.items():
             if strength < HOLD_STRENGTH:
@@ -366,11 +369,15 @@ class ExistenceModel:
         held, into = [], []
         for i, (_, j) in best.items():
             track = self.tracks.get(keys[i])
-            if (track is None or math.hypot(*(xy[i] - track.position[:2])) < JUMP_STEP
+            if (track is None or (math.hypot(*(xy[i] - track.position[:2])) < JUMP_STEP
+                                  and keys[i] not in self.jumped)
                     or (sensor[labels == labels[j]] == sensor[i]).any()):
                 continue
             held.append(i)
             into.append(j)
+        # A skeleton that jumped onto something else often stays there a few frames: held
+        # until it rejoins or the association memory lets go of it.
+        self.jumped = {keys[i] for i in held}
         held = np.array(held, dtype=np.intp)
         np.add.at(self.held, sensor[held], 1)
         return held, np.array(into, dtype=np.intp)
