@@ -1,5 +1,5 @@
 """`where`'s pair history: a pair of unit tracks judged by its recent frames, not one
-frame's noise (docs/method.md, step 4)."""
+frame's noise (docs/method.md, step 5)."""
 import numpy as np
 import pytest
 

@@ -141,8 +141,11 @@ class PairHistory:
         return sense * mean, weight * weight / squares
 
     def _grow(self, size: int) -> None:
-        extra = size - len(self.weight)
-        if extra > 0:
+        """Room for ``size`` rows, at least doubling: new pairs come most frames, and
+        growing by exactly them would copy the table every frame."""
+        have = len(self.weight)
+        if size > have:
+            extra = max(size - have, have)
             self.mean = np.concatenate([self.mean, np.zeros((extra, 2))])
             self.weight = np.concatenate([self.weight, np.zeros(extra)])
             self.squares = np.concatenate([self.squares, np.zeros(extra)])
