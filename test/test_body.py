@@ -316,10 +316,12 @@ def test_furniture_filling_the_room_is_refused_at_placement():
 # -- the same people as before; the world's message ------------------------------------------
 #: Torso centres summed over the first 3 s of the shipped scenarios, and the last frame's,
 #: as they were before people had bodies (commit c961601): bodies must not move anyone.
+#: paper_walk's are those since walkers step aside from a scripted person (its crosser came
+#: within 0.33 m of a walker at frame 85 before): its walker h03 alone moved.
 GOLDEN = {
     "paper_crowd": ([1769.4587841015875, -246.1370023282833, 719.0676451090509],
                     [1.460560645127371, 0.12399000432529927, 0.9510786162176945]),
-    "paper_walk": ([561.9922729587528, -93.54858803067175, 262.53892893581633],
+    "paper_walk": ([561.7297267855284, -93.10785916531182, 262.53892893581633],
                    [2.5, 0.41066666666666674, 1.0062499999999999]),
 }
 

@@ -14,6 +14,7 @@ from where_pkg.fusion import Fuser
 from where_pkg.layout import ConfigError, layout_from_dict
 from where_pkg.sim import (Room, Simulation, load_scenario, read_detections, read_truth,
                            room_from_views, scenario_from_dict, write_detections, write_truth)
+from where_pkg.sim.people import BodyModel, Crowd, MotionModel, ScriptedPerson
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENARIOS = os.path.join(ROOT, "config", "scenarios")
@@ -187,6 +188,24 @@ def test_scripted_path_is_followed():
     assert frames[25].people[0].floor[:2] == pytest.approx((3.0, 0.0))
     assert {f.people[1].floor[:2] for f in frames} == {(2.0, 1.0)}
     assert [p.id for p in frames[0].people] == ["h01", "h02"]
+
+
+def test_a_walker_steps_aside_from_a_scripted_person():
+    # A scripted person walks at 1 m/s straight through where a walker stands in a long
+    # pause: the walker gets out of the way, so that no two bodies ever share a place.
+    room = Room((0.0, 6.0), (-2.0, 2.0))
+    walk = ScriptedPerson(((0.0, 0.5, 0.0), (5.0, 5.5, 0.0)))
+    motion = MotionModel(pause=(10.0, 10.0))
+    crowd = Crowd(room, 1, (walk,), BodyModel(), motion, np.random.default_rng(1))
+    crowd.floor[1] = (3.0, 0.05)
+    crowd.pause[0] = 10.0
+    closest = np.inf
+    for step in range(1, 51):
+        crowd.step(step * 0.1, 0.1)
+        closest = min(closest, float(np.hypot(*(crowd.floor[1] - crowd.floor[0]))))
+    assert crowd.floor[0] == pytest.approx((5.5, 0.0))     # the scripted one kept its path
+    # Within one step of the spacing: the walker is slower to see than to move.
+    assert closest >= motion.min_spacing - 0.1 - 1e-9
 
 
 # -- what units see -------------------------------------------------------------------------

@@ -28,6 +28,9 @@ WAVE_SWING = math.radians(30.0)
 GAIT_SMOOTHING = 0.3
 #: Gait phase offset between consecutive people, radians (the golden angle: nobody in step).
 PHASE_SPREAD = math.pi * (3.0 - math.sqrt(5.0))
+#: Directions a walker tries, in turn, to step aside from a scripted person: straight
+#: away from them, then turned by these degrees (never back towards them).
+ASIDE_TURNS = (0.0, 45.0, -45.0, 90.0, -90.0)
 
 
 @dataclass(frozen=True)
@@ -256,9 +259,11 @@ class Crowd:
     """Everyone in the room: scripted people first, then random walkers.
 
     Walkers follow the random-waypoint model. A walker never takes a step that ends closer
-    than ``min_spacing`` to someone unless it moves away from them (so a scripted person may
-    walk into a walker, and the walker can still escape); a blocked walker stays put this
-    step and picks a new waypoint. Walkers are placed ``min_spacing`` apart at the start, so
+    than ``min_spacing`` to someone unless it moves away from them; a blocked walker stays put
+    this step and picks a new waypoint. A scripted person does not look where they go, so a
+    walker they come within ``min_spacing`` of steps aside (even from a pause), as fast as
+    a walker can: two bodies never stand in one place, where no sensor could tell them
+    apart. Walkers are placed ``min_spacing`` apart at the start, so
     walkers keep the spacing among themselves at every step. Nor do walkers start, aim or
     step where their body would overlap the room's furniture (scripted people go where their
     path says).
@@ -388,6 +393,9 @@ class Crowd:
 
     def _step_walker(self, k: int, dt: float) -> None:
         motion, rng = self.motion, self.rng
+        if self.n_scripted and self._step_aside(k, dt):
+            self.pause[k] = max(self.pause[k] - dt, 0.0)
+            return
         if self.pause[k] > 0.0:
             self.pause[k] -= dt
             return
@@ -405,6 +413,31 @@ class Crowd:
         if arrived:
             self._new_waypoint(k)
             self.pause[k] = rng.uniform(*motion.pause)
+
+    def _step_aside(self, k: int, dt: float) -> bool:
+        """Walker ``k`` steps away from the nearest scripted person within ``min_spacing``,
+        straight away or as near that as the room, the furniture and the others allow;
+        False when nobody scripted is that near. Draws no random numbers."""
+        i = self.n_scripted + k
+        here = self.floor[i]
+        gaps = np.hypot(*(self.floor[:self.n_scripted] - here).T)
+        nearest = int(np.argmin(gaps))
+        if gaps[nearest] >= self.motion.min_spacing:
+            return False
+        away = here - self.floor[nearest]
+        angle = math.atan2(away[1], away[0]) if gaps[nearest] > 1e-9 else self.heading[i]
+        reach = self.motion.speed[1] * dt
+        area = self.areas[k]
+        for turn in ASIDE_TURNS:
+            a = angle + math.radians(turn)
+            proposal = here + reach * np.array([math.cos(a), math.sin(a)])
+            inside = (area.x[0] <= proposal[0] <= area.x[1]
+                      and area.y[0] <= proposal[1] <= area.y[1])
+            if (inside and self._clear(k, proposal)
+                    and not self._blocked(i, here, proposal)):
+                self.floor[i] = proposal
+                break
+        return True
 
     def _blocked(self, i: int, here: np.ndarray, proposal: np.ndarray) -> bool:
         new = np.hypot(*(self.floor - proposal).T)
