@@ -73,6 +73,26 @@ def test_result_does_not_depend_on_detection_order(detections, method, rng):
     assert groups(fused(method, detections)) == groups(fused(method, shuffled))
 
 
+def test_a_report_between_two_alike_joins_the_same_one_in_any_order():
+    # Found by the property above: id4's report could be one person with either of id3's
+    # two identical reports (sensor frames below), and which one it joined followed the
+    # order of arrival.
+    alike = [Detection("id1", f"p0{k}", (0.5, 0.0, 1.0), (0.0, 0.0, 1.0, 1.0))
+             for k in (1, 2, 3, 4, 6, 7)]
+    detections = alike + [
+        Detection("id1", "p05", (1.5, 0.0, 0.5), (0.0, 0.0, 1.0, 1.0)),
+        Detection("id3", "p01", (-1.5, 0.0, 4.0), (2.0, 0.0, 1.0, 1.0)),
+        Detection("id3", "p02", (-1.5, 0.0, 4.0), (2.0, 0.0, 1.0, 1.0)),
+        Detection("id4", "p01", (1.5, 0.0, 3.5), (2.0, 0.0, 1.0, 1.0))]
+
+    def groups(humans):
+        return sorted((key(h.kept), tuple(sorted(map(key, h.merged)))) for h in humans)
+    first = groups(fused("where", detections))
+    assert [g for g in first if g[1]] == [(("id3", "p01"), (("id4", "p01"),))]
+    assert groups(fused("where", detections[::-1])) == first
+    assert groups(fused("where", detections[-1:] + detections[:-1])) == first
+
+
 @settings(max_examples=100, deadline=None)
 @given(frames(), st.sampled_from(METHODS))
 def test_kept_detection_has_the_biggest_roi_of_its_group(detections, method):

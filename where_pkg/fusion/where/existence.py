@@ -239,7 +239,8 @@ class ExistenceModel:
         if learn:
             self._learn(labels, sensor, keys, previous, seen)
         seen[np.arange(len(sensor)), sensor] = 0.0   # no unit witnesses its own report
-        labels = self._merge_unseen(labels, sensor, seen, candidates, present, apart, gate)
+        labels = self._merge_unseen(labels, sensor, seen, candidates, present, apart, gate,
+                                    keys)
         size = np.bincount(labels)[labels]
         group_units = units_in_groups(labels, sensor, labels.max() + 1, n_units)
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered, size == 1)
@@ -250,7 +251,7 @@ class ExistenceModel:
 
     def _merge_unseen(self, labels: np.ndarray, sensor: np.ndarray, seen: np.ndarray,
                       candidates: tuple[np.ndarray, np.ndarray], present: np.ndarray,
-                      apart: tuple, gate: float) -> np.ndarray:
+                      apart: tuple, gate: float, keys: list[tuple]) -> np.ndarray:
         """Labels with the pairs of groups in ``apart`` merged that are more likely one
         person whose reports fell beyond the gate than two people each missed by the
         other's units.
@@ -286,9 +287,15 @@ class ExistenceModel:
                         continue
                     two += miss[other, k]
             margin.append(c - gate - two)
+        # Equal margins (one group as near two that look alike) are taken in the order of
+        # the groups' least (unit, name), not of the detections' arrival.
+        least: dict[int, tuple] = {}
+        for label, key in zip(labels.tolist(), keys):
+            least[label] = min(least.get(label, key), key)
         merged = labels.copy()
         taken: set[int] = set()
-        for index in np.argsort(margin, kind="stable").tolist():
+        pair = [sorted((least[g], least[h])) for g, h in zip(a.tolist(), b.tolist())]
+        for index in sorted(range(len(margin)), key=lambda k: (margin[k], pair[k])):
             g, h = int(a[index]), int(b[index])
             if margin[index] >= 0.0:
                 break
