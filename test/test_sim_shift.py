@@ -274,6 +274,16 @@ def test_the_shift_suite_is_valid():
     assert noise[0] <= 0.02 and noise[-1] >= 0.3
 
 
+def test_the_straddling_suite_is_the_shift_suites_straddling_cases_over_more_seeds():
+    shift = {(r.case, r.seed): r.data for r in load_suite("shift").runs
+             if "straddling" in r.case}
+    straddling = load_suite("straddling")
+    assert len(straddling.seeds) >= 6 and straddling.methods == load_suite("shift").methods
+    runs = {(r.case, r.seed): r.data for r in straddling.runs}
+    assert {case for case, _ in runs} == {case for case, _ in shift}
+    assert all(runs[key] == data for key, data in shift.items())
+
+
 @pytest.mark.parametrize("key, value", [
     ("position_noise", -0.1), ("surface_offset", 0.8), ("outlier_rate", 1.5),
     ("outlier_noise", -1.0), ("unit_kind", "lidar"), ("pixel_noise", "two"),
