@@ -8,6 +8,8 @@ import pytest
 
 from where_pkg.detections import Detection
 from where_pkg.fusion import Fuser
+from where_pkg.fusion.where.existence import ExistenceModel, visible_share
+from where_pkg.fusion.where.visibility import BODY_WIDTH, SensorViews
 from where_pkg.layout import layout_from_dict
 
 from test_rules import centre_reporting, seen
@@ -188,3 +190,29 @@ def seen_from(layout, sensor, name, psn):
     geo = layout.geometry(sensor)
     return Detection(sensor, name, tuple(geo.to_optical(np.asarray(psn, dtype=float))),
                      (300.0, 100.0, 60.0, 200.0))
+
+
+def test_a_place_partly_hidden_is_seen_as_far_as_it_shows(paper_layout):
+    # id1 at (0, 1.5) looks along +x. Someone at (2.5, 1.5) hides what stands straight
+    # behind them from it; a place beside that line is hidden less the farther aside it
+    # is, and not at all where the two are a body width apart across the line of sight.
+    views = SensorViews(paper_layout, 0.1, 0.05, np.radians(1.0))
+    existence = ExistenceModel(views, 300)
+    hider = np.array([[2.5, 1.5, 1.0]])
+    aside = np.array([0.0, 0.15, 0.35, 0.45, 0.6, 0.8])
+    places = np.column_stack([np.full(len(aside), 3.0), 1.5 + aside, np.ones(len(aside))])
+    sigma = np.full(len(aside), 0.05)
+    unhidden = existence.clear_view(places, sigma, np.zeros((0, 3)))[:, 0]
+    shown = existence.clear_view(places, sigma, hider)[:, 0]
+    assert (unhidden > 0.5).all()
+    share = shown / unhidden
+    print("share seen:", np.round(share, 3))
+    assert share[0] == share[1] == 0.0              # half or more of the body covered
+    assert 0.0 < share[2] < share[3] < 1.0           # partly: the more aside, the more seen
+    assert share[4] == share[5] == 1.0               # a body width apart: wholly seen
+    # Apart across id1's line of sight to the place, at the hider.
+    sight = places[:, :2] - views.sensor_xy[0]
+    across = np.abs(np.cross(sight / np.linalg.norm(sight, axis=1)[:, None],
+                             hider[0, :2] - views.sensor_xy[0]))
+    assert across[4] >= BODY_WIDTH
+    assert np.allclose(share, visible_share(across))

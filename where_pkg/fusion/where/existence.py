@@ -54,10 +54,12 @@ from .visibility import BODY_WIDTH, SensorViews
 
 #: Well inside a view: the centre (at torso height) this far inside the frustum, metres.
 INSIDE = -0.5 * BODY_WIDTH
-#: A unit's report hides what lies this much farther, metres, with their bodies overlapping
-#: in its image (centres within a body width of each other across the line of sight): for
-#: evidence of absence, partly hidden is hidden.
+#: A unit's report hides what lies this much farther, metres, as far as their bodies overlap
+#: in its image (centres within a body width of each other across the line of sight) ...
 HIDING_DEPTH = 0.1
+#: ... wholly from this share of the body covered on; less covered, the more of it shows,
+#: the surer the unit would report it (visible_share).
+HIDDEN_SHARE = 0.5
 #: View probability above which a unit surely sees a place (the learning takes only these).
 CLEAR_VIEW = 0.9
 #: Least chance of seeing a place, well inside, for a unit's absence to count: evidence adds
@@ -179,8 +181,8 @@ class ExistenceModel:
     def clear_view(self, points: np.ndarray, sigma: np.ndarray, hiding: np.ndarray
                    ) -> np.ndarray:
         """(M, S) chance that each unit sees each point well inside its view (counted from
-        WITNESS_VIEW, else 0), with nobody at ``hiding`` (psn points anyone reported) in
-        that unit's view nearer hiding it."""
+        WITNESS_VIEW, else 0), times how much of a body there the nearest of ``hiding``
+        (psn points anyone reported) nearer in that unit's view leaves it to see."""
         seen = np.zeros((len(points), len(self.views.sensor_xy)))
         at, units = self._within_reach(points)
         p = self.views.probability(points[at], units, sigma[at], INSIDE, vertical=True)
@@ -192,9 +194,9 @@ class ExistenceModel:
             h_at, h_units = self._within_reach(hiding)
             near = self.views.probability(hiding[h_at], h_units,
                                           np.zeros(len(h_at))) > NEAR_VIEW
-            hidden = self.views.occluded(points[at], units, hiding[h_at[near], :2],
-                                         h_units[near], HIDING_DEPTH, BODY_WIDTH)
-            p[hidden] = 0.0
+            clear = self.views.clearance(points[at], units, hiding[h_at[near], :2],
+                                         h_units[near], HIDING_DEPTH)
+            p *= visible_share(clear)
         seen[at, units] = p
         return seen
 
@@ -474,6 +476,13 @@ class ExistenceModel:
                      if self.frame - v[0] <= GONE_FRAMES}
         self.tracks = tracks
         return np.flatnonzero([tracks[key].evidence < FALSE_EVIDENCE for key in keys])
+
+
+def visible_share(clearance: np.ndarray) -> np.ndarray:
+    """(N,) how surely a unit would report a person whom a nearer one stands
+    ``clearance`` from across its line of sight (their centres, metres): not at all with
+    HIDDEN_SHARE or more of the body covered in its image, surely with none of it."""
+    return np.clip((clearance / BODY_WIDTH - HIDDEN_SHARE) / (1.0 - HIDDEN_SHARE), 0.0, 1.0)
 
 
 def _rate(hits: np.ndarray, trials: np.ndarray, prior: float, weight: float) -> np.ndarray:

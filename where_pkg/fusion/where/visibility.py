@@ -119,8 +119,15 @@ class SensorViews:
         ``sensors[k]`` by one of the detections listed for that sensor (``xy``,
         ``sensor_of``; a detection may be listed for several): one ``depth`` nearer, within
         ``half_width`` of the line of sight."""
+        return self.clearance(points, sensors, xy, sensor_of, depth) < half_width
+
+    def clearance(self, points: np.ndarray, sensors: np.ndarray, xy: np.ndarray,
+                  sensor_of: np.ndarray, depth: float) -> np.ndarray:
+        """(M,) how far across the line of sight from ``sensors[k]`` to ``points[k]`` the
+        nearest of that sensor's listed detections (``xy``, ``sensor_of``) more than
+        ``depth`` nearer stands, metres; inf where none is."""
         if not len(points) or not len(xy):
-            return np.zeros(len(points), dtype=bool)
+            return np.full(len(points), np.inf)
         origin = self.sensor_xy[sensors]
         # Each sensor's detections in a padded table, so every query meets only its own
         # sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
@@ -136,8 +143,8 @@ class SensorViews:
         along = rel[..., 0] * unit[:, None, 0] + rel[..., 1] * unit[:, None, 1]
         off = np.abs(rel[..., 0] * unit[:, None, 1] - rel[..., 1] * unit[:, None, 0])
         with np.errstate(invalid="ignore"):
-            hides = ((along > 0.0) & (along < reach[:, None] - depth) & (off < half_width))
-        return hides.any(axis=1)
+            nearer = (along > 0.0) & (along < reach[:, None] - depth)
+        return np.where(nearer, off, np.inf).min(axis=1)
 
 
 def log_probability(p: np.ndarray) -> np.ndarray:
