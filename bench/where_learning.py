@@ -5,8 +5,9 @@ noise of a known sigma (the layout declares nothing, the rule starts from its 0.
 as a stream at 30 Hz and as independent snapshots (people placed afresh, no unit names that
 persist); the printed sigma is the median over units of the learnt along- and across-ray
 sigma at each unit's typical range, after t seconds. Cost: median time per frame of the
-same stream fused with learning on and off (``learn_errors``, ``self_calibration``,
-``reject_false``), once warmed up (the first 10 s, when every frame teaches, are not timed).
+same stream fused with learning on and off (``learn_errors``, ``self_calibration``) and
+judging on and off (``reject_false``), once warmed up (the first 10 s, when every frame
+teaches, are not timed).
 
 Run: tools/env.sh python3 bench/where_learning.py [--repeats 3]
 """
@@ -95,6 +96,7 @@ def main(argv=None) -> int:
     costs = {}
     for name, options in (("on", {}), ("no_errors", {"learn_errors": False}),
                           ("no_judging", {"reject_false": False}),
+                          ("no_learning", {"learn_errors": False, "self_calibration": False}),
                           ("off", {"learn_errors": False, "self_calibration": False,
                                    "reject_false": False})):
         costs[name] = per_frame_ms(layout, run, args.repeats, warm_up, **options)
@@ -103,12 +105,16 @@ def main(argv=None) -> int:
     n = np.mean([len(f.detections) for f in run])
     print(f"\nper frame after 10 s of warm-up, paper crowd, {n:.1f} detections a frame "
           f"(median of {args.repeats}):")
-    print(f"- all learning on: {on:.3f} ms")
+    print(f"- all learning and judging on: {on:.3f} ms")
     print(f"- error model off: {no_errors:.3f} ms (the error model adds "
           f"{100 * (on / no_errors - 1):+.1f} %)")
     print(f"- false reports and jumps not judged: {no_judging:.3f} ms (judging adds "
           f"{100 * (on / no_judging - 1):+.1f} %)")
-    print(f"- all learning off: {off:.3f} ms (all learning adds {100 * (on / off - 1):+.1f} %)")
+    no_learning = costs["no_learning"]
+    print(f"- error model and offsets off, judging on: {no_learning:.3f} ms (learning adds "
+          f"{100 * (on / no_learning - 1):+.1f} %)")
+    print(f"- all learning and judging off: {off:.3f} ms (together they add "
+          f"{100 * (on / off - 1):+.1f} %)")
     return 0
 
 
