@@ -23,7 +23,8 @@
   A false report is lone whatever the witnesses do. A track's evidence adds up over the
   frames it stays lone; a frame in which another unit joins it clears it.
 - **Decision.** A report is false when that likelihood ratio outweighs the prior odds that
-  a report is false (FALSE_PRIOR).
+  a report is false: FALSE_PRIOR, or for a lone newcomer of a unit whose lone tracks die
+  young more often than its others, the share of false reports that says (lifetimes.py).
 
 - **One person kept apart.** Two groups with no unit in common that could be one person
   whose reports fell beyond the gate are merged when two people would mean that the units
@@ -50,6 +51,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..common import units_in_groups
+from .lifetimes import Lifetimes
 from .visibility import BODY_WIDTH, SensorViews
 
 #: Well inside a view: the centre (at torso height) this far inside the frustum, metres.
@@ -81,8 +83,6 @@ ACQUIRE_PRIOR = 0.5
 ACQUIRE_WEIGHT = 10.0
 #: Prior share of reports that are false: one in 200.
 FALSE_PRIOR = 0.005
-#: Evidence (ln likelihood ratio) beyond which a report is judged false.
-FALSE_EVIDENCE = math.log(FALSE_PRIOR / (1.0 - FALSE_PRIOR))
 #: A lone detection of another unit this close explains a unit's absence, metres.
 SPLIT_RADIUS = 1.0
 #: Frames a confirmed track that vanished is still taken to hide others: who stopped being
@@ -137,6 +137,7 @@ class ExistenceModel:
         #: (sensor, name) -> (frame, floor point) of the confirmed tracks that vanished lately.
         self.gone: dict[tuple, tuple[int, np.ndarray]] = {}
         self.frame = 0
+        self.lifetimes = Lifetimes(n, self.keep, FALSE_PRIOR)
 
     @property
     def detection_rate(self) -> np.ndarray:
@@ -245,9 +246,10 @@ class ExistenceModel:
                                     keys)
         size = np.bincount(labels)[labels]
         group_units = units_in_groups(labels, sensor, labels.max() + 1, n_units)
+        odds = self.lifetimes.update(keys, sensor, size > 1)
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered, size == 1)
         false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
-                                         candidates, size, group_units), held)
+                                         candidates, size, group_units, odds), held)
         np.add.at(self.rejected, sensor[false], 1)
         return labels, false, held, into
 
@@ -394,9 +396,10 @@ class ExistenceModel:
     def _false(self, labels: np.ndarray, sensor: np.ndarray, position: np.ndarray,
                keys: list[tuple], previous: list[Track | None], seen: np.ndarray,
                candidates: tuple[np.ndarray, np.ndarray], size: np.ndarray,
-               group_units: np.ndarray) -> np.ndarray:
+               group_units: np.ndarray, odds: np.ndarray) -> np.ndarray:
         """Indices of the lone reports judged false; updates the tracks' evidence. ``size``:
-        the reports in each report's group; ``group_units``: the units in each group."""
+        the reports in each report's group; ``group_units``: the units in each group;
+        ``odds``: each report's ln prior odds person : false (Lifetimes)."""
         self.frame += 1
         xy = position[:, :2]
         n_units = len(self.views.sensor_xy)
@@ -475,7 +478,8 @@ class ExistenceModel:
         self.gone = {key: v for key, v in self.gone.items()
                      if self.frame - v[0] <= GONE_FRAMES}
         self.tracks = tracks
-        return np.flatnonzero([tracks[key].evidence < FALSE_EVIDENCE for key in keys])
+        return np.flatnonzero([tracks[key].evidence + prior < 0.0
+                               for key, prior in zip(keys, odds.tolist())])
 
 
 def visible_share(clearance: np.ndarray) -> np.ndarray:

@@ -319,6 +319,7 @@ class WhereRule:
         witness = self.existence.witness
         repeat = self.existence.repeat_miss_rate
         acquire = self.existence.acquire_miss_rate
+        lone_false = self.existence.lifetimes.false_share()[0]
         for k, sid in enumerate(self.layout.sensor_ids):
             rng = self.errors.typical_range(k)
             along, across = self.errors.sigma(k, rng)
@@ -336,6 +337,7 @@ class WhereRule:
                 "witness": bool(witness[k]),
                 "repeat_miss_rate": round(float(repeat[k]), 3),
                 "acquire_miss_rate": round(float(acquire[k]), 3),
+                "lone_false_share": round(float(lone_false[k]), 3),
                 "rejected": int(self.existence.rejected[k]),
                 "held_jumps": int(self.existence.held[k]),
             }

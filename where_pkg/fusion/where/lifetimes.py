@@ -1,0 +1,95 @@
+"""How long each unit's lone tracks live: the prior that a lone newcomer is a false report.
+
+A false report (a flicker of the background, a reflection, a ghost skeleton) is seldom
+joined by another unit's report, and it seldom lasts: the unit's tracker drops it within a
+few frames. A real person mostly stays for seconds, however few units see them. So among a
+unit's tracks that no other unit has joined, the excess that vanish young over the young
+deaths of its tracks that others did join is the share of false reports among them. Learnt
+per unit and per age (frames lived, all of them lone), it is the prior odds that a lone
+report is false, in place of the fixed one in 200, and learnt from the stream alone. Where
+a unit's tracks do not last whoever they are (independent snapshots, names not kept) the
+young deaths say nothing, and the fixed prior stays.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: A track gone within this many frames of its first died young.
+YOUNG_FRAMES = 10
+#: Frames a track may go unreported and still be the same track: a unit that misses someone
+#: a few frames running names them the same when it sees them again, and a miss is no death.
+LIFE_GAP = 5
+#: Prior share of a unit's joined tracks that die young, and the weight in tracks of it and
+#: of the lone tracks' prior (the joined tracks' share).
+YOUNG_PRIOR = 0.05
+YOUNG_WEIGHT = 10.0
+#: Below this share of a unit's joined tracks outliving YOUNG_FRAMES its tracks do not last
+#: whoever they are, and a young death is no sign of a false report.
+LEAST_LASTING = 0.5
+
+
+class Lifetimes:
+    """Per unit, faded counts of how its tracks lived, by whether they were lone in every
+    frame so far or joined in their first, for ages 1..YOUNG_FRAMES; and each live track's
+    age."""
+
+    def __init__(self, n_units: int, keep: float, false_prior: float):
+        self.keep = keep
+        self.false_prior = false_prior
+        # (lone / joined first, reached / of them died young, age - 1, unit)
+        self.counts = np.zeros((2, 2, YOUNG_FRAMES, n_units))
+        # key -> [unit, frames seen, frames lone from the first on, joined first, last frame]
+        self.lives: dict[tuple, list] = {}
+        self.frame = 0
+
+    def update(self, keys: list[tuple], sensor: np.ndarray, joined: np.ndarray) -> np.ndarray:
+        """Count one frame's reports (``joined``: another unit's report is in its group)
+        and return, per report, the ln prior odds person : false for it (N,)."""
+        self.frame += 1
+        self.counts *= self.keep
+        share = self.false_share()
+        odds = np.full(len(keys), math.log((1.0 - self.false_prior) / self.false_prior))
+        rows = zip(keys, sensor.tolist(), joined.tolist())
+        for k, (key, unit, together) in enumerate(rows):
+            life = self.lives.get(key)
+            if life is None or life[0] != unit:
+                life = self.lives[key] = [unit, 0, 0, together, 0]
+            life[1] += 1
+            if not together and life[2] == life[1] - 1:
+                life[2] = life[1]
+            life[4] = self.frame
+            if life[2] == life[1] <= YOUNG_FRAMES:
+                p = share[life[1] - 1, unit]
+                odds[k] = math.log((1.0 - p) / p)
+            if life[1] == YOUNG_FRAMES + 1:
+                self._count(life, young=False)
+        for key in [key for key, life in self.lives.items()
+                    if self.frame - life[4] > LIFE_GAP]:
+            life = self.lives.pop(key)
+            if life[1] <= YOUNG_FRAMES:
+                self._count(life, young=True)
+        return odds
+
+    def false_share(self) -> np.ndarray:
+        """(YOUNG_FRAMES, S) the share of false reports among a unit's tracks lone in each
+        of their first a frames (row a - 1), never below the fixed prior."""
+        (lone_reached, lone_young), (joined_reached, joined_young) = self.counts
+        joined = (joined_young + YOUNG_PRIOR * YOUNG_WEIGHT) / (joined_reached + YOUNG_WEIGHT)
+        # A priori the lone die young as the joined do (no false reports beyond the prior).
+        lone = (lone_young + joined * YOUNG_WEIGHT) / (lone_reached + YOUNG_WEIGHT)
+        lasting = 1.0 - joined
+        # Lone tracks: the real ones die young as the joined do, the false ones all do.
+        excess = np.clip((lone - joined) / np.maximum(lasting, 1e-9), 0.0, 1.0 - 1e-6)
+        return np.where(lasting >= LEAST_LASTING, np.maximum(excess, self.false_prior),
+                        self.false_prior)
+
+    def _count(self, life: list, young: bool) -> None:
+        unit, age, lone, joined_first = life[:4]
+        ages = min(age, YOUNG_FRAMES)
+        self.counts[0, 0, :min(lone, ages), unit] += 1.0
+        self.counts[0, 1, :min(lone, ages), unit] += young
+        if joined_first:
+            self.counts[1, 0, :ages, unit] += 1.0
+            self.counts[1, 1, :ages, unit] += young
