@@ -16,7 +16,9 @@
 - A lone report that units which have learnt how well they see its place do not confirm,
   frame after frame, is judged false; a lone report whose track jumped away from the group
   it has been fused with stays in that group; two groups kept apart that are more likely
-  one person than two each missed by the other's witnesses are merged (existence.py).
+  one person than two each missed by the other's witnesses are merged (existence.py); the
+  prior that a lone report is false follows how often the unit's lone tracks die young
+  (lifetimes.py).
 """
 from ..common import options_from_mapping
 from ..registry import RuleSpec, register
