@@ -293,6 +293,19 @@ def test_rotation_vector_inverts_rodrigues():
     assert np.allclose(rodrigues([0.0, 0.0, math.pi / 2]), [[0, -1, 0], [1, 0, 0], [0, 0, 1]])
 
 
+def test_rotation_vector_keeps_its_digits_near_a_half_turn():
+    # A camera's rotation after turning a z-down world up is often near a half turn. There
+    # the angle from acos alone was 1e-8 rad off, and the axis from the skew part 1e-12
+    # (test_z_down_world_is_turned_up failed on some BLAS builds).
+    rng = np.random.default_rng(1)
+    for gap in (1e-2, 1e-4, 1e-6, 1e-8, 0.0):
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            v = axis / np.linalg.norm(axis) * (math.pi - gap)
+            back = rotation_vector(rodrigues(v))
+            assert np.allclose(rodrigues(back), rodrigues(v), rtol=0.0, atol=1e-12), (gap, v)
+
+
 @pytest.mark.parametrize("rpy", [(0, 0, 0), (10, -20, 130), (-5, 35, -170), (0, 90, 30),
                                  (0, -90, -60), (3, 89.9, 10)])
 def test_rpy_round_trip(rpy):

@@ -469,14 +469,17 @@ def rotation_vector(rot: np.ndarray) -> np.ndarray:
     """The rotation vector of a rotation matrix (the inverse of :func:`rodrigues`)."""
     rot = np.asarray(rot, dtype=float)
     cos = float(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
-    theta = math.acos(cos)
     axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    # The angle from its sine and cosine: acos alone loses half the digits near a half turn
+    # (1e-8 rad for the last bit of the trace, which differs between BLAS builds).
+    theta = math.atan2(float(np.linalg.norm(axis)) / 2.0, cos)
     if theta < 1e-9:
         return axis / 2.0
-    if math.pi - theta > 1e-4:
+    if cos >= 0.0:
         return axis / (2.0 * math.sin(theta)) * theta
-    # Near a half turn the skew part vanishes; the symmetric part is cos I + (1 - cos) k k^T:
-    # the axis is its longest column, the sign from the skew part while there is one.
+    # Beyond a quarter turn the skew part shrinks (to nothing at a half turn, and its
+    # rounding turns the axis); the symmetric part is cos I + (1 - cos) k k^T: the axis is
+    # its longest column, the sign from the skew part while there is one.
     outer = ((rot + rot.T) / 2.0 - cos * np.eye(3)) / (1.0 - cos)
     i = int(np.argmax(np.diag(outer)))
     k = outer[:, i]
