@@ -24,13 +24,13 @@ def feed(lifetimes, frames):
 
 
 def stream(frames, ghost_every, ghost_life):
-    """Two units that both see two people who stay, a new pair of them every 40 frames
-    (each for 120 frames), and unit 0's lone ghosts: one every ``ghost_every`` frames,
-    each for ``ghost_life`` frames."""
+    """Two units that both see people who stay, a new one every 20 frames (each for 120
+    frames), and unit 0's lone ghosts: one every ``ghost_every`` frames, each for
+    ``ghost_life`` frames."""
     out = []
     for t in range(frames):
         reports = []
-        for start in range(-120, t + 1, 40):
+        for start in range(-120, t + 1, 20):
             if t - start < 120:
                 reports += [((f"u0-{start}",), 0, True), ((f"u1-{start}",), 1, True)]
         for born in range(0, t + 1, ghost_every):
@@ -49,7 +49,7 @@ def test_a_unit_whose_lone_tracks_flicker_has_its_lone_newcomers_taken_as_false(
     # A ghost's first frame: more likely false than a person (ln odds person : false < 0).
     assert odds[-6][("ghost-594",)] < 0.0
     # Tracks others join keep the fixed prior.
-    assert odds[-1][("u1-560",)] == PRIOR_ODDS
+    assert odds[-1][("u1-580",)] == PRIOR_ODDS
     # Past the young age, a lone track that lasted is judged by the fixed prior again.
     lone = Lifetimes(2, 1.0 - 1.0 / 300, PRIOR)
     lone.counts[:] = lifetimes.counts
@@ -76,3 +76,12 @@ def test_tracks_that_never_last_say_nothing():
     # Nor in the first frames, before the joined tracks' deaths are counted, is a lone
     # report ever more likely false than a person.
     assert min(v for frame in odds for v in frame.values()) > 0.0
+
+
+def test_a_unit_that_names_every_frame_afresh_where_no_other_unit_sees_keeps_its_reports():
+    # No joined track has shown how long its tracks last: that they all die young says
+    # nothing (test_fusion_guard's steady units, each frame a new name, found it).
+    lifetimes = Lifetimes(2, 1.0 - 1.0 / 300, PRIOR)
+    odds = feed(lifetimes, [[((f"f{t}",), 0, False)] for t in range(600)])
+    assert np.all(lifetimes.false_share() == PRIOR)
+    assert all(v == PRIOR_ODDS for frame in odds for v in frame.values())

@@ -7,8 +7,9 @@ unit's tracks that no other unit has joined, the excess that vanish young over t
 deaths of its tracks that others did join is the share of false reports among them. Learnt
 per unit and per age (frames lived, all of them lone), it is the prior odds that a lone
 report is false, in place of the fixed one in 200, and learnt from the stream alone. Where
-a unit's tracks do not last whoever they are (independent snapshots, names not kept) the
-young deaths say nothing, and the fixed prior stays.
+a unit's tracks do not last whoever they are (independent snapshots, names not kept), or
+before its joined tracks have shown that they last, the young deaths say nothing, and the
+fixed prior stays.
 """
 from __future__ import annotations
 
@@ -26,8 +27,11 @@ LIFE_GAP = 5
 YOUNG_PRIOR = 0.05
 YOUNG_WEIGHT = 10.0
 #: Below this share of a unit's joined tracks outliving YOUNG_FRAMES its tracks do not last
-#: whoever they are, and a young death is no sign of a false report.
+#: whoever they are, and a young death is no sign of a false report ...
 LEAST_LASTING = 0.5
+#: ... nor before this many of its joined tracks have shown how long its tracks last (a unit
+#: that names each frame afresh and sees a place no other unit sees has none).
+LEAST_JOINED = 3.0
 
 
 class Lifetimes:
@@ -82,8 +86,8 @@ class Lifetimes:
         lasting = 1.0 - joined
         # Lone tracks: the real ones die young as the joined do, the false ones all do.
         excess = np.clip((lone - joined) / np.maximum(lasting, 1e-9), 0.0, 1.0 - 1e-6)
-        return np.where(lasting >= LEAST_LASTING, np.maximum(excess, self.false_prior),
-                        self.false_prior)
+        informed = (lasting >= LEAST_LASTING) & (joined_reached >= LEAST_JOINED)
+        return np.where(informed, np.maximum(excess, self.false_prior), self.false_prior)
 
     def _count(self, life: list, young: bool) -> None:
         unit, age, lone, joined_first = life[:4]
