@@ -156,6 +156,12 @@ class Room:
         return Room((self.x[0] + margin, self.x[1] - margin),
                     (self.y[0] + margin, self.y[1] - margin), self.furniture)
 
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Whether each floor point (..., 2) lies in the rectangle, edges included."""
+        points = np.asarray(points, dtype=float)
+        x, y = points[..., 0], points[..., 1]
+        return (x >= self.x[0]) & (x <= self.x[1]) & (y >= self.y[0]) & (y <= self.y[1])
+
     def clear(self, point: np.ndarray, margin: float) -> bool:
         """Whether a body of radius ``margin`` at floor ``point`` keeps out of the furniture."""
         return all(float(f.clearance(point)[0]) >= margin for f in self.furniture)
@@ -263,8 +269,8 @@ class Crowd:
     this step and picks a new waypoint. A scripted person does not look where they go, so a
     walker they come within ``min_spacing`` of steps aside (even from a pause), as fast as
     a walker can: two bodies never stand in one place, where no sensor could tell them
-    apart. Walkers are placed ``min_spacing`` apart at the start, so
-    walkers keep the spacing among themselves at every step. Nor do walkers start, aim or
+    apart. Walkers are placed ``min_spacing`` apart at the start, so walkers keep the
+    spacing among themselves at every step. Nor do walkers start, aim or
     step where their body would overlap the room's furniture (scripted people go where their
     path says).
 
@@ -431,9 +437,7 @@ class Crowd:
         for turn in ASIDE_TURNS:
             a = angle + math.radians(turn)
             proposal = here + reach * np.array([math.cos(a), math.sin(a)])
-            inside = (area.x[0] <= proposal[0] <= area.x[1]
-                      and area.y[0] <= proposal[1] <= area.y[1])
-            if (inside and self._clear(k, proposal)
+            if (area.contains(proposal) and self._clear(k, proposal)
                     and not self._blocked(i, here, proposal)):
                 self.floor[i] = proposal
                 break

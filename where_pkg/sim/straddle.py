@@ -146,8 +146,7 @@ def _stretch(sid: str, side: int, gap: float, geometries: Mapping[str, SensorGeo
     ok &= (depth >= geo.depth_range[0]) & (depth <= geo.depth_range[1])
     inner = room.inset(radius)
     flat = floor.reshape(-1, 2)
-    ok &= ((flat[:, 0] >= inner.x[0]) & (flat[:, 0] <= inner.x[1]) & (flat[:, 1] >= inner.y[0])
-           & (flat[:, 1] <= inner.y[1])).reshape(-1, 2).all(axis=1)
+    ok &= inner.contains(floor).all(axis=1)
     if room.furniture:
         ok &= np.array([room.clear(p, radius) for p in flat]).reshape(-1, 2).all(axis=1)
     seen = {other: _witnessed(geometries[other], lifted, middle, out)

@@ -14,6 +14,7 @@ fixed prior stays.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,18 +35,28 @@ LEAST_LASTING = 0.5
 LEAST_JOINED = 3.0
 
 
+@dataclass
+class Life:
+    """One unit track's life so far."""
+
+    unit: int
+    joined_first: bool     # another unit's report joined it in its first frame
+    frames: int = 0        # frames it was reported
+    lone: int = 0          # of its first frames, how many in a row no other unit joined
+    last: int = 0          # the last frame it was reported
+
+
 class Lifetimes:
     """Per unit, faded counts of how its tracks lived, by whether they were lone in every
     frame so far or joined in their first, for ages 1..YOUNG_FRAMES; and each live track's
-    age."""
+    life."""
 
     def __init__(self, n_units: int, keep: float, false_prior: float):
         self.keep = keep
         self.false_prior = false_prior
         # (lone / joined first, reached / of them died young, age - 1, unit)
         self.counts = np.zeros((2, 2, YOUNG_FRAMES, n_units))
-        # key -> [unit, frames seen, frames lone from the first on, joined first, last frame]
-        self.lives: dict[tuple, list] = {}
+        self.lives: dict[tuple, Life] = {}      # by (sensor, name): the unit is in the key
         self.frame = 0
 
     def update(self, keys: list[tuple], sensor: np.ndarray, joined: np.ndarray) -> np.ndarray:
@@ -58,21 +69,21 @@ class Lifetimes:
         rows = zip(keys, sensor.tolist(), joined.tolist())
         for k, (key, unit, together) in enumerate(rows):
             life = self.lives.get(key)
-            if life is None or life[0] != unit:
-                life = self.lives[key] = [unit, 0, 0, together, 0]
-            life[1] += 1
-            if not together and life[2] == life[1] - 1:
-                life[2] = life[1]
-            life[4] = self.frame
-            if life[2] == life[1] <= YOUNG_FRAMES:
-                p = share[life[1] - 1, unit]
+            if life is None:
+                life = self.lives[key] = Life(unit, together)
+            life.frames += 1
+            if not together and life.lone == life.frames - 1:
+                life.lone = life.frames
+            life.last = self.frame
+            if life.lone == life.frames <= YOUNG_FRAMES:
+                p = share[life.frames - 1, unit]
                 odds[k] = math.log((1.0 - p) / p)
-            if life[1] == YOUNG_FRAMES + 1:
+            if life.frames == YOUNG_FRAMES + 1:
                 self._count(life, young=False)
         for key in [key for key, life in self.lives.items()
-                    if self.frame - life[4] > LIFE_GAP]:
+                    if self.frame - life.last > LIFE_GAP]:
             life = self.lives.pop(key)
-            if life[1] <= YOUNG_FRAMES:
+            if life.frames <= YOUNG_FRAMES:
                 self._count(life, young=True)
         return odds
 
@@ -89,11 +100,11 @@ class Lifetimes:
         informed = (lasting >= LEAST_LASTING) & (joined_reached >= LEAST_JOINED)
         return np.where(informed, np.maximum(excess, self.false_prior), self.false_prior)
 
-    def _count(self, life: list, young: bool) -> None:
-        unit, age, lone, joined_first = life[:4]
-        ages = min(age, YOUNG_FRAMES)
-        self.counts[0, 0, :min(lone, ages), unit] += 1.0
-        self.counts[0, 1, :min(lone, ages), unit] += young
-        if joined_first:
-            self.counts[1, 0, :ages, unit] += 1.0
-            self.counts[1, 1, :ages, unit] += young
+    def _count(self, life: Life, young: bool) -> None:
+        ages = min(life.frames, YOUNG_FRAMES)
+        lone = min(life.lone, ages)
+        self.counts[0, 0, :lone, life.unit] += 1.0
+        self.counts[0, 1, :lone, life.unit] += young
+        if life.joined_first:
+            self.counts[1, 0, :ages, life.unit] += 1.0
+            self.counts[1, 1, :ages, life.unit] += young
