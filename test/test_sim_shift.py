@@ -149,6 +149,19 @@ def test_camera_does_not_report_a_person_whose_feet_are_cut_off():
     assert all(f.people[0].seen_by for f in camera)              # the others see the feet
 
 
+def test_a_cameras_false_reports_are_floor_points_in_its_view():
+    """A camera reports a false box as it reports a real one: the floor point under its foot,
+    through its calibration, within its depth range (not a point in mid-air or underground)."""
+    sc = plaza(false_positive_rate=0.5, duration=4.0)
+    ghosts = [d for f in Simulation(sc).run() for d in f.detections
+              if f.sources[(d.sensor, d.name)] is None]
+    assert len(ghosts) > 100
+    for det in ghosts:
+        geo = sc.layout.geometry(det.sensor)
+        assert abs(geo.to_psn(np.array(det.position))[2]) < 1e-9
+        assert geo.depth_range[0] <= det.position[2] <= geo.depth_range[1]
+
+
 def test_snapshot_frames_are_independent():
     sc = scenario(snapshot=True, rate=0.1, duration=200.0, false_positive_rate=0.5)
     frames = Simulation(sc).run()

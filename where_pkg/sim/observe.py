@@ -26,6 +26,8 @@ from ..layout import Layout
 OCCLUSION_SAMPLES = 8
 #: Body size of a false positive (a person-sized blob), metres.
 GHOST_WIDTH, GHOST_HEIGHT = 0.45, 1.7
+#: Foot pixels drawn for a camera's false box before giving up (its floor may be out of view).
+GHOST_TRIES = 20
 #: Nearest optical depth at which a point is still projected (avoids dividing by ~0).
 MIN_PROJECTION_DEPTH = 0.05
 
@@ -346,12 +348,18 @@ class Observer:
         """
         vis = views.visible
         pixel = np.stack([0.5 * (vis[..., 0] + vis[..., 2]), vis[..., 3]], -1) + pixel_noise
-        ray = np.concatenate([(pixel - self.centre_px[:, None]) / self.focal[:, None],
+        return self._on_floor(pixel)
+
+    def _on_floor(self, pixel: np.ndarray, units: slice = slice(None)) -> np.ndarray:
+        """(S, n, 3) the floor points (z = 0, through the calibrated poses) of pixels
+        (S, n, 2) of the ``units``, in their calibrated optical frames; NaN where the ray
+        misses the floor."""
+        ray = np.concatenate([(pixel - self.centre_px[units, None]) / self.focal[units, None],
                               np.ones(pixel.shape[:2] + (1,))], -1)
-        drop = np.einsum("snk,sk->sn", ray, self.calibrated_rotation[:, 2, :])
+        drop = np.einsum("snk,sk->sn", ray, self.calibrated_rotation[units, 2, :])
         hits = drop < -MIN_FOOT_RAY_DROP
-        scale = np.where(hits, self.calibrated_height[:, None] / np.where(hits, -drop, 1.0),
-                         np.nan)
+        scale = np.where(hits, self.calibrated_height[units, None]
+                         / np.where(hits, -drop, 1.0), np.nan)
         return ray * scale[..., None]
 
     @staticmethod
@@ -400,13 +408,19 @@ class Observer:
         alive = [g for g in self.ghosts[s] if g.frames_left > 0]
         life = 1.0 if self.snapshot else max(m.false_positive_frames, 1.0)
         for _ in range(self.ghost_rng.poisson(m.false_positive_rate / life)):
-            alive.append(self._new_ghost(s, int(self.ghost_rng.geometric(1.0 / life))))
+            frames = int(self.ghost_rng.geometric(1.0 / life))
+            ghost = (self._new_camera_ghost(s, frames) if m.unit_kind == CAMERA
+                     else self._new_depth_ghost(s, frames))
+            if ghost is not None:
+                alive.append(ghost)
         for ghost in alive:
             ghost.frames_left -= 1
         self.ghosts[s] = alive
         return alive
 
-    def _new_ghost(self, s: int, frames: int) -> Ghost:
+    def _new_depth_ghost(self, s: int, frames: int) -> Ghost:
+        """A depth unit's false blob: person-sized, anywhere across the image's middle rows,
+        at a depth within range; reported at its centre."""
         rng = self.ghost_rng
         (fx, fy), (cx, cy), (width, high) = self.focal[s], self.centre_px[s], self.size[s]
         z = rng.uniform(*self.depth_range[s])
@@ -417,6 +431,25 @@ class Observer:
         position = (float((u - cx) * z / fx), float((v - cy) * z / fy), float(z))
         return Ghost(self.namers[s].new_name(), position,
                      tuple(self.roi(box).tolist()), frames)
+
+    def _new_camera_ghost(self, s: int, frames: int) -> Ghost | None:
+        """A camera's false box: like its real ones, a floor point under the box's foot
+        (through its calibration) within its depth range. None if GHOST_TRIES foot pixels
+        drawn over the image give none (a camera that hardly sees the floor)."""
+        rng = self.ghost_rng
+        (fx, fy), (width, high) = self.focal[s], self.size[s]
+        for _ in range(GHOST_TRIES):
+            foot = np.array([[[rng.uniform(0.0, width), rng.uniform(0.0, high)]]])
+            point = self._on_floor(foot, slice(s, s + 1))[0, 0]
+            if np.isfinite(point).all() and (self.depth_range[s, 0] <= point[2]
+                                             <= self.depth_range[s, 1]):
+                (u, v), z = foot[0, 0], point[2]
+                half_w = 0.5 * fx * GHOST_WIDTH / z
+                box = np.clip([u - half_w, v - fy * GHOST_HEIGHT / z, u + half_w, v],
+                              0.0, [width, high, width, high])
+                return Ghost(self.namers[s].new_name(), tuple(point.tolist()),
+                             tuple(self.roi(box).tolist()), frames)
+        return None
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
