@@ -17,8 +17,8 @@ def feed(lifetimes, frames):
     out = []
     for reports in frames:
         keys = [r[0] for r in reports]
-        odds = lifetimes.update(keys, np.array([r[1] for r in reports], dtype=np.intp),
-                                np.array([r[2] for r in reports], dtype=bool))
+        odds, _ = lifetimes.update(keys, np.array([r[1] for r in reports], dtype=np.intp),
+                                   np.array([r[2] for r in reports], dtype=bool))
         out.append(dict(zip(keys, odds.tolist())))
     return out
 

@@ -74,8 +74,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"frames, noise {v['sigma_along_m']} m along / {v['sigma_across_m']} m "
                   f"across at {v['range_m']} m, detects {v['detection_rate']:.0%} of people "
                   f"in view ({'a witness' if v['witness'] else 'not yet a witness'}), "
-                  f"{v['rejected']} reports judged false, {v['held_jumps']} jumps held",
-                  file=sys.stderr)
+                  f"{v['rejected']} reports judged false, {v['held_jumps']} jumps held, "
+                  f"people reported at {_band(v)}", file=sys.stderr)
     if args.report:
         text = json.dumps(learnt, indent=2, sort_keys=True)
         if args.report == "-":
@@ -88,6 +88,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"where_fuse: cannot write {args.report}: {err.strerror}", file=sys.stderr)
                 return 2
     return 0
+
+
+def _band(learnt: dict) -> str:
+    """A unit's learnt band of report heights, as the summary line says it."""
+    if learnt.get("height_m") is None:
+        return "heights not learnt yet"
+    return f"{learnt['height_m']} ± {learnt['height_spread_m']} m high"
 
 
 def fuse_stream(fuser: Fuser, source: IO[str], sink: IO[str], name: str,

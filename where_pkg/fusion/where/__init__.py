@@ -18,7 +18,8 @@
   it has been fused with stays in that group; two groups kept apart that are more likely
   one person than two each missed by the other's witnesses are merged (existence.py); the
   prior that a lone report is false follows how often the unit's lone tracks die young
-  (lifetimes.py).
+  (lifetimes.py), and is lowered for a newcomer at a height none of the unit's people is
+  reported at (heights.py).
 """
 from ..common import options_from_mapping
 from ..registry import RuleSpec, register

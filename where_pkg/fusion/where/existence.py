@@ -51,6 +51,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..common import units_in_groups
+from .heights import Heights
 from .lifetimes import Lifetimes
 from .visibility import BODY_WIDTH, SensorViews
 
@@ -138,6 +139,7 @@ class ExistenceModel:
         self.gone: dict[tuple, tuple[int, np.ndarray]] = {}
         self.frame = 0
         self.lifetimes = Lifetimes(n, self.keep, FALSE_PRIOR)
+        self.heights = Heights(n)
 
     @property
     def detection_rate(self) -> np.ndarray:
@@ -205,7 +207,8 @@ class ExistenceModel:
               sigma: np.ndarray, keys: list[tuple], candidates: tuple[np.ndarray, np.ndarray],
               remembered: dict[tuple[int, int], float], learn: bool = True,
               present: np.ndarray | None = None, apart: tuple | None = None,
-              gate: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+              gate: float = 0.0, sides: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One frame's groups (labels) judged: learn from them (with ``learn``), then
         (labels, false, held, into): the groups with those that are one person unseen
         merged, the reports judged false, and the jumped reports held in the group of
@@ -213,7 +216,8 @@ class ExistenceModel:
         association memory's pairs of this frame; ``present`` (S,): the units whose frame
         this is (default: those with a report); ``apart`` (a, b, cost): pairs of groups that
         could be one person beyond the ``gate``, and what merging them costs (the rule's
-        ``_groups_apart``).
+        ``_groups_apart``); ``sides`` (low, high) (N,): whether a report's height may count
+        as too low, too high (SensorViews.height_sides; default: both).
         A unit without a frame (silent, cut off, late) neither witnesses nor learns."""
         n_units = len(self.views.sensor_xy)
         if present is None:
@@ -246,7 +250,16 @@ class ExistenceModel:
                                     keys)
         size = np.bincount(labels)[labels]
         group_units = units_in_groups(labels, sensor, labels.max() + 1, n_units)
-        odds = self.lifetimes.update(keys, sensor, size > 1)
+        low, high = (np.ones(len(sensor), dtype=bool),) * 2 if sides is None else sides
+        height = position[:, 2]
+        if learn:
+            whole = low & high & (size > 1)
+            self.heights.learn(sensor[whole], height[whole])
+        odds, newcomer = self.lifetimes.update(keys, sensor, size > 1)
+        # A newcomer's height (a person who has lived in a unit's view may since have sat
+        # down or fallen).
+        new = np.flatnonzero(newcomer)
+        odds[new] += self.heights.log_ratio(sensor[new], height[new], low[new], high[new])
         held, into = self._held_jumps(labels, sensor, xy, keys, remembered, size == 1)
         false = np.setdiff1d(self._false(labels, sensor, position, keys, previous, seen,
                                          candidates, size, group_units, odds), held)

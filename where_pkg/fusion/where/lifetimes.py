@@ -59,13 +59,16 @@ class Lifetimes:
         self.lives: dict[tuple, Life] = {}      # by (sensor, name): the unit is in the key
         self.frame = 0
 
-    def update(self, keys: list[tuple], sensor: np.ndarray, joined: np.ndarray) -> np.ndarray:
+    def update(self, keys: list[tuple], sensor: np.ndarray, joined: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
         """Count one frame's reports (``joined``: another unit's report is in its group)
-        and return, per report, the ln prior odds person : false for it (N,)."""
+        and return, per report (N,), the ln prior odds person : false for it and whether
+        it is a newcomer (a track lone in each of its first frames, at most YOUNG_FRAMES)."""
         self.frame += 1
         self.counts *= self.keep
         share = self.false_share()
         odds = np.full(len(keys), math.log((1.0 - self.false_prior) / self.false_prior))
+        newcomer = np.zeros(len(keys), dtype=bool)
         rows = zip(keys, sensor.tolist(), joined.tolist())
         for k, (key, unit, together) in enumerate(rows):
             life = self.lives.get(key)
@@ -76,6 +79,7 @@ class Lifetimes:
                 life.lone = life.frames
             life.last = self.frame
             if life.lone == life.frames <= YOUNG_FRAMES:
+                newcomer[k] = True
                 p = share[life.frames - 1, unit]
                 odds[k] = math.log((1.0 - p) / p)
             if life.frames == YOUNG_FRAMES + 1:
@@ -85,7 +89,7 @@ class Lifetimes:
             life = self.lives.pop(key)
             if life.frames <= YOUNG_FRAMES:
                 self._count(life, young=True)
-        return odds
+        return odds, newcomer
 
     def false_share(self) -> np.ndarray:
         """(YOUNG_FRAMES, S) the share of false reports among a unit's tracks lone in each

@@ -139,7 +139,7 @@ class WhereRule:
             apart = self._groups_apart(labels, position, cov, sensor, remembered)
             labels, false, held, into = self.existence.judge(
                 labels, sensor, position, sigma, keys, candidates, remembered, teaching,
-                batch.present, apart, self.gate)
+                batch.present, apart, self.gate, self.views.height_sides(batch))
         self.memory.update(keys, multi_member_groups(labels), remembered)
         owner = owners_from_labels(labels, batch.order)
         # The person's position: the mean of the group's centred, corrected detections.
@@ -311,8 +311,9 @@ class WhereRule:
     # -- what it learnt ---------------------------------------------------------------------
     def report(self) -> dict[str, dict]:
         """What the rule has learnt of each unit, by sensor id (for diagnostics and
-        ``where_fuse --report``): the pairs it learnt from, its offsets, and its noise at
-        the typical range of its pairs."""
+        ``where_fuse --report``): the pairs it learnt from, its offsets, its noise at
+        the typical range of its pairs, how it detects and reports falsely, and the band of
+        heights its people are reported at (None before it is learnt)."""
         out = {}
         trusted = self.offsets.trusted
         detection_rate = self.existence.detection_rate
@@ -323,6 +324,7 @@ class WhereRule:
         for k, sid in enumerate(self.layout.sensor_ids):
             rng = self.errors.typical_range(k)
             along, across = self.errors.sigma(k, rng)
+            band = self.existence.heights.band(k)
             out[sid] = {
                 "pairs": int(self.offsets.pairs[k]),
                 "corrected": bool(trusted[k]),
@@ -338,6 +340,8 @@ class WhereRule:
                 "repeat_miss_rate": round(float(repeat[k]), 3),
                 "acquire_miss_rate": round(float(acquire[k]), 3),
                 "lone_false_share": round(float(lone_false[k]), 3),
+                "height_m": None if band is None else round(band[0], 3),
+                "height_spread_m": None if band is None else round(band[1], 3),
                 "rejected": int(self.existence.rejected[k]),
                 "held_jumps": int(self.existence.held[k]),
             }

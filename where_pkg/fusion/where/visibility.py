@@ -38,6 +38,7 @@ class SensorViews:
         self.depth_min = np.array([g.depth_range[0] for g in geos])
         self.depth_max = np.array([g.depth_range[1] for g in geos])
         self.right_edge = np.array([g.image_size[0] - 1.0 for g in geos])
+        self.bottom_edge = np.array([g.image_size[1] - 1.0 for g in geos])
         self.fx = np.array([g.fx for g in geos])
         # Optical x and z axes in psn, per sensor: a point's optical x = optical_x . (p - t).
         self.optical_x = layout.stacked_rotation[:, :, 0]
@@ -72,6 +73,19 @@ class SensorViews:
             shift[cut] = (0.5 * hidden * outwards)[:, None] * self.lateral[sensor[cut]]
             sigma[cut] = 0.25 * hidden + 0.5 * self.view_margin
         return shift, sigma
+
+    def height_sides(self, batch: DetectionBatch) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) (low, high): whether a detection's height may be told too low or too high.
+        A box the image's top cuts shows a body without its head, and the detector's centre
+        of it lies lower than the body's: too low says nothing, too high does. The bottom
+        cut the other way round. A box cut at both, or overlapped by a nearer detection's
+        of its unit (a body partly hidden), says nothing."""
+        y0, high, sensor = batch.roi[:, 1], batch.roi[:, 3], batch.sensor
+        top, bottom = y0 <= 1.0, y0 + high >= self.bottom_edge[sensor]
+        x0, x1, depth = batch.roi[:, 0], batch.roi[:, 0] + batch.roi[:, 2], batch.optical[:, 2]
+        hidden = ((sensor[:, None] == sensor[None]) & (depth[None] < depth[:, None])
+                  & (x0[None] < x1[:, None]) & (x0[:, None] < x1[None])).any(axis=1)
+        return ~(top | hidden), ~(bottom | hidden)
 
     def _frustum(self, points: np.ndarray, sensors: np.ndarray):
         rel = points - self.position[sensors]
