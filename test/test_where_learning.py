@@ -49,6 +49,17 @@ def test_undeclared_near_surface_reports_are_learnt_as_a_bias():
     assert np.mean(errors[-150:] == 0) >= 0.98
 
 
+def test_an_undeclared_bias_is_learnt_in_the_first_frames():
+    # The same reports, the first second of six seeds: before the offsets are first solved
+    # each person is two (14 wrong frames of 180 when first solved after 5 frames).
+    wrong = 0
+    for seed in range(1, 7):
+        layout, frames = simulated("ring6_crowd.yaml", seed=seed, surface_bias=0.0,
+                                   surface_offset=0.2, duration=1.0)
+        wrong += int(np.sum(learnt(layout, frames)[1] != 0))
+    assert wrong <= 8
+
+
 def test_a_unit_whose_frames_lag_is_learnt_as_a_lag():
     # Every second unit reports what it saw 6 frames ago (200 ms at 30 Hz).
     layout, frames = simulated("ring6_crowd.yaml", clock_skew=0.2, duration=12.0)

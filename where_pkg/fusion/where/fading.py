@@ -21,12 +21,15 @@ def add_at(target: np.ndarray, index, values) -> None:
 
 
 class FadingPairs:
-    """Per-frame batches of pairs, faded over ``window`` frames, solved every
-    RESOLVE_EARLY frames during the first WARM_UP (while the first estimates build up),
-    then every RESOLVE_EVERY."""
+    """Per-frame batches of pairs, faded over ``window`` frames, solved in each of the
+    first RESOLVE_FIRST frames (a unit's bias or noise beyond its prior splits people from
+    the first frame, and the second can use what the first taught), every RESOLVE_EARLY
+    during the first WARM_UP (while the first estimates build up), then every
+    RESOLVE_EVERY."""
 
     RESOLVE_EVERY = 30
     RESOLVE_EARLY = 5
+    RESOLVE_FIRST = 3
     WARM_UP = 300
 
     def __init__(self, window: int):
@@ -41,7 +44,7 @@ class FadingPairs:
             self.pending.append((self.frames, *arrays))
         self.frames += 1
         every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
-        return self.frames % every == 0
+        return self.frames <= self.RESOLVE_FIRST or self.frames % every == 0
 
     def take(self) -> tuple[float, tuple[np.ndarray, ...] | None]:
         """(how much the sums fade since the last fold, the pending pairs concatenated with
