@@ -5,9 +5,10 @@ import rospy
 
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.detections import Detection, FusedHuman
+from where_pkg.gestures.core import GestureEvent
 from where_pkg.ros.convert import (camera_info_to_msg, depth_from_image_msg, depth_to_image_msg,
-                                   detections_from_msg, detections_to_msg, human_from_msg,
-                                   human_to_msg, where_to_msg)
+                                   detections_from_msg, detections_to_msg, gesture_from_msg,
+                                   gesture_to_msg, human_from_msg, human_to_msg, where_to_msg)
 
 DET = Detection("id1", "p03", (0.25, -0.5, 2.75), (120.0, 40.0, 60.0, 200.0), 0.75,
                 ((0.25, -1.1, 2.7),), ("head",))
@@ -15,6 +16,13 @@ DET = Detection("id1", "p03", (0.25, -0.5, 2.75), (120.0, 40.0, 60.0, 200.0), 0.
 
 def test_human_round_trip():
     assert human_from_msg(human_to_msg(DET)) == DET
+
+
+def test_gesture_round_trip():
+    event = GestureEvent("alice", "wave", 0.75, 12.5, 14.25)
+    msg = gesture_to_msg(event, rospy.Time.from_sec(14.5), "psn")
+    assert msg.header.frame_id == "psn" and msg.header.stamp.to_sec() == 14.5
+    assert gesture_from_msg(msg) == event
 
 
 def test_detection_array_round_trip():

@@ -11,7 +11,6 @@ arrival, reported, and (``correct_skew``) taken out of its stamps before anythin
 from __future__ import annotations
 
 import collections
-import logging
 import math
 import re
 import statistics
@@ -24,8 +23,6 @@ from .detections import Detection, DetectionError, FusedHuman, validate_detectio
 from .fusion import Fuser
 from .geometry import SensorGeometry
 from .layout import ConfigError, Layout
-
-log = logging.getLogger(__name__)
 
 #: Reasons a unit's message is refused, as counted in diagnostics, in the order checked.
 REASONS = ("publisher", "flood", "unknown_sensor", "wrong_topic", "frame_id", "bad_stamp",

@@ -79,10 +79,3 @@ class Intrinsics:
         p = np.asarray(points_optical, dtype=float)
         z = p[..., 2]
         return np.stack([self.fx * p[..., 0] / z + self.cx, self.fy * p[..., 1] / z + self.cy], -1)
-
-
-def depth_to_points(depth_mm: np.ndarray, intrinsics: Intrinsics,
-                    rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """Optical-frame points (N, 3), metres, of the pixels (rows, cols) of a depth image."""
-    z = depth_mm[rows, cols].astype(np.float32) * np.float32(0.001)
-    return np.column_stack([intrinsics.ray_x[cols] * z, intrinsics.ray_y[rows] * z, z])

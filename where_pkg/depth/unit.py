@@ -87,9 +87,3 @@ class SimDepthCamera:
     def render(self, bodies: Sequence[BodyPose]) -> np.ndarray:
         """One (H, W) uint16 millimetre frame of these people."""
         return self.renderer.render(bodies)
-
-
-def capture_intrinsics(layout: Layout, sensor: str,
-                       size: Sequence[int] | None = None) -> Intrinsics:
-    """The intrinsics of a sensor's view at ``size`` (default: the calibration's image)."""
-    return Intrinsics.from_geometry(layout.geometry(sensor), size)
