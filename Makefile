@@ -27,8 +27,9 @@ eval: setup
 eval-shift: setup
 	@tools/env.sh where_eval run shift
 
+# flake8's settings and what it checks are in setup.cfg (the lint test runs the same).
 lint:
-	@tools/env.sh python3 -m flake8 --max-line-length=100 where_pkg test bench scripts tools/bench.py
+	@tools/env.sh python3 -m flake8
 
 clean:
 	rm -rf .ws

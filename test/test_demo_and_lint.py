@@ -23,9 +23,9 @@ def test_demo_runs_and_reports_every_method(tmp_path):
 
 @pytest.mark.skipif(shutil.which("flake8") is None, reason="flake8 not installed")
 def test_flake8_is_clean():
-    out = subprocess.run([sys.executable, "-m", "flake8", "--max-line-length=100", "where_pkg",
-                          "test", "bench"], cwd=ROOT, capture_output=True, text=True,
-                         timeout=120)
+    """As ``make lint``: flake8 from the root, its settings and files from setup.cfg."""
+    out = subprocess.run([sys.executable, "-m", "flake8"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
 
 
