@@ -12,8 +12,11 @@ demo: setup
 demo-offline: setup
 	@tools/env.sh where_demo
 
+# Every tier (TIER=rostest, core, master or netns: that one alone; setup.cfg says which is
+# which).
+TIER ?= all
 test: setup
-	@tools/test.sh
+	@TIER=$(TIER) tools/test.sh
 
 # Speed figures, written to docs/benchmarks.md (about 5-10 minutes).
 bench: setup

@@ -16,6 +16,18 @@ FIGURE_SCENES = sorted(glob.glob(os.path.join(SCENARIOS, "fig*.yaml")))
 METHODS = ("paper", "where", "distance")
 
 
+#: The tiers, one per test (setup.cfg describes them).
+TIERS = ("core", "master", "netns")
+
+
+def pytest_collection_modifyitems(items):
+    """Every test gets its tier: netns or master where it says so, master where it uses
+    the ``master`` fixture, else core."""
+    for item in items:
+        if not any(item.get_closest_marker(tier) for tier in TIERS):
+            item.add_marker("master" if "master" in item.fixturenames else "core")
+
+
 @pytest.fixture
 def paper_layout():
     return load_layout(os.path.join(CONFIG, "paper.yaml"))

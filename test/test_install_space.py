@@ -97,6 +97,7 @@ def test_where_demo_from_the_install_space(installed):
     assert (tmp / "out" / "demo" / "where_where.jsonl").is_file()
 
 
+@pytest.mark.master
 def test_psn_launch_from_the_install_space_publishes_where(installed):
     ws, env, tmp = installed
     from where_pkg.ros.common import free_port

@@ -260,18 +260,26 @@ class Psn:
         return "\n".join(out)
 
 
+def unavailable(reason: str) -> None:
+    """Skip where namespaces cannot be made, but fail under CI=true: CI runs as root on a
+    machine that can, and a skip there would hide a broken test."""
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"CI=true and the multi-host test cannot run: {reason}")
+    pytest.skip(reason)
+
+
 @pytest.fixture
 def psn(tmp_path, request):
     """The hosts with master.launch, four unit.launch and the observer running; every
     process and namespace removed afterwards, also when the test or this fixture fails."""
     reason = cannot_make_namespaces()
     if reason:
-        pytest.skip(reason)
+        unavailable(reason)
     remove_orphans()
     try:
         net = Network()
     except NetnsError as err:
-        pytest.skip(f"cannot build the test network: {err}")
+        unavailable(f"cannot build the test network: {err}")
     request.addfinalizer(net.close)          # even if what follows fails
 
     def interrupt(signum, _frame):
@@ -348,6 +356,7 @@ def link_bound(outage_s: float, capped: bool) -> float:
     return (RTO_MAX_S if capped else outage_s) + TOLERANCE_S
 
 
+@pytest.mark.netns
 def test_psn_across_hosts(psn):
     """/where right across the hosts, through each fault in turn (module docstring)."""
     rec = psn.records

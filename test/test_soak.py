@@ -52,6 +52,7 @@ def small_run(tmp_path_factory):
     return out, json.loads(path.read_text())
 
 
+@pytest.mark.master
 def test_a_small_soak_reports_every_figure(small_run):
     out, figures = small_run
     for key in ("where_hz", "markers_hz", "image_hz", "latency_p50_ms", "latency_p99_ms",
@@ -76,6 +77,7 @@ def test_a_small_soak_reports_every_figure(small_run):
     assert "soak: t+    3 s: RSS" in out.stderr        # progress, on stderr
 
 
+@pytest.mark.master
 def test_the_burst_is_reported(small_run):
     out, figures = small_run
     burst = figures["burst"]
