@@ -6,7 +6,9 @@ truth (``truth.jsonl``: who is in each frame and which units can see them). The 
 their files independently (no common clock), so /where is judged against a count that does
 not change during the scene: the test first checks the scene keeps the same number of people
 in view of at least one unit all along, then that /where holds that many in at least
-``~min_fraction`` of its messages, after ``~warmup`` seconds for the units' background models.
+``~min_fraction`` of its messages, judged from when every unit of the layout has published
+``~warmup_frames`` frames on its ``detector`` topic (its background model learnt; a unit
+started late or slowed by a loaded machine is waited for, up to ``~ready_timeout``).
 """
 import os
 import sys
@@ -17,7 +19,8 @@ import unittest
 import rospy
 import rostest
 
-from where_pkg.msg import WhereArray
+from where_pkg.msg import DetectionArray, WhereArray
+from where_pkg.ros.common import layout_from_param
 from where_pkg.sim.records import read_truth
 
 
@@ -38,7 +41,7 @@ class OniPsn(unittest.TestCase):
                     counts_seen.append(len(msg.humans))
 
         rospy.Subscriber("/where", WhereArray, on_where, queue_size=100)
-        time.sleep(rospy.get_param("~warmup", 5.0))
+        self.wait_for_units(lock)
         judging.set()
         time.sleep(rospy.get_param("~duration", 8.0))
         judging.clear()
@@ -51,6 +54,33 @@ class OniPsn(unittest.TestCase):
               f"people of the recording; counts {histogram}")
         self.assertGreaterEqual(right, rospy.get_param("~min_fraction", 0.95),
                                 f"counts {histogram}, expected {expected}")
+
+    def wait_for_units(self, lock):
+        """Until every unit of /psn has published ~warmup_frames detector frames."""
+        layout = layout_from_param(rospy.get_param("/psn", None), "/psn")
+        frames = {sid: 0 for sid in layout.sensor_ids}
+
+        def on_detector(_msg, sid):
+            with lock:
+                frames[sid] += 1
+
+        subs = [rospy.Subscriber(f"/{sid}/detector", DetectionArray, on_detector, sid,
+                                 queue_size=50) for sid in frames]
+        warm = int(rospy.get_param("~warmup_frames", 150))
+        timeout = float(rospy.get_param("~ready_timeout", 60.0))
+        deadline = time.monotonic() + timeout
+        try:
+            while True:
+                with lock:
+                    slow = {sid: n for sid, n in frames.items() if n < warm}
+                if not slow:
+                    return
+                self.assertLess(time.monotonic(), deadline,
+                                f"units below {warm} detector frames after {timeout} s: {slow}")
+                time.sleep(0.1)
+        finally:
+            for sub in subs:
+                sub.unregister()
 
 
 if __name__ == "__main__":
