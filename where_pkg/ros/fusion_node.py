@@ -305,7 +305,7 @@ class FusionNode:
             try:
                 self.fuse_and_publish(arrived, now, stamp, detections, received, used)
             except Exception:   # noqa: BLE001 (reported, counted, shown as ERROR)
-                if rospy.is_shutdown():   # Ctrl-C closed the topics under this fusion
+                if self._closing():   # Ctrl-C closed the topics under this fusion
                     return
                 # Admission refuses whatever is known to make a fusion fail; should something
                 # still get through, the thread must not die with /where silent: report it
@@ -313,6 +313,13 @@ class FusionNode:
                 self.fusion_errors += 1
                 rospy.logerr_throttle(LOG_PERIOD, "where_fusion: fusion failed (%d so far):\n%s",
                                       self.fusion_errors, traceback.format_exc())
+
+    def _closing(self) -> bool:
+        """Whether the node is going down: rospy says so, or /where's topic is closed (a
+        launch's end can close it before rospy's flag is seen from this thread)."""
+        impl = getattr(self.where_pub, "impl", None)
+        return (rospy.is_shutdown() or rospy.core.is_shutdown_requested() or impl is None
+                or impl.closed)
 
     def fuse_and_publish(self, arrived: float, now: float, stamp, detections, received,
                          used) -> None:
