@@ -10,6 +10,7 @@ in view of at least one unit all along, then that /where holds that many in at l
 ``~warmup_frames`` frames on its ``detector`` topic (its background model learnt; a unit
 started late or slowed by a loaded machine is waited for, up to ``~ready_timeout``).
 """
+import collections
 import os
 import sys
 import threading
@@ -21,6 +22,7 @@ import rostest
 
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.ros.common import layout_from_param
+from where_pkg.ros.convert import fused_from_msg
 from where_pkg.sim.records import read_truth
 
 
@@ -34,11 +36,18 @@ class OniPsn(unittest.TestCase):
         self.assertGreater(expected, 0)
         lock, counts_seen = threading.Lock(), []
         judging = threading.Event()
+        # In the messages with a wrong count: each fused human's units, to tell next time
+        # which unit's reports stood apart (issue 17: units that do not play in step).
+        wrong_units = collections.Counter()
 
         def on_where(msg):
             if judging.is_set():
                 with lock:
                     counts_seen.append(len(msg.humans))
+                    if len(msg.humans) != expected:
+                        for human in fused_from_msg(msg):
+                            wrong_units[",".join(sorted(
+                                {d.sensor for d in (human.kept, *human.merged)}))] += 1
 
         rospy.Subscriber("/where", WhereArray, on_where, queue_size=100)
         self.wait_for_units(lock)
@@ -53,7 +62,9 @@ class OniPsn(unittest.TestCase):
         print(f"oni_psn_check: {len(got)} /where messages, {right:.1%} with the {expected} "
               f"people of the recording; counts {histogram}")
         self.assertGreaterEqual(right, rospy.get_param("~min_fraction", 0.95),
-                                f"counts {histogram}, expected {expected}")
+                                f"counts {histogram}, expected {expected}; in the wrong "
+                                f"messages, humans by the units fused in them: "
+                                f"{dict(wrong_units)}")
 
     def wait_for_units(self, lock):
         """Until every unit of /psn has published ~warmup_frames detector frames."""
