@@ -11,7 +11,6 @@ from where_pkg.detections import Detection, FusedHuman
 from where_pkg.fusion import Fuser
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
                                        global_tracker_config, name_number)
-from where_pkg.idmetrics import id_metrics
 from where_pkg.layout import ConfigError
 from where_pkg.render import KEPT, TopView
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
@@ -168,44 +167,6 @@ def test_top_view_numbers_people_by_global_name(paper_layout):
     assert green[0] < green[1] and green[0] < green[2] and green[1] != green[2]
 
 
-# -- id metrics ----------------------------------------------------------------------------
-def test_id_metrics_perfect_run():
-    m = id_metrics([["a", "b"]] * 3, [["w1", "w2"]] * 3, [[("a", "w1"), ("b", "w2")]] * 3)
-    assert (m.idtp, m.idfp, m.idfn, m.switches, m.idf1) == (6, 0, 0, 0, 1.0)
-
-
-def test_id_metrics_one_switch_halfway():
-    # a is w1 for 4 frames then w3 for 4 frames: the best mapping keeps 4 of 8.
-    truth = [["a"]] * 8
-    names = [["w1"]] * 4 + [["w3"]] * 4
-    matches = [[("a", "w1")]] * 4 + [[("a", "w3")]] * 4
-    m = id_metrics(truth, names, matches)
-    assert (m.idtp, m.idfp, m.idfn, m.switches) == (4, 4, 4, 1)
-    assert m.idf1 == pytest.approx(0.5)
-
-
-def test_id_metrics_swap_misses_and_false_tracks():
-    # a, b swap names after 2 frames; a missed in frame 4; a false track w9 in frame 0.
-    truth = [["a", "b"]] * 5
-    names = [["w1", "w2", "w9"], ["w1", "w2"], ["w1", "w2"], ["w1", "w2"], ["w1"]]
-    matches = [[("a", "w1"), ("b", "w2")], [("a", "w1"), ("b", "w2")],
-               [("a", "w2"), ("b", "w1")], [("a", "w2"), ("b", "w1")], [("b", "w1")]]
-    m = id_metrics(truth, names, matches)
-    # best mapping: a-w2 (2), b-w1 (3) -> IDTP 5 of 10 truth and 10 track frames.
-    assert (m.idtp, m.idfn, m.idfp, m.switches) == (5, 5, 5, 2)
-    assert m.idf1 == pytest.approx(0.5)
-
-
-def test_id_metrics_refuses_inconsistent_input():
-    with pytest.raises(ValueError, match="frame counts"):
-        id_metrics([["a"]], [], [])
-    with pytest.raises(ValueError, match="not in that frame"):
-        id_metrics([["a"]], [["w1"]], [[("a", "w2")]])
-    with pytest.raises(ValueError, match="one-to-one"):
-        id_metrics([["a", "b"]], [["w1"]], [[("a", "w1"), ("b", "w1")]])
-    assert id_metrics([], [], []).idf1 == 1.0
-
-
 # -- simulated walks -----------------------------------------------------------------------
 def track_run(scenario, config=GlobalTrackerConfig()):
     """Fuse and track a simulation; per frame the truth present (seen by some unit), the
@@ -261,12 +222,28 @@ def test_walks_cross_all_four_views_often(walks):
     assert sum(view_crossings(run) for run in walks) >= 200
 
 
+def identity(runs):
+    """(IDF1, ID switches) of the runs together, by motmetrics: each frame's true people,
+    the tracker's names, and the matches between them (each run's ids kept apart)."""
+    import motmetrics
+
+    acc = motmetrics.MOTAccumulator(auto_id=True)
+    ids: dict = {}
+    for k, run in enumerate(runs):
+        for truth, names, matches in zip(run["truth"], run["names"], run["matches"]):
+            t = [ids.setdefault(("truth", k, p), len(ids)) for p in truth]
+            h = [ids.setdefault(("name", k, n), len(ids)) for n in names]
+            dist = np.full((len(t), len(h)), np.nan)
+            for person, name in matches:
+                dist[list(truth).index(person), list(names).index(name)] = 0.0
+            acc.update(t, h, dist)
+    summary = motmetrics.metrics.create().compute(acc, metrics=["idf1", "num_switches"])
+    return float(summary["idf1"].iloc[0]), int(summary["num_switches"].iloc[0])
+
+
 def test_walks_keep_global_names_across_views(walks):
     crossings = sum(view_crossings(run) for run in walks)
-    metrics = [id_metrics(run["truth"], run["names"], run["matches"]) for run in walks]
-    switches = sum(m.switches for m in metrics)
-    idtp, idfp, idfn = (sum(getattr(m, k) for m in metrics) for k in ("idtp", "idfp", "idfn"))
-    idf1 = 2 * idtp / (2 * idtp + idfp + idfn)
+    idf1, switches = identity(walks)
     print(f"walks: {crossings} view crossings, {switches} ID switches, IDF1 {idf1:.4f}")
     assert switches <= crossings / 100
     assert idf1 >= 0.95
