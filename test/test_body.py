@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
 from where_pkg.sim.body import (JOINT_NAMES, PART_NAMES, BodyPose, body_joints, body_pose,
                                 stride_length)

@@ -22,7 +22,7 @@ from where_pkg.depth.detector import (BackgroundModel, DetectorConfig, FloorPlan
 from where_pkg.depth.render import DepthRenderer, KinectModel, StaticScene
 from where_pkg.fusion.common import options_from_mapping
 from where_pkg.geometry import SensorGeometry
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.sim.body import BodyPose
 from where_pkg.sim.scenario import Scenario, scenario_from_dict
 from where_pkg.sim.single import World, true_geometry

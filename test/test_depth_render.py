@@ -8,7 +8,7 @@ import pytest
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.depth.render import Box, DepthRenderer, KinectModel, StaticScene
 from where_pkg.geometry import SensorGeometry
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.sim.body import body_pose
 from where_pkg.sim.people import Furniture, Walls
 from where_pkg.sim.scenario import load_scenario, scenario_from_dict

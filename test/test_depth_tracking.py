@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from where_pkg.depth.tracking import Tracker, TrackerConfig, tracker_config
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 
 RATE = 30.0
 

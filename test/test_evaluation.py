@@ -13,7 +13,7 @@ from where_pkg.detections import Detection, FusedHuman
 from where_pkg.evaluation.metrics import METRICS, RunScorer
 from where_pkg.evaluation.report import base_table, sweep_table
 from where_pkg.evaluation.suite import apply_overrides, load_suite
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.scoring import score_frame
 from where_pkg.sim import TruthFrame, TruthPerson
 

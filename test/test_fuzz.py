@@ -18,7 +18,8 @@ import rospy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from where_pkg.layout import ConfigError, layout_from_dict, read_yaml
+from where_pkg.config import ConfigError, read_yaml
+from where_pkg.layout import layout_from_dict
 from where_pkg.live import REASONS, LiveConfig, optical_frame
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.convert import MAX_HUMANS, detections_to_msg, human_to_msg

@@ -21,7 +21,8 @@ from where_pkg.gestures import (BUILTINS, GestureEngine, GestureEvaluator, Gestu
                                 read_gesture_config, resolve_evaluator)
 from where_pkg.gestures.builtin import reversals
 from where_pkg.gestures.testing import Raises, ReturnsGarbage
-from where_pkg.layout import ConfigError, load_layout
+from where_pkg.config import ConfigError
+from where_pkg.layout import load_layout
 from where_pkg.sim.body import JOINT_NAMES, BodyPose
 from where_pkg.sim.scenario import scenario_from_dict
 from where_pkg.sim.single import World

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from where_pkg.layout import ConfigError, layout_from_dict, load_layout
+from where_pkg.config import ConfigError
+from where_pkg.layout import layout_from_dict, load_layout
 
 GOOD = {
     "frame_id": "psn",

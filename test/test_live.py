@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from where_pkg.detections import Detection, FusedHuman
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.live import LiveConfig, LiveFusion, optical_frame, seen_count
 from where_pkg.render import KEPT, MERGED, TopView
 

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from where_pkg.fusion import RULES
-from where_pkg.layout import ConfigError, load_layout
+from where_pkg.config import ConfigError
+from where_pkg.layout import load_layout
 from where_pkg.live import LiveConfig
 from where_pkg.ros.fusion_node import FusionCore
 

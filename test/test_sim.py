@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from where_pkg.fusion import Fuser
-from where_pkg.layout import ConfigError, layout_from_dict
+from where_pkg.config import ConfigError
+from where_pkg.layout import layout_from_dict
 from where_pkg.sim import (Room, Simulation, load_scenario, read_detections, read_truth,
                            room_from_views, scenario_from_dict, write_detections, write_truth)
 from where_pkg.sim.people import BodyModel, Crowd, MotionModel, ScriptedPerson

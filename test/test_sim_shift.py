@@ -10,7 +10,8 @@ from where_pkg.evaluation.oracle import ORACLE, oracle_layout
 from where_pkg.evaluation.runner import score_frames, score_run
 from where_pkg.evaluation.suite import Run, load_suite
 from where_pkg.global_tracking import GlobalTrackerConfig
-from where_pkg.layout import ConfigError, Measurement, load_layout, read_yaml
+from where_pkg.config import ConfigError, read_yaml
+from where_pkg.layout import Measurement, load_layout
 from where_pkg.sim import Simulation, scenario_from_dict
 from where_pkg.sim.single import World
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from where_pkg.layout import ConfigError, read_yaml
+from where_pkg.config import ConfigError, read_yaml
 from where_pkg.sim import Simulation, scenario_from_dict
 from where_pkg.sim.random_layout import random_layout
 

@@ -7,7 +7,8 @@ import pytest
 import rospy
 import yaml
 
-from where_pkg.layout import ConfigError, layout_from_dict
+from where_pkg.config import ConfigError
+from where_pkg.layout import layout_from_dict
 from where_pkg.ros.convert import detections_from_msg, detections_to_msg
 from where_pkg.ros.sim_world_node import world_config
 from where_pkg.ros.common import layout_from_param

@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from .geometry import SensorGeometry
 #: The package's config/ folder (checkout or install space), where layout file names are
 #: also looked up.
+from .config import ConfigError, find_file, read_yaml, refuse_unknown
 from .paths import CONFIG_DIR
 
 #: A sensor id: a letter, then letters, digits and _. It names the unit's ROS namespace,
@@ -46,10 +46,6 @@ MEASURED_POINTS = (CENTRE, SURFACE)
 #: How far a near-surface report lies in front of the body centre, unless stated, metres.
 DEFAULT_SURFACE_OFFSET = 0.10
 _TOP_KEYS = {"frame_id", "sensors", "pairs", "fusion"}
-
-
-class ConfigError(ValueError):
-    """A layout file or parameter set that cannot be used; the message names key and value."""
 
 
 @dataclass(frozen=True)
@@ -172,32 +168,6 @@ class Layout:
                 "fusion": fusion}
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """A safe loader that refuses a key given twice in one mapping (plain YAML keeps the
-    last silently: a sensor id written twice would lose a sensor)."""
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", key_node.start_mark)
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
-def read_yaml(path, what: str) -> Any:
-    """The parsed YAML of a file; ConfigError naming the file if unreadable or invalid."""
-    try:
-        with open(path, encoding="utf-8") as handle:
-            return yaml.load(handle, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read {what} file: {err.strerror}") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from err
-
-
 def load_layout(path: str) -> Layout:
     """Read and validate a layout YAML file."""
     return layout_from_dict(read_yaml(path, "layout"), source=str(path))
@@ -222,28 +192,6 @@ def named_layout(value: str, where: str) -> Layout:
     if isinstance(value, str) and (os.path.isfile(value) or os.sep in value):
         return load_layout(value)
     return resolve_layout(value, None, where)
-
-
-def find_file(value: str, folders, where: str, what: str = "") -> str:
-    """``value`` if absolute, else the first existing ``folder/value`` (a name with no
-    extension also as ``value.yaml``); ConfigError naming ``where`` and the folders looked
-    in when there is none."""
-    names = [value] + ([value + ".yaml"] if not os.path.splitext(value)[1] else [])
-    candidates = (names if os.path.isabs(value)
-                  else [os.path.join(d, n) for d in folders for n in names])
-    for path in candidates:
-        if os.path.isfile(path):
-            return path
-    folders_seen = list(dict.fromkeys(os.path.dirname(os.path.abspath(p)) for p in candidates))
-    raise ConfigError(f"{where}: no {what + ' ' if what else ''}file {value!r} (looked in: "
-                      f"{folders_seen})")
-
-
-def refuse_unknown(mapping: Mapping, known, where: str) -> None:
-    """ConfigError naming the keys of ``mapping`` that are not ``known``."""
-    unknown = set(mapping) - set(known)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(known)})")
 
 
 def layout_from_dict(data: Any, source: str = "<layout>") -> Layout:

@@ -22,7 +22,8 @@ import numpy as np
 from .detections import Detection, DetectionError, FusedHuman, validate_detection
 from .fusion import Fuser
 from .geometry import SensorGeometry
-from .layout import ConfigError, Layout
+from .config import ConfigError
+from .layout import Layout
 
 #: Reasons a unit's message is refused, as counted in diagnostics, in the order checked.
 REASONS = ("publisher", "flood", "unknown_sensor", "wrong_topic", "frame_id", "bad_stamp",

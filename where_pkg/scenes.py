@@ -16,7 +16,8 @@ import numpy as np
 
 from .detections import Detection
 from .geometry import SensorGeometry
-from .layout import ConfigError, Layout, layout_from_dict, read_yaml, resolve_layout
+from .config import ConfigError, read_yaml
+from .layout import Layout, layout_from_dict, resolve_layout
 
 #: Torso centre height as a fraction of body height; body width for ROIs, metres.
 TORSO_HEIGHT_FRACTION = 0.6

@@ -16,7 +16,7 @@ import os
 import sys
 import time
 
-from ..layout import ConfigError
+from ..config import ConfigError
 from ..scoring import DEFAULT_GATE
 
 DEFAULT_OUT = "eval_out"

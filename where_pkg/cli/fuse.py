@@ -10,7 +10,8 @@ from typing import IO, Sequence
 from ..detections import DetectionError
 from ..fusion import RULES, Fuser
 from ..jsonl import FrameFormatError, format_output, parse_frame, stamp_of
-from ..layout import ConfigError, named_layout
+from ..config import ConfigError
+from ..layout import named_layout
 
 PROGRESS_EVERY_S = 2.0
 

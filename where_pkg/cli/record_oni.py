@@ -205,7 +205,7 @@ def record_frames_main(args: argparse.Namespace) -> int:
 def record_scenario_main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """``--scenario``: record every sensor of a simulated scene into the folder OUT."""
     from ..depth.recording import record_scenario
-    from ..layout import ConfigError
+    from ..config import ConfigError
     from ..sim.single import load_named_scenario
 
     try:

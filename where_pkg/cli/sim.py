@@ -10,7 +10,7 @@ from typing import IO, Sequence
 
 import yaml
 
-from ..layout import ConfigError
+from ..config import ConfigError
 from ..sim import Simulation, detections_to_json, truth_to_json
 from ..sim.single import load_named_scenario
 

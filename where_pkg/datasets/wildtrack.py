@@ -39,7 +39,8 @@ import numpy as np
 from ..depth.camera import Intrinsics
 from ..detections import Detection
 from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
-from ..layout import SENSOR_ID, ConfigError, Layout, layout_from_dict
+from ..config import ConfigError
+from ..layout import SENSOR_ID, Layout, layout_from_dict
 from ..sim import SimFrame, Simulation, TruthPerson
 from ..sim.observe import ObservationModel, Observer
 from ..sim.scenario import Scenario

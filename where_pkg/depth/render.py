@@ -29,7 +29,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..geometry import SensorGeometry
-from ..layout import ConfigError
+from ..config import ConfigError
 from ..sim.body import BodyPose
 from ..sim.people import Walls
 from .camera import Intrinsics

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..fusion.common import options_from_mapping, require
-from ..layout import ConfigError
+from ..config import ConfigError
 
 #: Cost given to a track-detection pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9

@@ -14,7 +14,8 @@ from typing import Callable, Mapping, Sequence
 
 from ..fusion import Fuser
 from ..global_tracking import GlobalTracker, GlobalTrackerConfig
-from ..layout import ConfigError, Layout
+from ..config import ConfigError
+from ..layout import Layout
 from ..sim import Scenario, SimFrame, Simulation
 from .metrics import RunScorer
 from .oracle import ORACLE, oracle_layout

@@ -34,7 +34,8 @@ from typing import Any, Mapping, Sequence
 
 from ..fusion import RULES
 from ..global_tracking import GlobalTrackerConfig, global_tracker_config
-from ..layout import CONFIG_DIR, ConfigError, find_file, read_yaml
+from ..config import ConfigError, find_file, read_yaml
+from ..paths import CONFIG_DIR
 from ..scoring import DEFAULT_GATE
 from ..sim import Scenario, scenario_from_dict
 from .oracle import EVAL_METHODS

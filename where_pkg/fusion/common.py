@@ -13,7 +13,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
 
-from ..layout import ConfigError
+from ..config import ConfigError
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..layout import ConfigError
+from ..config import ConfigError
 from .core import GestureEvaluator, GestureEvent, Occurrences, PersonTrack
 
 #: Torso centre over stature (the simulator's bodies: 0.55 to 0.6), for a person whose head

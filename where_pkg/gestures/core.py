@@ -7,7 +7,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..layout import ConfigError
+from ..config import ConfigError
 
 
 @dataclass(frozen=True)

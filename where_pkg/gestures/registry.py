@@ -23,7 +23,8 @@ import importlib.metadata
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..layout import CONFIG_DIR, ConfigError, read_yaml
+from ..config import ConfigError, read_yaml
+from ..paths import CONFIG_DIR
 from .builtin import BUILTINS
 
 #: The entry point group of plug-in evaluators.

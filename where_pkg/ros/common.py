@@ -13,7 +13,8 @@ import sys
 import threading
 from typing import Any, Callable, Collection, Mapping
 
-from where_pkg.layout import ConfigError, Layout, layout_from_dict
+from where_pkg.config import ConfigError
+from where_pkg.layout import Layout, layout_from_dict
 from where_pkg.live import seen_count
 
 

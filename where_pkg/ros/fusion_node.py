@@ -96,7 +96,8 @@ from where_pkg.fusion.where.options import WhereOptions
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
                                        global_tracker_config)
-from where_pkg.layout import ConfigError, layout_from_dict
+from where_pkg.config import ConfigError
+from where_pkg.layout import layout_from_dict
 from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.render import TopView

@@ -41,7 +41,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
                                 read_gesture_config)
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.msg import Gesture, WhereArray
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg

@@ -30,7 +30,7 @@ from typing import Any, Mapping
 
 import rospy
 
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import exit_on_help, init_node, rate_hz, read_private_params, spin_at
 from where_pkg.ros.convert import detections_to_msg

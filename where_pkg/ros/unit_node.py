@@ -74,7 +74,9 @@ from sensor_msgs.msg import CameraInfo, Image
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
-from where_pkg.layout import CONFIG_DIR, ConfigError, Layout, find_file
+from where_pkg.config import ConfigError, find_file
+from where_pkg.layout import Layout
+from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
                                   read_private_params, spin_at)

@@ -40,7 +40,7 @@ import roslaunch.core
 import roslaunch.scriptapi
 import rospy
 
-from where_pkg.layout import ConfigError
+from where_pkg.config import ConfigError
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario

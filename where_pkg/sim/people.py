@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..layout import ConfigError
+from ..config import ConfigError
 from .body import BodyPose, body_joints, stride_length
 
 #: Furniture kinds and their default size (width along the local x, depth, height), metres.

@@ -10,7 +10,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..layout import DEFAULT_FOV, ConfigError, Layout, layout_from_dict
+from ..config import ConfigError
+from ..layout import DEFAULT_FOV, Layout, layout_from_dict
 
 #: Keys of a ``layout: {random: {...}}`` block, with their defaults.
 RANDOM_LAYOUT_DEFAULTS = {

@@ -80,8 +80,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..layout import (CENTRE, SURFACE, ConfigError, Layout, Measurement, layout_from_dict,
-                      read_yaml, resolve_layout)
+from ..config import ConfigError, read_yaml
+from ..layout import CENTRE, SURFACE, Layout, Measurement, layout_from_dict, resolve_layout
 from .observe import CALIBRATION_MODELS, CAMERA, UNIT_KINDS, CalibrationNoise, ObservationModel
 from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
                      MotionModel, Room, ScriptedPerson, Walls)

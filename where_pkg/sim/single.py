@@ -23,7 +23,9 @@ import numpy as np
 
 from ..detections import Detection
 from ..geometry import SensorGeometry
-from ..layout import CONFIG_DIR, ConfigError, Layout, find_file
+from ..config import ConfigError, find_file
+from ..paths import CONFIG_DIR
+from ..layout import Layout
 from .body import JOINT_NAMES, BodyPose
 from .observe import Namer, Observer
 from .people import Crowd

@@ -17,7 +17,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..geometry import SensorGeometry
-from ..layout import ConfigError
+from ..config import ConfigError
 from .people import BodyModel, MotionModel, Room, ScriptedPerson
 
 #: Spacing of the pair, centre to centre on the floor, metres, unless stated.
