@@ -4,7 +4,8 @@ where_pkg, and every module that reads settings imports it."""
 from __future__ import annotations
 
 import os
-from typing import Any, Mapping
+import sys
+from typing import Any, Callable, Mapping
 
 import yaml
 
@@ -61,4 +62,15 @@ def refuse_unknown(mapping: Mapping, known, where: str) -> None:
         raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(known)})")
 
 
-__all__ = ["ConfigError", "find_file", "read_yaml", "refuse_unknown"]
+def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = None) -> int:
+    """The one error exit of the mains: ``program: problem`` on stderr (and to ``fatal``, a
+    node's rospy.logfatal, for its log), and the exit status 2 of settings or files
+    refused."""
+    message = f"{program}: {problem}"
+    if fatal is not None:
+        fatal(message)
+    print(message, file=sys.stderr)
+    return 2
+
+
+__all__ = ["ConfigError", "find_file", "read_yaml", "refuse_unknown", "refused"]

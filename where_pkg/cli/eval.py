@@ -16,7 +16,7 @@ import os
 import sys
 import time
 
-from ..config import ConfigError
+from ..config import ConfigError, refused
 from ..scoring import DEFAULT_GATE
 
 DEFAULT_OUT = "eval_out"
@@ -241,8 +241,7 @@ def main(argv=None) -> int:
     try:
         return args.command(args)
     except (ConfigError, ValueError, OSError) as err:
-        print(f"where_eval: {err}", file=sys.stderr)
-        return 2
+        return refused("where_eval", err)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from typing import IO, Sequence
 from ..detections import DetectionError
 from ..fusion import RULES, Fuser
 from ..jsonl import FrameFormatError, format_output, parse_frame, stamp_of
-from ..config import ConfigError
+from ..config import ConfigError, refused
 from ..layout import named_layout
 
 PROGRESS_EVERY_S = 2.0
@@ -49,18 +49,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         layout = named_layout(args.config, "--config").with_fusion(args.method, args.threshold)
     except ConfigError as err:
-        print(f"where_fuse: {err}", file=sys.stderr)
-        return 2
+        return refused("where_fuse", err)
     try:
         source = sys.stdin if args.input == "-" else open(args.input, encoding="utf-8")
     except OSError as err:
-        print(f"where_fuse: cannot read {args.input}: {err.strerror}", file=sys.stderr)
-        return 2
+        return refused("where_fuse", f"cannot read {args.input}: {err.strerror}")
     try:
         sink = sys.stdout if args.output == "-" else open(args.output, "w", encoding="utf-8")
     except OSError as err:
-        print(f"where_fuse: cannot write {args.output}: {err.strerror}", file=sys.stderr)
-        return 2
+        return refused("where_fuse", f"cannot write {args.output}: {err.strerror}")
     name = "<stdin>" if args.input == "-" else args.input
     fuser = Fuser(layout)
     with source, sink:
@@ -86,8 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 with open(args.report, "w", encoding="utf-8") as handle:
                     handle.write(text + "\n")
             except OSError as err:
-                print(f"where_fuse: cannot write {args.report}: {err.strerror}", file=sys.stderr)
-                return 2
+                return refused("where_fuse", f"cannot write {args.report}: {err.strerror}")
     return 0
 
 

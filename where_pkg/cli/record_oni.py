@@ -9,6 +9,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from ..config import refused
 from ..oni import OniWriter
 
 PROGRESS_EVERY_S = 2.0
@@ -177,9 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return record_scenario_main(args, parser)
         return record_frames_main(args)
     except OSError as err:
-        print(f"where_record_oni: {err.filename or args.output}: {err.strerror}",
-              file=sys.stderr)
-        return 2
+        return refused("where_record_oni", f"{err.filename or args.output}: {err.strerror}")
 
 
 def record_frames_main(args: argparse.Namespace) -> int:
@@ -190,11 +189,9 @@ def record_frames_main(args: argparse.Namespace) -> int:
         count = record(frames, args.output, args.fps, args.fov, args.max_depth, total,
                        args.quiet)
     except InputError as err:
-        print(f"where_record_oni: {err}", file=sys.stderr)
-        return 2
+        return refused("where_record_oni", err)
     except ValueError as err:   # no frames, or a frame the writer refused: say which input
-        print(f"where_record_oni: {args.input}: {err}", file=sys.stderr)
-        return 2
+        return refused("where_record_oni", f"{args.input}: {err}")
     if not args.quiet:
         size = os.path.getsize(args.output)
         print(f"where_record_oni: {count} frames of {args.input} to {args.output} "
@@ -226,8 +223,7 @@ def record_scenario_main(args: argparse.Namespace, parser: argparse.ArgumentPars
             scenario = scenario.with_overrides(duration=args.duration)
         files = record_scenario(scenario, args.output, (width, height), progress)
     except ConfigError as err:
-        print(f"where_record_oni: {err}", file=sys.stderr)
-        return 2
+        return refused("where_record_oni", err)
     if not args.quiet:
         print(f"where_record_oni: {scenario.n_frames} frames of {len(files) - 2} sensors "
               f"({width}x{height}) of {args.scenario} in {time.monotonic() - started:.1f} s: "

@@ -10,7 +10,7 @@ from typing import IO, Sequence
 
 import yaml
 
-from ..config import ConfigError
+from ..config import ConfigError, refused
 from ..sim import Simulation, detections_to_json, truth_to_json
 from ..sim.single import load_named_scenario
 
@@ -53,8 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         scenario = load_named_scenario(args.scenario, "--scenario").with_overrides(
             args.seed, args.duration)
     except ConfigError as err:
-        print(f"where_sim: {err}", file=sys.stderr)
-        return 2
+        return refused("where_sim", err)
     with ExitStack() as stack:
         try:
             sink = (sys.stdout if args.output == "-"
@@ -65,14 +64,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 with open(args.layout_out, "w", encoding="utf-8") as handle:
                     write_layout(scenario, handle)
         except OSError as err:
-            print(f"where_sim: cannot write {err.filename}: {err.strerror}", file=sys.stderr)
-            return 2
+            return refused("where_sim", f"cannot write {err.filename}: {err.strerror}")
         started = time.monotonic()
         try:
             detections = run(Simulation(scenario), sink, truth, args.quiet)
         except ConfigError as err:
-            print(f"where_sim: {err}", file=sys.stderr)
-            return 2
+            return refused("where_sim", err)
     if not args.quiet:
         print(f"where_sim: {scenario.n_frames} frames, {detections} detections of "
               f"{scenario.n_people} people by {len(scenario.layout.sensor_ids)} units "

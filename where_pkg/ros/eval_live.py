@@ -18,6 +18,7 @@ import threading
 import time
 from typing import Any, Sequence
 
+from where_pkg.config import refused
 from where_pkg.detections import FusedHuman
 from where_pkg.evaluation.live_truth import MATCH_M, UnitFrame, truth_frames
 from where_pkg.evaluation.metrics import METRICS, RunResult, RunScorer
@@ -301,8 +302,7 @@ def bag_command(args: argparse.Namespace) -> int:
         stem = os.path.splitext(os.path.basename(args.bag))[0]
         return _report(os.path.basename(args.bag), f"bag_{stem}.csv", pairs, args)
     except ValueError as err:
-        print(f"where_eval: {err}", file=sys.stderr)
-        return 2
+        return refused("where_eval", err)
 
 
 def live_command(args: argparse.Namespace) -> int:
@@ -312,5 +312,4 @@ def live_command(args: argparse.Namespace) -> int:
         pairs = record_live(args.seconds, args.layout)
         return _report("live", "live.csv", pairs, args)
     except ValueError as err:
-        print(f"where_eval: {err}", file=sys.stderr)
-        return 2
+        return refused("where_eval", err)

@@ -75,7 +75,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import threading
 import time
 import traceback
@@ -96,7 +95,7 @@ from where_pkg.fusion.where.options import WhereOptions
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
                                        global_tracker_config)
-from where_pkg.config import ConfigError
+from where_pkg.config import ConfigError, refused
 from where_pkg.layout import layout_from_dict
 from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
@@ -490,9 +489,7 @@ def main(argv=None) -> int:
                                    params["layout_ns"]).with_fusion(params["method"],
                                                                     params["threshold"])
     except ConfigError as err:
-        rospy.logfatal("where_fusion: %s", err)
-        print(f"where_fusion: {err}", file=sys.stderr)
-        return 2
+        return refused("where_fusion", err, rospy.logfatal)
     FusionNode(layout, params["live"], params)
     rospy.spin()
     return 0

@@ -33,7 +33,6 @@ parameter, the evaluator and the setting.
 from __future__ import annotations
 
 import math
-import sys
 from typing import Any
 
 import rospy
@@ -41,7 +40,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
                                 read_gesture_config)
-from where_pkg.config import ConfigError
+from where_pkg.config import ConfigError, refused
 from where_pkg.msg import Gesture, WhereArray
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg
@@ -118,9 +117,7 @@ def main(argv: Any = None) -> int:
     try:
         engine = build_engine(read_private_params(PARAM_KEYS))
     except ConfigError as err:
-        rospy.logfatal("where_gestures: %s", err)
-        print(f"where_gestures: {err}", file=sys.stderr)
-        return 2
+        return refused("where_gestures", err, rospy.logfatal)
     GesturesNode(engine)
     rospy.spin()
     return 0

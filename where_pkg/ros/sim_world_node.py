@@ -30,7 +30,7 @@ from typing import Any, Mapping
 
 import rospy
 
-from where_pkg.config import ConfigError
+from where_pkg.config import ConfigError, refused
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import exit_on_help, init_node, rate_hz, read_private_params, spin_at
 from where_pkg.ros.convert import detections_to_msg
@@ -88,8 +88,7 @@ def main() -> int:
                                       rospy.get_param(SCENARIO_PARAM, None))
         world = World(scenario, rate)   # places the walkers: a room too full fails here
     except ConfigError as err:
-        rospy.logfatal("where_sim_world: %s", err)
-        return 2
+        return refused("where_sim_world", err, rospy.logfatal)
     rospy.loginfo("where_sim_world: %s, %d people, %.1f Hz, %.1f s a loop", scenario.source,
                   scenario.n_people, rate, world.n_frames / rate)
     SimWorldNode(world, scenario.layout.frame_id).spin()

@@ -74,7 +74,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
-from where_pkg.config import ConfigError, find_file
+from where_pkg.config import ConfigError, find_file, refused
 from where_pkg.layout import Layout
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
@@ -395,8 +395,7 @@ def main() -> int:
                                    config.sensor)
         node, rate = build_unit(config, layout)
     except (ConfigError, OpenNIError) as err:
-        rospy.logfatal("where_unit %s: %s", rospy.get_name(), err)
-        return 2
+        return refused(f"where_unit {rospy.get_name()}", err, rospy.logfatal)
     rospy.loginfo("where_unit %s: source %s%s, %s, publishing %s", config.sensor, config.source,
                   f" ({config.sim_mode})" if config.source == "sim" else "",
                   "device-paced" if rate is None else f"{rate:.1f} Hz",

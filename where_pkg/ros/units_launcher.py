@@ -40,7 +40,7 @@ import roslaunch.core
 import roslaunch.scriptapi
 import rospy
 
-from where_pkg.config import ConfigError
+from where_pkg.config import ConfigError, refused
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario
@@ -120,8 +120,7 @@ def main() -> int:
         config = launcher_config(params, rospy.get_param(layout_ns, None),
                                  rospy.get_param(SCENARIO_PARAM, None))
     except ConfigError as err:
-        rospy.logfatal("where_units: %s", err)
-        return 2
+        return refused("where_units", err, rospy.logfatal)
     launch = roslaunch.scriptapi.ROSLaunch()
     launch.start()
     try:
