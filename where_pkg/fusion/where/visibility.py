@@ -83,8 +83,10 @@ class SensorViews:
         y0, high, sensor = batch.roi[:, 1], batch.roi[:, 3], batch.sensor
         top, bottom = y0 <= 1.0, y0 + high >= self.bottom_edge[sensor]
         x0, x1, depth = batch.roi[:, 0], batch.roi[:, 0] + batch.roi[:, 2], batch.optical[:, 2]
-        hidden = ((sensor[:, None] == sensor[None]) & (depth[None] < depth[:, None])
-                  & (x0[None] < x1[:, None]) & (x0[:, None] < x1[None])).any(axis=1)
+        i, j = _pairs_within_units(sensor)
+        nearer = (depth[j] < depth[i]) & (x0[j] < x1[i]) & (x0[i] < x1[j])
+        hidden = np.zeros(len(sensor), dtype=bool)
+        hidden[i[nearer]] = True
         return ~(top | hidden), ~(bottom | hidden)
 
     def _frustum(self, points: np.ndarray, sensors: np.ndarray):
@@ -164,6 +166,20 @@ class SensorViews:
 def log_probability(p: np.ndarray) -> np.ndarray:
     """ln p, with p kept off zero."""
     return np.log(np.maximum(p, LEAST_PROBABILITY))
+
+
+def _pairs_within_units(sensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every ordered pair (i, j) of detections of one unit, i == j included: the work grows
+    with each unit's own reports squared, not the frame's (a hall of 128 units)."""
+    order = np.argsort(sensor, kind="stable")
+    counts = np.bincount(sensor)
+    start = np.cumsum(counts) - counts
+    size = counts[sensor[order]]                    # each sorted detection's unit's count
+    first = np.cumsum(size) - size
+    offset = np.arange(int(size.sum())) - np.repeat(first, size)
+    i = np.repeat(order, size)
+    j = order[np.repeat(start[sensor[order]], size) + offset]
+    return i, j
 
 
 __all__ = ["BODY_WIDTH", "SensorViews", "log_probability"]
