@@ -20,7 +20,7 @@ from where_pkg.depth.camera import Intrinsics
 from where_pkg.depth.detector import (BackgroundModel, DetectorConfig, FloorPlane,
                                       HumanDetector, detector_config)
 from where_pkg.depth.render import DepthRenderer, KinectModel, StaticScene
-from where_pkg.fusion.common import options_from_mapping
+from where_pkg.config import parse_settings
 from where_pkg.geometry import SensorGeometry
 from where_pkg.config import ConfigError
 from where_pkg.sim.body import BodyPose
@@ -332,7 +332,7 @@ def build_case(spec: dict, scenario: Scenario, config: DetectorConfig | None = N
     scene = StaticScene.from_scenario(scenario)
     renderer = DepthRenderer(truth, intr, scene, KinectModel(), np.random.default_rng(seed))
     if config is None:
-        config = options_from_mapping(DetectorConfig, spec.get("detector", {}), "detector")
+        config = parse_settings(DetectorConfig, spec.get("detector", {}), "detector")
     calibrated = truth
     if calibration is not None:
         calibrated = replace_pose(truth, truth.position + np.asarray(calibration[0]),

@@ -1,8 +1,8 @@
-"""The modules of where_pkg import each other without cycles, but for two that issue 15
-names (item 2): layout.py parses the fusion block through the rule registry, whose rules
-take layouts; and the registry imports the rules, which register themselves with it.
-Every import counts, at module level or in a function, and importing a submodule from
-outside its packages imports them too. Pure core: read with ast, nothing imported."""
+"""The modules of where_pkg import each other without cycles. Every import counts, at
+module level or in a function, and importing a submodule from outside its packages imports
+them too; only the imports under ``if TYPE_CHECKING:`` do not, since they never run (the
+fusion rules name the Layout type that way, and the layout parses its fusion block through
+the rule registry). Pure core: read with ast, nothing imported."""
 from __future__ import annotations
 
 import ast
@@ -11,12 +11,6 @@ import os
 from conftest import ROOT
 
 PACKAGE = "where_pkg"
-#: The two cycles left: removing these edges (layout's import of the registry and of the
-#: fusion package that import runs; the registry's of the rules) must leave none.
-KNOWN = {("where_pkg.layout", "where_pkg.fusion.registry"),
-         ("where_pkg.layout", "where_pkg.fusion"),
-         *(("where_pkg.fusion.registry", f"where_pkg.fusion.{rule}")
-           for rule in ("distance", "paper", "where"))}
 
 
 def modules() -> dict[str, str]:
@@ -37,7 +31,7 @@ def import_graph() -> dict[str, set[str]]:
     graph = {name: set() for name in found}
     for name, path in found.items():
         package = name if path.endswith("__init__.py") else name.rpartition(".")[0]
-        for node in ast.walk(ast.parse(open(path, encoding="utf-8").read())):
+        for node in run_time_nodes(ast.parse(open(path, encoding="utf-8").read())):
             if isinstance(node, ast.ImportFrom):
                 base = package.split(".")[:len(package.split(".")) - node.level + 1] \
                     if node.level else []
@@ -57,6 +51,23 @@ def import_graph() -> dict[str, set[str]]:
                             and not name.startswith(dotted + ".")):
                         graph[name].add(dotted)
     return graph
+
+
+def run_time_nodes(tree: ast.AST):
+    """Every node of ``tree`` but those under ``if TYPE_CHECKING:`` (its else branch runs)."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        if isinstance(node, ast.If) and _is_type_checking(node.test):
+            todo.extend(node.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(node))
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return ((isinstance(test, ast.Name) and test.id == "TYPE_CHECKING")
+            or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"))
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -101,17 +112,24 @@ def test_the_graph_is_read():
     graph = import_graph()
     assert len(graph) > 50
     assert "where_pkg.geometry" in graph["where_pkg.layout"]
-    assert "where_pkg.fusion.registry" in graph["where_pkg.layout"]   # in a function
+    assert "where_pkg.fusion.registry" in graph["where_pkg.fusion.settings"]
+    assert "where_pkg.layout" in graph["where_pkg.ros.demo_node"]        # in a function
     assert "where_pkg.sim" in graph["where_pkg.evaluation.oracle"]     # a package above
     assert "where_pkg.fusion" not in graph["where_pkg.fusion.where.rule"]  # its own
+    assert "where_pkg.layout" not in graph["where_pkg.detections"]     # for types only
+
+
+def test_type_checking_imports_are_left_out_but_their_else_is_not():
+    tree = ast.parse("if TYPE_CHECKING:\n    import a\nelse:\n    import b\n"
+                     "if typing.TYPE_CHECKING:\n    import c\n")
+    names = {alias.name for node in run_time_nodes(tree) if isinstance(node, ast.Import)
+             for alias in node.names}
+    assert names == {"b"}
 
 
 def test_a_cycle_is_found():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
-def test_no_import_cycle_but_the_known_one():
-    graph = import_graph()
-    for source, target in KNOWN:
-        graph[source].discard(target)
-    assert cycles(graph) == []
+def test_no_import_cycle():
+    assert cycles(import_graph()) == []

@@ -4,9 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from where_pkg.detections import Detection
-from where_pkg.fusion import Fuser
-from where_pkg.layout import DEFAULT_SURFACE_OFFSET, layout_from_dict
+from where_pkg.detections import Detection, to_batch
+from where_pkg.fusion import RULES, Fuser, FusionRule, build_rule
+from where_pkg.fusion.where import WhereOptions
+from where_pkg.layout import layout_from_dict
+from where_pkg.sensors import DEFAULT_SURFACE_OFFSET
 
 ROI_BIG, ROI_SMALL = (100, 50, 80, 300), (100, 50, 60, 200)
 
@@ -206,3 +208,33 @@ def test_where_puts_near_surface_detections_back_on_the_body(paper_layout):
 def test_empty_frame_for_every_method(paper_layout):
     for method in ("paper", "where", "distance"):
         assert fuse(paper_layout, method, []) == []
+
+
+def test_every_listed_rule_follows_the_rule_interface(paper_layout):
+    assert list(RULES) == ["where", "paper", "distance"]
+    with pytest.raises(TypeError):
+        RULES["mine"] = RULES["where"]          # the registry is a listing, not a hook
+    for name, spec in RULES.items():
+        rule = build_rule(paper_layout.with_fusion(name))
+        assert isinstance(rule, FusionRule) and isinstance(rule, spec.rule)
+        result = rule.fuse(to_batch([], paper_layout))
+        assert result.owner.shape == (0,)
+        assert isinstance(rule.report(), dict)
+        rule.reset()
+        assert spec.parse_options({}, f"fusion.{name}") == spec.options()
+
+
+def test_the_fusion_block_is_parsed_once_and_kept_typed(paper_layout):
+    data = paper_layout.with_fusion("paper").to_dict()
+    data["fusion"]["where"] = {"gate": 0.9, "calibration_error": {"rotation": 2}}
+    layout = layout_from_dict(data)
+    where = layout.fusion.options["where"]
+    assert isinstance(where, WhereOptions)
+    assert (where.gate, where.calibration_error.rotation) == (0.9, 2.0)
+    assert layout.fusion.rule_options() == RULES["paper"].options()
+    kept = layout.with_fusion("where")
+    assert kept.fusion.rule_options() is where            # not parsed again
+    assert layout_from_dict(kept.to_dict()).fusion == kept.fusion
+    with pytest.raises(ValueError,
+                       match=r"fusion.where: unknown option.*'gat'.*did you mean 'gate'\?"):
+        layout_from_dict({**data, "fusion": {"where": {"gat": 0.9}}})

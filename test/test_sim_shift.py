@@ -11,7 +11,8 @@ from where_pkg.evaluation.runner import score_frames, score_run
 from where_pkg.evaluation.suite import Run, load_suite
 from where_pkg.global_tracking import GlobalTrackerConfig
 from where_pkg.config import ConfigError, read_yaml
-from where_pkg.layout import Measurement, load_layout
+from where_pkg.layout import load_layout
+from where_pkg.sensors import Measurement
 from where_pkg.sim import Simulation, scenario_from_dict
 from where_pkg.sim.single import World
 
@@ -252,9 +253,9 @@ def test_where_oracle_is_told_the_true_error_model():
                   surface_offset=0.2, calibration_error=calibration)
     layout = oracle_layout(sc)
     assert layout.fusion.method == "where"
-    told = layout.fusion.options["where"]["calibration_error"]
-    assert told == {"translation": 0.1, "rotation": 2.0}
-    assert layout.fusion.options["where"]["depth_noise"] == sc.observation.depth_noise
+    told = layout.fusion.rule_options("where")
+    assert (told.calibration_error.translation, told.calibration_error.rotation) == (0.1, 2.0)
+    assert told.depth_noise == sc.observation.depth_noise
     for cfg in layout.sensors.values():
         assert (cfg.measurement.point, cfg.measurement.offset) == ("surface", 0.2)
         # 0.1 m of position noise and a little depth noise at a few metres
@@ -263,7 +264,7 @@ def test_where_oracle_is_told_the_true_error_model():
     camera = cameras.sensors["c1"].measurement
     assert camera.point == "centre" and 0.05 < camera.noise < 0.5
     # 2 px on a 1371 px focal length and 0.1 degree of pitch, seen from 3.5-4 m up
-    told = cameras.fusion.options["where"]["depth_noise"]
+    told = cameras.fusion.rule_options("where").depth_noise
     assert told == pytest.approx(math.hypot(2.0 / 1371.0, math.radians(0.1)) / 3.83, rel=0.03)
 
 

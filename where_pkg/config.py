@@ -1,11 +1,17 @@
 """Reading settings: the error every bad file or value raises, YAML read strictly, files
-looked up in folders, unknown keys refused. The bottom layer: it imports nothing of
-where_pkg, and every module that reads settings imports it."""
+looked up in folders, unknown keys refused with the closest known one named, and settings
+blocks parsed into frozen dataclasses from their declared types and bounds. The bottom
+layer: it imports nothing of where_pkg, and every module that reads settings imports it."""
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import math
 import os
 import sys
-from typing import Any, Callable, Mapping
+import types
+import typing
+from typing import Any, Callable, Literal, Mapping
 
 import yaml
 
@@ -55,11 +61,139 @@ def find_file(value: str, folders, where: str, what: str = "") -> str:
                       f"{folders_seen})")
 
 
-def refuse_unknown(mapping: Mapping, known, where: str) -> None:
-    """ConfigError naming the keys of ``mapping`` that are not ``known``."""
+def refuse_unknown(mapping: Mapping, known, where: str, what: str = "key") -> None:
+    """ConfigError naming the keys of ``mapping`` that are not ``known``, and for a likely
+    typo the known key it is closest to."""
     unknown = set(mapping) - set(known)
     if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(known)})")
+        raise ConfigError(f"{where}: unknown {what}(s) {sorted(unknown, key=str)} "
+                          f"(known: {sorted(known)}){_closest(unknown, known)}")
+
+
+def _closest(unknown, known) -> str:
+    hints = {}
+    for key in sorted(unknown, key=str):
+        match = difflib.get_close_matches(str(key), [str(k) for k in known], n=1, cutoff=0.6)
+        if match:
+            hints[key] = match[0]
+    if len(unknown) == 1 and hints:
+        return f"; did you mean {next(iter(hints.values()))!r}?"
+    named = ", ".join(f"{match!r} for {key!r}" for key, match in hints.items())
+    return f"; did you mean {named}?" if hints else ""
+
+
+def bounded(default: Any, *, minimum: float | None = None, maximum: float | None = None,
+            above: float | None = None, below: float | None = None, unit: str = ""):
+    """A dataclass field whose number ``parse_settings`` holds to bounds: ``minimum`` /
+    ``maximum`` inclusive, ``above`` / ``below`` exclusive; ``unit`` for the message."""
+    bounds = {"minimum": minimum, "maximum": maximum, "above": above, "below": below,
+              "unit": unit}
+    return dataclasses.field(default=default, metadata={"bounds": bounds})
+
+
+def parse_settings(cls, raw: Any, where: str):
+    """A frozen settings dataclass ``cls`` from a mapping, checked against the fields'
+    declared types: bool, int (whole numbers), float (finite), str, ``Literal`` choices,
+    tuples of numbers, ``X | None`` and nested settings dataclasses (from nested mappings);
+    numbers against their ``bounded`` bounds. Unknown keys are refused with the closest
+    known one; omitted keys keep their defaults; ``cls.validate(where)``, if any, checks
+    what spans several fields. ConfigError names the key and the value."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{where}: must be a mapping, got {raw!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    refuse_unknown(raw, fields, where, "option")
+    hints = typing.get_type_hints(cls)
+    values = {key: _setting(hints[key], value, f"{where}.{key}",
+                            fields[key].metadata.get("bounds"))
+              for key, value in raw.items()}
+    settings = cls(**values)
+    validate = getattr(settings, "validate", None)
+    if validate is not None:
+        validate(where)
+    return settings
+
+
+def settings_to_dict(settings) -> dict:
+    """The mapping ``parse_settings`` reads back into ``settings``: the fields that differ
+    from their defaults (nested settings likewise, tuples as lists)."""
+    out = {}
+    defaults = type(settings)()
+    for f in dataclasses.fields(settings):
+        value, default = getattr(settings, f.name), getattr(defaults, f.name)
+        if not f.init or value == default:
+            continue
+        if dataclasses.is_dataclass(value):
+            out[f.name] = settings_to_dict(value)
+        else:
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def _setting(kind: Any, value: Any, where: str, bounds: Mapping | None) -> Any:
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if origin in (typing.Union, types.UnionType) and types.NoneType in args:
+        if value is None:
+            return None
+        kind = next(a for a in args if a not in (types.NoneType,))
+        origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if dataclasses.is_dataclass(kind):
+        return parse_settings(kind, value, where)
+    if origin is Literal:
+        if value not in args:
+            raise ConfigError(f"{where}: must be one of {list(args)}, got {value!r}")
+        return value
+    if origin is tuple:
+        any_length = args[-1:] == (Ellipsis,)
+        if not isinstance(value, (list, tuple)) or (not any_length and len(value) != len(args)):
+            count = "" if any_length else f"{len(args)} "
+            raise ConfigError(f"{where}: need a list of {count}values, got {value!r}")
+        items = args[:1] * len(value) if any_length else args
+        return tuple(_setting(k, v, where, bounds) for k, v in zip(items, value))
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: must be true or false, got {value!r}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: must be a string, got {value!r}")
+        return value
+    if kind in (int, float):
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value)):
+            raise ConfigError(f"{where}: must be a finite number, got {value!r}")
+        if kind is int and not float(value).is_integer():
+            raise ConfigError(f"{where}: must be a whole number, got {value!r}")
+        number = int(value) if kind is int else float(value)
+        if bounds:
+            _check_bounds(number, where, **bounds)
+        return number
+    return value
+
+
+def _check_bounds(value: float, where: str, minimum=None, maximum=None, above=None,
+                  below=None, unit: str = "") -> None:
+    low = (f"[{minimum:g}" if minimum is not None else f"({above:g}" if above is not None
+           else None)
+    high = (f"{maximum:g}]" if maximum is not None else f"{below:g})" if below is not None
+            else None)
+    inside = ((minimum is None or value >= minimum) and (above is None or value > above)
+              and (maximum is None or value <= maximum) and (below is None or value < below))
+    if inside:
+        return
+    if low and high:
+        expectation = f"must be in {low}, {high}"
+    elif low:
+        expectation = f"must be {'>=' if minimum is not None else '>'} {low[1:]}"
+    else:
+        expectation = f"must be {'<=' if maximum is not None else '<'} {high[:-1]}"
+    raise ConfigError(f"{where}: {expectation}{' ' + unit if unit else ''}, got {value!r}")
+
+
+def require(condition: bool, where: str, key: str, value: Any, expectation: str) -> None:
+    """Raise ConfigError naming key and value unless ``condition`` (the checks of a
+    ``validate`` that span several fields)."""
+    if not condition:
+        raise ConfigError(f"{where}.{key}: {expectation}, got {value!r}")
 
 
 def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = None) -> int:
@@ -73,4 +207,5 @@ def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = Non
     return 2
 
 
-__all__ = ["ConfigError", "find_file", "read_yaml", "refuse_unknown", "refused"]
+__all__ = ["ConfigError", "bounded", "find_file", "parse_settings", "read_yaml", "refuse_unknown",
+           "refused", "require", "settings_to_dict"]

@@ -4,11 +4,12 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
-from .layout import Layout
+if TYPE_CHECKING:
+    from .layout import Layout
 
 
 class DetectionError(ValueError):

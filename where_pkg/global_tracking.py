@@ -50,7 +50,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .depth.tracking import _innovation, kalman_correct, settings_mapping
 from .detections import FusedHuman
-from .fusion.common import options_from_mapping, require
+from .config import parse_settings, require
 
 #: Cost of a track-human pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
@@ -121,7 +121,7 @@ class GlobalTrackerConfig:
 def global_tracker_config(raw: Any, where: str = "tracking") -> GlobalTrackerConfig:
     """A validated GlobalTrackerConfig from a mapping (None: defaults); ConfigError naming
     the key and the value."""
-    return options_from_mapping(GlobalTrackerConfig, settings_mapping(raw, where), where)
+    return parse_settings(GlobalTrackerConfig, settings_mapping(raw, where), where)
 
 
 @dataclass(frozen=True)

@@ -54,8 +54,8 @@ from scipy.optimize import linear_sum_assignment
 from ..detections import Detection, Frame
 from ..fusion import Fuser
 from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
-from ..layout import (FACING, PARALLEL, PARALLEL_MAX_HEADING_DIFF_DEG, Layout,
-                      layout_from_dict)
+from ..layout import Layout, layout_from_dict
+from ..sensors import FACING, PARALLEL, PARALLEL_MAX_HEADING_DIFF_DEG
 from .wildtrack import DatasetError
 
 LOG = logging.getLogger(__name__)

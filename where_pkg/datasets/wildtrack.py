@@ -40,7 +40,8 @@ from ..depth.camera import Intrinsics
 from ..detections import Detection
 from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
 from ..config import ConfigError
-from ..layout import SENSOR_ID, Layout, layout_from_dict
+from ..layout import Layout, layout_from_dict
+from ..sensors import SENSOR_ID
 from ..sim import SimFrame, Simulation, TruthPerson
 from ..sim.observe import ObservationModel, Observer
 from ..sim.scenario import Scenario

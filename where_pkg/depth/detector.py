@@ -31,7 +31,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..detections import Detection
-from ..fusion.common import options_from_mapping, require
+from ..config import parse_settings, require
 from ..geometry import SensorGeometry
 from .camera import Intrinsics
 from .tracking import Tracker, TrackerConfig, settings_mapping
@@ -188,7 +188,7 @@ class DetectorConfig:
 def detector_config(raw: Any, where: str = "detector") -> DetectorConfig:
     """A validated DetectorConfig from a mapping (ROS parameters; ``tracker`` a nested
     mapping); ConfigError naming the key and value of anything unknown or out of range."""
-    return options_from_mapping(DetectorConfig, settings_mapping(raw, where), where)
+    return parse_settings(DetectorConfig, settings_mapping(raw, where), where)
 
 
 # -- the floor ---------------------------------------------------------------------------------

@@ -30,7 +30,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..fusion.common import options_from_mapping, require
+from ..config import parse_settings, require
 from ..config import ConfigError
 
 #: Cost given to a track-detection pair outside the gate (never chosen over a feasible one).
@@ -126,7 +126,7 @@ class TrackerConfig:
 
 def tracker_config(raw: Any, where: str = "tracker") -> TrackerConfig:
     """A validated TrackerConfig from a mapping (ROS parameters); ConfigError naming the key."""
-    return options_from_mapping(TrackerConfig, settings_mapping(raw, where), where)
+    return parse_settings(TrackerConfig, settings_mapping(raw, where), where)
 
 
 def settings_mapping(raw: Any, where: str) -> Mapping[str, Any]:

@@ -1,24 +1,24 @@
 """Fusion of unit detections into one set of people; rules are picked by name (registry)."""
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
 from ..detections import Detection, DetectionBatch, FusedHuman, to_batch
-from ..layout import Layout
-from .common import FusionResult
-from .registry import RULES, RuleSpec, parse_rule_options
+from .interface import FusionResult, FusionRule, RuleSpec
+from .registry import RULES
 
-__all__ = ["Fuser", "FusionResult", "RULES", "RuleSpec", "build_rule", "humans_from_owners"]
+if TYPE_CHECKING:
+    from ..layout import Layout
+
+__all__ = ["Fuser", "FusionResult", "FusionRule", "RULES", "RuleSpec", "build_rule",
+           "humans_from_owners"]
 
 
-def build_rule(layout: Layout):
-    """The rule the layout's ``fusion.method`` names, with its option block."""
-    name = layout.fusion.method
-    options = parse_rule_options(name, layout.fusion.options.get(name, {}),
-                                 f"{layout.source}: fusion.{name}")
-    return RULES[name].factory(layout, options)
+def build_rule(layout: Layout) -> FusionRule:
+    """The rule the layout's ``fusion.method`` names, with its parsed option block."""
+    return RULES[layout.fusion.method].build(layout, layout.fusion.rule_options())
 
 
 def humans_from_owners(batch: DetectionBatch, owner: np.ndarray,
@@ -73,5 +73,4 @@ class Fuser:
     def report(self) -> dict[str, dict]:
         """What the rule learnt of each unit, by sensor id (empty for rules that learn
         nothing)."""
-        report = getattr(self.rule, "report", None)
-        return report() if report is not None else {}
+        return self.rule.report()

@@ -1,31 +1,13 @@
-"""Pieces every fusion rule shares: canonical order, keep-the-biggest-ROI, options parsing."""
+"""Pieces every fusion rule shares: canonical order, keep-the-biggest-ROI, groups and pairs."""
 from __future__ import annotations
 
-import dataclasses
 import functools
-from dataclasses import dataclass
-import math
-from typing import Any, Mapping
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
-
-from ..config import ConfigError
-
-
-@dataclass(frozen=True)
-class FusionResult:
-    """What a rule decides for a frame: the owner of each detection (the index of the kept
-    detection it belongs to; owner[i] == i when i is kept; -1 when the rule judges it no
-    person at all, a false detection) and, optionally, the rule's
-    position estimate (N, 3, psn) of each kept detection's person (None: its own position).
-    """
-
-    owner: np.ndarray
-    position: np.ndarray | None = None
 
 
 def sorted_by_rank(indices: np.ndarray, rank: np.ndarray) -> np.ndarray:
@@ -107,46 +89,3 @@ def component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         return np.array([root(a) for a in range(n)], dtype=np.intp)
     graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     return connected_components(graph, directed=False)[1]
-
-
-def options_from_mapping(cls, raw: Mapping[str, Any], where: str):
-    """Build an options dataclass from a mapping; unknown keys and non-numbers are errors.
-
-    Nested dataclass fields take nested mappings. The dataclass's ``validate(where)``
-    checks ranges.
-    """
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(raw) - set(fields)
-    if unknown:
-        raise ConfigError(f"{where}: unknown option(s) {sorted(unknown)} (known: {sorted(fields)})")
-    values = {}
-    for key, value in raw.items():
-        default = getattr(cls(), key)
-        if dataclasses.is_dataclass(default):
-            if not isinstance(value, Mapping):
-                raise ConfigError(f"{where}.{key}: must be a mapping, got {value!r}")
-            values[key] = options_from_mapping(type(default), value, f"{where}.{key}")
-        elif isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(f"{where}.{key}: must be true or false, got {value!r}")
-            values[key] = value
-        elif isinstance(default, (int, float)):
-            if (isinstance(value, bool) or not isinstance(value, (int, float))
-                    or not math.isfinite(value)):
-                raise ConfigError(f"{where}.{key}: must be a finite number, got {value!r}")
-            if isinstance(default, int) and not float(value).is_integer():
-                raise ConfigError(f"{where}.{key}: must be a whole number, got {value!r}")
-            values[key] = int(value) if isinstance(default, int) else float(value)
-        else:
-            values[key] = value
-    options = cls(**values)
-    validate = getattr(options, "validate", None)
-    if validate is not None:
-        validate(where)
-    return options
-
-
-def require(condition: bool, where: str, key: str, value: Any, expectation: str) -> None:
-    """Raise ConfigError naming key and value unless ``condition``."""
-    if not condition:
-        raise ConfigError(f"{where}.{key}: {expectation}, got {value!r}")

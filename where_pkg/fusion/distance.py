@@ -2,14 +2,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..detections import DetectionBatch
-from ..layout import Layout
-from .common import (FusionResult, close_pairs, component_labels, options_from_mapping,
-                     owners_from_labels)
-from .registry import RuleSpec, register
+from .common import close_pairs, component_labels, owners_from_labels
+from .interface import FusionResult
+
+if TYPE_CHECKING:
+    from ..layout import Layout
 
 
 @dataclass(frozen=True)
@@ -35,7 +37,6 @@ class DistanceRule:
     def reset(self) -> None:
         """Stateless."""
 
-
-register(RuleSpec("distance", DistanceRule,
-                  lambda raw, where: options_from_mapping(DistanceOptions, raw, where),
-                  "baseline: merge every pair closer than Td, keep the biggest ROI"))
+    def report(self) -> dict[str, dict]:
+        """Learns nothing."""
+        return {}

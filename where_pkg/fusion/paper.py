@@ -8,14 +8,18 @@ biggest ROI first, each group holding at most one detection per sensor.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..detections import DetectionBatch
-from ..layout import PARALLEL, Layout
-from .common import FusionResult, close_pairs, options_from_mapping
-from .registry import RuleSpec, register
+from ..sensors import PARALLEL
+from .common import close_pairs
+from .interface import FusionResult
+
+if TYPE_CHECKING:
+    from ..layout import Layout
 
 
 @dataclass(frozen=True)
@@ -110,8 +114,6 @@ class PaperRule:
     def reset(self) -> None:
         """Stateless."""
 
-
-register(RuleSpec("paper", PaperRule,
-                  lambda raw, where: options_from_mapping(PaperOptions, raw, where),
-                  "the paper: angle rule for parallel pairs, distance + sensor-id + nearest "
-                  "rule for facing pairs"))
+    def report(self) -> dict[str, dict]:
+        """Learns nothing."""
+        return {}

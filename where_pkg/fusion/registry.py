@@ -1,35 +1,24 @@
-"""The one registry of fusion rules: a rule is picked by its name from the layout's ``fusion``."""
+"""The fusion rules there are, listed: a rule is picked by its name from the layout's
+``fusion.method``. A new rule is one more entry here (and its module)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from types import MappingProxyType
+from typing import Mapping
 
+from .distance import DistanceOptions, DistanceRule
+from .interface import RuleSpec
+from .paper import PaperOptions, PaperRule
+from .where import WhereOptions, WhereRule
 
-@dataclass(frozen=True)
-class RuleSpec:
-    """How to build a rule: its factory and the parser of its option block."""
+RULES: Mapping[str, RuleSpec] = MappingProxyType({spec.name: spec for spec in (
+    RuleSpec("where", WhereRule, WhereOptions,
+             "ours: soft frustum visibility, learnt error model, one detection per sensor, "
+             "global assignment, stream evidence, false reports judged"),
+    RuleSpec("paper", PaperRule, PaperOptions,
+             "the paper: angle rule for parallel pairs, distance + sensor-id + nearest rule "
+             "for facing pairs"),
+    RuleSpec("distance", DistanceRule, DistanceOptions,
+             "baseline: merge every pair closer than Td, keep the biggest ROI"),
+)})
 
-    name: str
-    factory: Callable[..., Any]            # factory(layout, options) -> rule object
-    parse_options: Callable[[Mapping, str], Any]  # parse_options(mapping, where) -> options
-    summary: str
-
-
-RULES: dict[str, RuleSpec] = {}
-
-
-def register(spec: RuleSpec) -> None:
-    RULES[spec.name] = spec
-
-
-def parse_rule_options(name: str, raw: Mapping, where: str) -> Any:
-    _load_builtin_rules()
-    return RULES[name].parse_options(raw, where)
-
-
-def _load_builtin_rules() -> None:
-    # The rule modules register themselves on import.
-    from . import distance, paper, where  # noqa: F401
-
-
-_load_builtin_rules()
+__all__ = ["RULES", "RuleSpec"]

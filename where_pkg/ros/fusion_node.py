@@ -91,7 +91,6 @@ from visualization_msgs.msg import MarkerArray
 
 from where_pkg.cfg import FusionConfig
 from where_pkg.fusion import RULES, Fuser
-from where_pkg.fusion.where.options import WhereOptions
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
                                        global_tracker_config)
@@ -148,9 +147,8 @@ class FusionCore:
 
     def tuning(self) -> dict:
         """The settings live tuning may change, as they are now."""
-        where = self.layout.fusion.options.get("where", {})
         return {"method": self.method, "threshold": self.layout.fusion.distance_threshold,
-                "gate": float(where.get("gate", WhereOptions.gate)),
+                "gate": self.layout.fusion.rule_options("where").gate,
                 "max_age": self.live.config.max_age}
 
     def retune(self, method: str, threshold: float, gate: float, max_age: float) -> None:

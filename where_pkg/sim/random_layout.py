@@ -11,7 +11,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import ConfigError
-from ..layout import DEFAULT_FOV, Layout, layout_from_dict
+from ..layout import Layout, layout_from_dict
+from ..sensors import DEFAULT_FOV
 
 #: Keys of a ``layout: {random: {...}}`` block, with their defaults.
 RANDOM_LAYOUT_DEFAULTS = {

@@ -81,7 +81,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import ConfigError, read_yaml
-from ..layout import CENTRE, SURFACE, Layout, Measurement, layout_from_dict, resolve_layout
+from ..layout import Layout, layout_from_dict, resolve_layout
+from ..sensors import CENTRE, SURFACE, Measurement
 from .observe import CALIBRATION_MODELS, CAMERA, UNIT_KINDS, CalibrationNoise, ObservationModel
 from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
                      MotionModel, Room, ScriptedPerson, Walls)

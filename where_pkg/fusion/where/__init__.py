@@ -21,14 +21,7 @@
   (lifetimes.py), and is lowered for a newcomer at a height none of the unit's people is
   reported at (heights.py).
 """
-from ..common import options_from_mapping
-from ..registry import RuleSpec, register
 from .options import CalibrationError, WhereOptions
 from .rule import WhereRule
 
 __all__ = ["CalibrationError", "WhereOptions", "WhereRule"]
-
-register(RuleSpec("where", WhereRule,
-                  lambda raw, where: options_from_mapping(WhereOptions, raw, where),
-                  "ours: soft frustum visibility, learnt error model, one detection "
-                  "per sensor, global assignment, stream evidence, false reports judged"))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..common import require
+from ...config import require
 
 #: Neighbourhood of a pair the learners take from, metres (see calibration.learning_pairs).
 ISOLATION_RADIUS = 0.8

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...detections import DetectionBatch
-from ...layout import SURFACE, Layout
-from ..common import FusionResult, close_pairs, component_labels, group_means, \
+from ...sensors import SURFACE
+from ..interface import FusionResult
+from ..common import close_pairs, component_labels, group_means, \
     owners_from_labels, sorted_by_rank, units_in_groups
 from .assignment import Pairs, assign, chunks, inverse2, mahalanobis2, matrices
 from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
@@ -17,6 +19,9 @@ from .existence import SPLIT_RADIUS, ExistenceModel
 from .memory import AssociationMemory, PairHistory, multi_member_groups
 from .options import ISOLATION_RADIUS, WhereOptions
 from .visibility import SensorViews, log_probability
+
+if TYPE_CHECKING:
+    from ...layout import Layout
 
 
 #: Prior sigma of the bias along the rays of a unit that declares it reports body centres,

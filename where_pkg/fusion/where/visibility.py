@@ -6,12 +6,15 @@ is hidden from a unit by someone nearer to it (which explains why it reports nob
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.special import ndtr
 
 from ...detections import DetectionBatch
-from ...layout import Layout
+
+if TYPE_CHECKING:
+    from ...layout import Layout
 
 #: Width of a person's body seen from any side, metres (shoulders to arms, about).
 BODY_WIDTH = 0.45
