@@ -7,20 +7,20 @@ from typing import Literal
 
 import pytest
 
-from where_pkg.config import (ConfigError, bounded, parse_settings, refuse_unknown, require,
+from where_pkg.config import (ConfigError, parse_settings, refuse_unknown, require, setting,
                               settings_to_dict)
 
 
 @dataclass(frozen=True)
 class Inner:
-    radius: float = bounded(0.5, above=0.0, unit="m")
+    radius: float = setting(0.5, above=0.0, unit="m")
 
 
 @dataclass(frozen=True)
 class Sample:
-    rate: float = bounded(30.0, above=0.0, maximum=120.0, unit="Hz")
-    frames: int = bounded(3, minimum=1)
-    share: float = bounded(0.5, minimum=0.0, below=1.0)
+    rate: float = setting(30.0, above=0.0, maximum=120.0, unit="Hz")
+    frames: int = setting(3, minimum=1)
+    share: float = setting(0.5, minimum=0.0, below=1.0)
     loop: bool = False
     mode: Literal["fast", "exact"] = "exact"
     size: tuple[int, int] = (640, 480)
@@ -47,8 +47,8 @@ def test_the_defaults_and_the_stated_values_in_their_types():
 
 
 @pytest.mark.parametrize("raw, message", [
-    ({"rte": 10}, r"s: unknown option\(s\) \['rte'\] .*did you mean 'rate'\?"),
-    ({"colour": 1}, r"unknown option\(s\) \['colour'\] \(known: \[.*\]\)$"),
+    ({"rte": 10}, r"s: unknown key\(s\) \['rte'\] .*did you mean 'rate'\?"),
+    ({"colour": 1}, r"unknown key\(s\) \['colour'\] \(known: \[.*\]\)$"),
     ({"rate": 0}, r"s.rate: must be in \(0, 120\] Hz, got 0.0"),
     ({"rate": 121}, r"s.rate: must be in \(0, 120\] Hz, got 121.0"),
     ({"frames": 0}, r"s.frames: must be >= 1, got 0"),
@@ -66,7 +66,7 @@ def test_the_defaults_and_the_stated_values_in_their_types():
     ({"label": 3}, r"s.label: must be a string, got 3"),
     ({"inner": 3}, r"s.inner: must be a mapping, got 3"),
     ({"inner": {"radius": -1}}, r"s.inner.radius: must be > 0 m, got -1.0"),
-    ({"inner": {"radios": 1}}, r"s.inner: unknown option\(s\) \['radios'\].*'radius'"),
+    ({"inner": {"radios": 1}}, r"s.inner: unknown key\(s\) \['radios'\].*'radius'"),
     ({"rate": 0.01, "frames": 2}, r"s.frames: must be at most 100 s of frames, got 2"),
 ])
 def test_a_bad_value_is_refused_naming_key_and_value(raw, message):

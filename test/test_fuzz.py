@@ -347,7 +347,7 @@ def test_bad_node_parameters_raise_config_error_naming_the_key(params, bad):
         assert bad is None or f"~{bad[0]}" in str(err), (bad, str(err))
         return
     assert bad is None, f"accepted {bad}"
-    assert isinstance(out["live"], LiveConfig) and "{sensor}" in out["detector_topic"]
+    assert isinstance(out.live, LiveConfig) and "{sensor}" in out.detector_topic
 
 
 def test_one_bad_field_is_named():

@@ -337,3 +337,23 @@ def test_simulated_wave_swings_the_hand_above_the_shoulder_below_the_head():
         scenario_from_dict({"layout": "paper.yaml", "people": [
             {"at": [2.0, 0.0], "gestures": [{"arm": "right", "t": [0, 1], "kind": "clap"}]}]},
             source="wave", base_dir=CONFIG)
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"window": 0}, r"~window: must be > 0 s, got 0.0"),
+    ({"forget_after": "soon"}, r"~forget_after: must be a finite number, got 'soon'"),
+    ({"layout_ns": 3}, r"~layout_ns: must be a string, got 3"),
+    ({"config": "no_such_gestures.yaml"}, r"no_such_gestures.yaml"),
+])
+def test_the_gesture_node_parameters_are_checked_naming_the_key(params, match):
+    from where_pkg.ros.gestures_node import build_engine
+    with pytest.raises(ConfigError, match=match):
+        build_engine(params, get_param=lambda name, default=None: default)
+
+
+def test_the_gesture_node_takes_its_window_and_the_package_evaluators_by_default(paper_layout):
+    from where_pkg.ros.gestures_node import build_engine
+    psn = paper_layout.to_dict()
+    engine = build_engine({"window": 30.0},
+                          get_param=lambda name, default=None: psn if name == "/psn" else default)
+    assert engine.window == 30.0 and engine.evaluators

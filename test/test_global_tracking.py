@@ -38,7 +38,7 @@ def test_bad_settings_name_the_key_and_value(key, value):
 
 
 def test_unknown_setting_and_non_mapping_are_refused():
-    with pytest.raises(ConfigError, match="unknown option.*'gait'"):
+    with pytest.raises(ConfigError, match="unknown key.*'gait'"):
         global_tracker_config({"gait": 1})
     with pytest.raises(ConfigError, match="mapping"):
         global_tracker_config([1, 2])

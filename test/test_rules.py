@@ -236,5 +236,5 @@ def test_the_fusion_block_is_parsed_once_and_kept_typed(paper_layout):
     assert kept.fusion.rule_options() is where            # not parsed again
     assert layout_from_dict(kept.to_dict()).fusion == kept.fusion
     with pytest.raises(ValueError,
-                       match=r"fusion.where: unknown option.*'gat'.*did you mean 'gate'\?"):
+                       match=r"fusion.where: unknown key.*'gat'.*did you mean 'gate'\?"):
         layout_from_dict({**data, "fusion": {"where": {"gat": 0.9}}})

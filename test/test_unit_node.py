@@ -186,7 +186,8 @@ def test_openni_target_from_parameters_or_the_layout(psn_param, tmp_path):
 @pytest.mark.parametrize("params, match", [
     ({}, "~sensor: required"),
     ({"sensor": ""}, "~sensor"),
-    ({"sensor": "id1", "sim_mode": "pixels"}, "~sim_mode: unknown mode 'pixels'"),
+    ({"sensor": "id1", "sim_mode": "pixels"},
+     r"~sim_mode: must be one of \['depth', 'detections'\], got 'pixels'"),
     ({"sensor": "id1", "scenario": "s.yaml", "depth_size": [320]}, r"~depth_size: .*\[320\]"),
     ({"sensor": "id1", "scenario": "s.yaml", "loop": "yes"}, "~loop: must be true or false, "
                                                              "got 'yes'"),
@@ -194,7 +195,8 @@ def test_openni_target_from_parameters_or_the_layout(psn_param, tmp_path):
      "~rate: a device delivers"),
     ({"sensor": "id1", "source": "openni2", "device": "x", "oni": "y.oni"}, "give one"),
     ({"sensor": "id1", "scenario": "s.yaml", "detector": 3}, "~detector: must be a mapping"),
-    ({"sensor": "id1", "source": "kinect"}, "~source: unknown source 'kinect'"),
+    ({"sensor": "id1", "source": "kinect"},
+     r"~source: must be one of \['sim', 'openni2'\], got 'kinect'"),
     ({"sensor": "id1", "rate": 0}, "~rate: .*got 0"),
     ({"sensor": "id1", "rate": "fast"}, "~rate: .*'fast'"),
     ({"sensor": "id1", "sensr": "id1"}, r"unknown parameter\(s\) \['~sensr'\]"),
@@ -244,7 +246,7 @@ def test_launcher_starts_one_unit_per_sensor(psn_param):
 
 @pytest.mark.parametrize("params, layout_value, match", [
     ({}, None, "no calibration at '/psn'"),
-    ({"source": "kinect"}, "psn", "~source: unknown source 'kinect'"),
+    ({"source": "kinect"}, "psn", r"~source: must be one of \['sim', 'openni2'\], got 'kinect'"),
     ({"respawn_delay": -1}, "psn", "~respawn_delay: .*-1"),
     ({"scenario": "nope.yaml"}, "psn", "no scenario file 'nope.yaml'"),
 ])

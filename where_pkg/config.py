@@ -61,12 +61,12 @@ def find_file(value: str, folders, where: str, what: str = "") -> str:
                       f"{folders_seen})")
 
 
-def refuse_unknown(mapping: Mapping, known, where: str, what: str = "key") -> None:
+def refuse_unknown(mapping: Mapping, known, where: str) -> None:
     """ConfigError naming the keys of ``mapping`` that are not ``known``, and for a likely
     typo the known key it is closest to."""
     unknown = set(mapping) - set(known)
     if unknown:
-        raise ConfigError(f"{where}: unknown {what}(s) {sorted(unknown, key=str)} "
+        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown, key=str)} "
                           f"(known: {sorted(known)}){_closest(unknown, known)}")
 
 
@@ -82,13 +82,32 @@ def _closest(unknown, known) -> str:
     return f"; did you mean {named}?" if hints else ""
 
 
-def bounded(default: Any, *, minimum: float | None = None, maximum: float | None = None,
-            above: float | None = None, below: float | None = None, unit: str = ""):
-    """A dataclass field whose number ``parse_settings`` holds to bounds: ``minimum`` /
-    ``maximum`` inclusive, ``above`` / ``below`` exclusive; ``unit`` for the message."""
-    bounds = {"minimum": minimum, "maximum": maximum, "above": above, "below": below,
-              "unit": unit}
-    return dataclasses.field(default=default, metadata={"bounds": bounds})
+def setting(default: Any = dataclasses.MISSING, *, default_factory: Any = dataclasses.MISSING,
+            minimum: float | None = None, maximum: float | None = None,
+            above: float | None = None, below: float | None = None, unit: str = "",
+            parse: Callable[[Any, str], Any] | None = None):
+    """A settings dataclass field, for ``parse_settings``: a number held to bounds
+    (``minimum`` / ``maximum`` inclusive, ``above`` / ``below`` exclusive; ``unit`` for the
+    message), or a value read by its own ``parse(value, where)`` (ConfigError naming
+    ``where``). No default: the key is required."""
+    metadata = {"bounds": {"minimum": minimum, "maximum": maximum, "above": above,
+                           "below": below, "unit": unit}, "parse": parse}
+    return dataclasses.field(default=default, default_factory=default_factory,
+                             metadata=metadata)
+
+
+def key_path(where: str, key: str) -> str:
+    """How an error names ``key`` inside ``where``: ``layout: fusion.where`` + ``gate`` is
+    ``layout: fusion.where.gate``; a node's private namespace ``~`` + ``rate`` is ``~rate``;
+    a file's top level ``suite.yaml:`` + ``gate`` is ``suite.yaml: gate``."""
+    if where.endswith(":"):
+        return f"{where} {key}"
+    return f"{where}{key}" if not where or where.endswith(("~", "/")) else f"{where}.{key}"
+
+
+def settings_keys(cls) -> frozenset:
+    """The keys a settings dataclass reads."""
+    return frozenset(f.name for f in dataclasses.fields(cls) if f.init)
 
 
 def parse_settings(cls, raw: Any, where: str):
@@ -96,16 +115,26 @@ def parse_settings(cls, raw: Any, where: str):
     declared types: bool, int (whole numbers), float (finite), str, ``Literal`` choices,
     tuples of numbers, ``X | None`` and nested settings dataclasses (from nested mappings);
     numbers against their ``bounded`` bounds. Unknown keys are refused with the closest
-    known one; omitted keys keep their defaults; ``cls.validate(where)``, if any, checks
-    what spans several fields. ConfigError names the key and the value."""
+    known one; omitted keys keep their defaults (None, an empty YAML block, is all
+    defaults); ``cls.validate(where)``, if any, checks what spans several fields.
+    ConfigError names the key and the value."""
+    if raw is None:
+        raw = {}
+    block = where.removesuffix(":")
     if not isinstance(raw, Mapping):
-        raise ConfigError(f"{where}: must be a mapping, got {raw!r}")
+        raise ConfigError(f"{block}: must be a mapping, got {raw!r}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    refuse_unknown(raw, fields, where, "option")
+    refuse_unknown(raw, fields, block)
+    for name, f in fields.items():
+        if (name not in raw and f.default is dataclasses.MISSING
+                and f.default_factory is dataclasses.MISSING):
+            raise ConfigError(f"{key_path(where, name)}: required, missing")
     hints = typing.get_type_hints(cls)
-    values = {key: _setting(hints[key], value, f"{where}.{key}",
-                            fields[key].metadata.get("bounds"))
-              for key, value in raw.items()}
+    values = {}
+    for key, value in raw.items():
+        path, parse = key_path(where, key), fields[key].metadata.get("parse")
+        values[key] = (parse(value, path) if parse is not None
+                       else _setting(hints[key], value, path, fields[key].metadata.get("bounds")))
     settings = cls(**values)
     validate = getattr(settings, "validate", None)
     if validate is not None:
@@ -114,8 +143,9 @@ def parse_settings(cls, raw: Any, where: str):
 
 
 def settings_to_dict(settings) -> dict:
-    """The mapping ``parse_settings`` reads back into ``settings``: the fields that differ
-    from their defaults (nested settings likewise, tuples as lists)."""
+    """The mapping ``parse_settings`` reads back into ``settings`` (whose fields all have
+    defaults): the fields that differ from them (nested settings likewise, tuples as
+    lists)."""
     out = {}
     defaults = type(settings)()
     for f in dataclasses.fields(settings):
@@ -193,7 +223,7 @@ def require(condition: bool, where: str, key: str, value: Any, expectation: str)
     """Raise ConfigError naming key and value unless ``condition`` (the checks of a
     ``validate`` that span several fields)."""
     if not condition:
-        raise ConfigError(f"{where}.{key}: {expectation}, got {value!r}")
+        raise ConfigError(f"{key_path(where, key)}: {expectation}, got {value!r}")
 
 
 def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = None) -> int:
@@ -207,5 +237,5 @@ def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = Non
     return 2
 
 
-__all__ = ["ConfigError", "bounded", "find_file", "parse_settings", "read_yaml", "refuse_unknown",
-           "refused", "require", "settings_to_dict"]
+__all__ = ["ConfigError", "find_file", "key_path", "parse_settings", "read_yaml",
+           "refuse_unknown", "refused", "require", "setting", "settings_keys", "settings_to_dict"]

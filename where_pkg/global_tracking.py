@@ -48,7 +48,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .depth.tracking import _innovation, kalman_correct, settings_mapping
+from .depth.tracking import _innovation, kalman_correct
 from .detections import FusedHuman
 from .config import parse_settings, require
 
@@ -121,7 +121,7 @@ class GlobalTrackerConfig:
 def global_tracker_config(raw: Any, where: str = "tracking") -> GlobalTrackerConfig:
     """A validated GlobalTrackerConfig from a mapping (None: defaults); ConfigError naming
     the key and the value."""
-    return parse_settings(GlobalTrackerConfig, settings_mapping(raw, where), where)
+    return parse_settings(GlobalTrackerConfig, raw, where)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ arrival, reported, and (``correct_skew``) taken out of its stamps before anythin
 from __future__ import annotations
 
 import collections
-import math
 import re
 import statistics
 from dataclasses import dataclass, field
@@ -22,7 +21,7 @@ import numpy as np
 from .detections import Detection, DetectionError, FusedHuman, validate_detection
 from .fusion import Fuser
 from .geometry import SensorGeometry
-from .config import ConfigError
+from .config import ConfigError, parse_settings, setting, settings_keys
 from .layout import Layout
 
 #: Reasons a unit's message is refused, as counted in diagnostics, in the order checked.
@@ -58,21 +57,10 @@ def body_frame(sensor: str) -> str:
     return f"{sensor}_link"
 
 
-def _seconds(params: Mapping, key: str, default: float, where: str, zero: bool = False
-             ) -> float:
-    value = params.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value < 0 or (value == 0 and not zero):
-        what = "a number >= 0" if zero else "a positive number"
-        raise ConfigError(f"{where}{key}: must be {what} of seconds, got {value!r}")
-    return float(value)
-
-
-def publisher_names(value: Any, where: str = "~") -> tuple[str, ...]:
+def publisher_names(value: Any, key: str = "~allowed_publishers") -> tuple[str, ...]:
     """The ``allowed_publishers`` list as absolute node names (``unit`` -> ``/unit``);
     ConfigError naming the key and the entry unless a list of node names, each optionally
     with ``{sensor}`` (each unit's id)."""
-    key = f"{where}allowed_publishers"
     if value is None:
         return ()
     if not isinstance(value, (list, tuple)):
@@ -96,35 +84,28 @@ class LiveConfig:
     """How the live fusion treats time and admission: a silent unit's age limit, the future
     tolerance, the rate limit, the clock-skew limit and who may publish."""
 
-    max_age: float = 0.5        # s: a unit whose last frame arrived longer ago is left out
-    max_future: float = 0.5     # s: a (skew-corrected) stamp this far ahead of now is refused
-    rate_window: float = 2.0    # s: the span over which a unit's rate is measured
-    max_rate: float = 120.0     # Hz per unit: messages beyond it are dropped (0: no limit)
-    max_skew: float = 0.05      # s: a unit whose clock is further off the others' is skewed
-    skew_window: float = 5.0    # s: the (arrival - stamp) samples behind the skew estimate
+    #: s: a unit whose last frame arrived longer ago is left out
+    max_age: float = setting(0.5, above=0.0, unit="s")
+    #: s: a (skew-corrected) stamp this far ahead of now is refused
+    max_future: float = setting(0.5, above=0.0, unit="s")
+    #: s: the span over which a unit's rate is measured
+    rate_window: float = setting(2.0, above=0.0, unit="s")
+    #: Hz per unit: messages beyond it are dropped (0: no limit)
+    max_rate: float = setting(120.0, minimum=0.0, unit="Hz (0: no limit)")
+    #: s: a unit whose clock is further off the others' is skewed
+    max_skew: float = setting(0.05, above=0.0, unit="s")
+    #: s: the (arrival - stamp) samples behind the skew estimate
+    skew_window: float = setting(5.0, above=0.0, unit="s")
     correct_skew: bool = True   # take a skewed unit's offset out of its stamps
     #: node names allowed to publish on the units' topics ({sensor}: the unit); () = anyone
-    allowed_publishers: tuple[str, ...] = ()
+    allowed_publishers: tuple[str, ...] = setting((), parse=publisher_names)
 
     @classmethod
     def from_params(cls, params: Mapping, where: str = "~") -> "LiveConfig":
-        """The config from the node's parameters (missing keys: defaults); ConfigError
-        naming the key and the value."""
-        values: dict[str, Any] = {
-            key: _seconds(params, key, getattr(cls, key), where)
-            for key in ("max_age", "max_future", "rate_window", "max_skew", "skew_window")}
-        rate = params.get("max_rate", cls.max_rate)
-        if isinstance(rate, bool) or not isinstance(rate, (int, float)) \
-                or not math.isfinite(rate) or rate < 0:
-            raise ConfigError(f"{where}max_rate: must be a number of Hz >= 0 (0: no limit), "
-                              f"got {rate!r}")
-        values["max_rate"] = float(rate)
-        correct = params.get("correct_skew", cls.correct_skew)
-        if not isinstance(correct, bool):
-            raise ConfigError(f"{where}correct_skew: must be true or false, got {correct!r}")
-        values["correct_skew"] = correct
-        values["allowed_publishers"] = publisher_names(params.get("allowed_publishers"), where)
-        return cls(**values)
+        """The config from the node's parameters (its own keys; missing keys: defaults);
+        ConfigError naming the key and the value."""
+        keys = settings_keys(cls)
+        return parse_settings(cls, {k: v for k, v in params.items() if k in keys}, where)
 
 
 class StampDelay:

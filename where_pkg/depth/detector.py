@@ -34,7 +34,7 @@ from ..detections import Detection
 from ..config import parse_settings, require
 from ..geometry import SensorGeometry
 from .camera import Intrinsics
-from .tracking import Tracker, TrackerConfig, settings_mapping
+from .tracking import Tracker, TrackerConfig
 
 LOG = logging.getLogger(__name__)
 
@@ -188,7 +188,7 @@ class DetectorConfig:
 def detector_config(raw: Any, where: str = "detector") -> DetectorConfig:
     """A validated DetectorConfig from a mapping (ROS parameters; ``tracker`` a nested
     mapping); ConfigError naming the key and value of anything unknown or out of range."""
-    return parse_settings(DetectorConfig, settings_mapping(raw, where), where)
+    return parse_settings(DetectorConfig, raw, where)
 
 
 # -- the floor ---------------------------------------------------------------------------------

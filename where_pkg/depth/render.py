@@ -29,7 +29,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..geometry import SensorGeometry
-from ..config import ConfigError
+from ..config import ConfigError, parse_settings
 from ..sim.body import BodyPose
 from ..sim.people import Walls
 from .camera import Intrinsics
@@ -164,14 +164,8 @@ class KinectModel:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> "KinectModel":
         """A model from a mapping of some of its fields (e.g. ROS parameters); ConfigError
-        naming an unknown key or a bad value."""
-        known = sorted(f.name for f in fields(cls))
-        if not isinstance(values, Mapping):
-            raise ConfigError(f"kinect: need a mapping with keys from {known}, got {values!r}")
-        if set(values) - set(known):
-            raise ConfigError(f"kinect: unknown key(s) {sorted(set(values) - set(known))} "
-                              f"(known: {known})")
-        return cls(**values)
+        naming an unknown key or a bad value (``__post_init__`` checks the ranges)."""
+        return parse_settings(cls, values, "kinect")
 
     def focal_baseline_at(self, width: int) -> float:
         """``focal_baseline`` of an image ``width`` pixels wide."""

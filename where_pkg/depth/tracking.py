@@ -25,13 +25,12 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..config import parse_settings, require
-from ..config import ConfigError
 
 #: Cost given to a track-detection pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
@@ -126,16 +125,7 @@ class TrackerConfig:
 
 def tracker_config(raw: Any, where: str = "tracker") -> TrackerConfig:
     """A validated TrackerConfig from a mapping (ROS parameters); ConfigError naming the key."""
-    return parse_settings(TrackerConfig, settings_mapping(raw, where), where)
-
-
-def settings_mapping(raw: Any, where: str) -> Mapping[str, Any]:
-    """``raw`` as a mapping of settings (None: no settings); ConfigError if it is not one."""
-    if raw is None:
-        return {}
-    if not isinstance(raw, Mapping):
-        raise ConfigError(f"{where}: must be a mapping of settings, got {raw!r}")
-    return raw
+    return parse_settings(TrackerConfig, raw, where)
 
 
 #: Says, for (T, 2) predicted floor positions, which are hidden behind something nearer.

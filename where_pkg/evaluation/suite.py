@@ -34,7 +34,8 @@ from typing import Any, Mapping, Sequence
 
 from ..fusion import RULES
 from ..global_tracking import GlobalTrackerConfig, global_tracker_config
-from ..config import ConfigError, find_file, read_yaml
+from ..config import (ConfigError, find_file, parse_settings, read_yaml, refuse_unknown,
+                      setting)
 from ..paths import CONFIG_DIR
 from ..scoring import DEFAULT_GATE
 from ..sim import Scenario, scenario_from_dict
@@ -46,10 +47,37 @@ SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
 #: The suite ``where_eval run`` scores when given none.
 DEFAULT_SUITE = os.path.join(EVAL_DIR, "default.yaml")
 
-_SUITE_KEYS = {"description", "methods", "seeds", "duration", "gate", "tracking", "set",
-               "scenarios", "sweeps"}
 _CASE_KEYS = {"scenario", "set", "description"}
 _SWEEP_KEYS = {"name", "key", "values", "label", "set", "scenarios", "description"}
+
+
+def _methods(value: Any, key: str) -> tuple[str, ...]:
+    known = list(RULES) + list(EVAL_METHODS)
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ConfigError(f"{key}: need a list of methods (known: {known}), got {value!r}")
+    for m in value:
+        if m not in known:
+            raise ConfigError(f"{key}: unknown method {m!r} (known: {sorted(known)})")
+    return tuple(value)
+
+
+@dataclass(frozen=True)
+class SuiteSettings:
+    """The keys of a suite file, checked: the methods scored (default: every rule), the
+    seeds, a duration for every run (None: each scenario's), the scoring gate, the global
+    tracker's settings, overrides for every case (``set``), and the cases and sweeps
+    (read on by ``load_suite``)."""
+
+    description: str = ""
+    methods: tuple[str, ...] | None = setting(None, parse=_methods)
+    seeds: tuple[int, ...] = setting((1,), minimum=0)
+    duration: float | None = setting(None, above=0.0, unit="s")
+    gate: float = setting(DEFAULT_GATE, above=0.0, unit="m")
+    tracking: GlobalTrackerConfig = setting(default_factory=GlobalTrackerConfig,
+                                            parse=global_tracker_config)
+    set: Any = None           # mappings and lists, checked as the cases are read
+    scenarios: Any = None
+    sweeps: Any = None
 
 
 @dataclass(frozen=True)
@@ -113,29 +141,16 @@ def load_suite(path: str, seeds: Sequence[int] | None = None,
     where = path
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where}: a suite must be a mapping, got {type(data).__name__}")
-    _known(data, _SUITE_KEYS, where)
+    overrides = {"seeds": list(seeds)} if seeds is not None else {}
+    overrides.update({"duration": duration} if duration is not None else {})
+    settings = parse_settings(SuiteSettings, {**data, **overrides}, f"{where}:")
     folder = os.path.dirname(os.path.abspath(path))
-    methods = tuple(_list(data.get("methods", default_methods()), "methods", where))
-    for m in methods:
-        if m not in RULES and m not in EVAL_METHODS:
-            raise ConfigError(f"{where}: methods: unknown method {m!r} "
-                              f"(known: {sorted(RULES) + list(EVAL_METHODS)})")
-    seeds = tuple(seeds if seeds is not None else _list(data.get("seeds", [1]), "seeds", where))
-    for s in seeds:
-        if not isinstance(s, int) or isinstance(s, bool) or s < 0:
-            raise ConfigError(f"{where}: seeds: need whole numbers >= 0, got {s!r}")
-    if duration is None:
-        duration = data.get("duration")
-    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
-        raise ConfigError(f"{where}: duration: need a positive number of seconds, "
-                          f"got {duration!r}")
-    gate = data.get("gate", DEFAULT_GATE)
-    if not (isinstance(gate, (int, float)) and not isinstance(gate, bool) and gate > 0):
-        raise ConfigError(f"{where}: gate: need a positive number of metres, got {gate!r}")
-    tracking = global_tracker_config(data.get("tracking"), f"{where}: tracking")
-    common = _mapping(data.get("set", {}), "set", where)
+    methods = settings.methods or tuple(default_methods())
+    seeds, duration, gate = settings.seeds, settings.duration, settings.gate
+    tracking = settings.tracking
+    common = _mapping(settings.set, "set", where)
 
-    raw_cases = _mapping(data.get("scenarios"), "scenarios", where)
+    raw_cases = _mapping(settings.scenarios, "scenarios", where)
     if not raw_cases:
         raise ConfigError(f"{where}: scenarios: need at least one scenario")
     bases: dict[str, tuple[dict, str]] = {}
@@ -143,12 +158,12 @@ def load_suite(path: str, seeds: Sequence[int] | None = None,
         bases[str(name)] = _case(value, f"{where}: scenarios.{name}", folder, common, duration)
 
     sweeps = tuple(_sweep(item, i, bases, where) for i, item in
-                   enumerate(_list(data.get("sweeps", []), "sweeps", where)))
+                   enumerate(_list(settings.sweeps or [], "sweeps", where)))
     runs = []
     for name, (scenario, base_dir) in bases.items():
         runs += [Run("base", name, None, seed, {**scenario, "seed": seed}, base_dir)
                  for seed in seeds]
-    for sweep, item in zip(sweeps, data.get("sweeps", [])):
+    for sweep, item in zip(sweeps, settings.sweeps or []):
         extra = _mapping(item.get("set", {}), f"sweeps[{sweep.name}].set", where)
         for name in sweep.cases:
             scenario, base_dir = bases[name]
@@ -160,7 +175,7 @@ def load_suite(path: str, seeds: Sequence[int] | None = None,
     for run in runs:
         run.scenario()
     return Suite(name=os.path.splitext(os.path.basename(path))[0], source=path,
-                 description=str(data.get("description", "")), methods=methods, seeds=seeds,
+                 description=settings.description, methods=methods, seeds=seeds,
                  gate=float(gate), tracking=tracking, cases=tuple(bases), sweeps=sweeps,
                  runs=tuple(runs))
 
@@ -193,7 +208,7 @@ def _case(value: Any, where: str, folder: str, common: Mapping,
     if isinstance(value, str):
         value = {"scenario": value}
     value = _mapping(value, "", where)
-    _known(value, _CASE_KEYS, where)
+    refuse_unknown(value, _CASE_KEYS, where)
     if "scenario" not in value:
         raise ConfigError(f"{where}: missing key 'scenario' (a scenario file or mapping)")
     scenario = value["scenario"]
@@ -212,7 +227,7 @@ def _case(value: Any, where: str, folder: str, common: Mapping,
 
 def _sweep(item: Any, index: int, bases: Mapping, where: str) -> Sweep:
     item = _mapping(item, f"sweeps[{index}]", where)
-    _known(item, _SWEEP_KEYS, f"{where}: sweeps[{index}]")
+    refuse_unknown(item, _SWEEP_KEYS, f"{where}: sweeps[{index}]")
     for key in ("name", "key", "values"):
         if key not in item:
             raise ConfigError(f"{where}: sweeps[{index}]: missing key {key!r}")
@@ -230,12 +245,6 @@ def _sweep(item: Any, index: int, bases: Mapping, where: str) -> Sweep:
         raise ConfigError(f"{where}: sweeps[{index}].name: 'base' names the base cases")
     return Sweep(name, str(item["key"]), values, str(item.get("label", item["key"])), cases,
                  str(item.get("description", "")))
-
-
-def _known(value: Mapping, keys: set, where: str) -> None:
-    unknown = set(value) - keys
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(keys)})")
 
 
 def _mapping(value: Any, key: str, where: str) -> dict:

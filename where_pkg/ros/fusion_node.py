@@ -78,6 +78,7 @@ import math
 import threading
 import time
 import traceback
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
@@ -94,7 +95,7 @@ from where_pkg.fusion import RULES, Fuser
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
                                        global_tracker_config)
-from where_pkg.config import ConfigError, refused
+from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.layout import layout_from_dict
 from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
@@ -204,29 +205,28 @@ class FusionCore:
 class FusionNode:
     """Holds the fusion core, its publishers and subscribers; callbacks stay short."""
 
-    def __init__(self, layout, live_config: LiveConfig, params: dict):
+    def __init__(self, layout, params: FusionNodeConfig):
         self.layout = layout
-        self.core = FusionCore(layout, live_config,
-                               params.get("tracking", GlobalTrackerConfig()))
+        self.core = FusionCore(layout, params.live, params.tracking)
         self.live = self.core.live
         self.latencies: list[float] = []
         self.changed = threading.Condition()   # guards core's units, waiting_since, logged
         self.waiting_since: float | None = None   # first unfused arrival (perf_counter)
         self.logged: dict[tuple[str, str], list] = {}   # (unit, reason) -> [time, unlogged]
         self.fusion_errors = 0
-        self.markers_period = 1.0 / params["markers_rate"]
+        self.markers_period = 1.0 / params.markers_rate
         self.last_markers = 0.0
         self.where_pub = rospy.Publisher("where", WhereArray, queue_size=10)
         self.marker_pub = rospy.Publisher("where/markers", MarkerArray, queue_size=2)
         self.image_pub = rospy.Publisher("where/image", Image, queue_size=2)
         self.diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
-        self.image_period = 1.0 / params["image_rate"] if params["image_rate"] > 0 else None
-        self.view = TopView(layout, params["image_width"]) if self.image_period else None
+        self.image_period = 1.0 / params.image_rate if params.image_rate > 0 else None
+        self.view = TopView(layout, params.image_width) if self.image_period else None
         self.last_image = 0.0
         self.tf = tf2_ros.StaticTransformBroadcaster()
         self.tf.sendTransform(calibration_transforms(layout, rospy.Time.now()))
         # One small queue per unit: a unit that floods fills its own, not the others'.
-        self.subs = [rospy.Subscriber(params["detector_topic"].format(sensor=sid),
+        self.subs = [rospy.Subscriber(params.detector_topic.format(sensor=sid),
                                       DetectionArray, self.on_detections, callback_args=sid,
                                       queue_size=5, tcp_nodelay=True)
                      for sid in layout.sensor_ids]
@@ -415,65 +415,74 @@ def unit_status(unit: UnitHealth, config: LiveConfig,
     return status
 
 
-#: The node's private parameters besides LiveConfig's, with their defaults.
-NODE_DEFAULTS = {"layout_ns": "/psn", "method": None, "threshold": None,
-                 "detector_topic": "/{sensor}/detector", "image_rate": 10.0,
-                 "markers_rate": 10.0, "image_width": 640, "tracking": None}
+def _namespace(value: Any, key: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f"{key}: must be a parameter namespace such as /psn, got {value!r}")
+    return value
+
+
+def _method(value: Any, key: str) -> str | None:
+    # Checked here, not only by the layout, so that the error names ~method, not /psn.
+    if value is None or value == "":
+        return None
+    if not isinstance(value, str) or value not in RULES:
+        raise ConfigError(f"{key}: must be a fusion method name (known: {sorted(RULES)}), "
+                          f"got {value!r}")
+    return value
+
+
+def _sensor_topic(value: Any, key: str) -> str:
+    if not isinstance(value, str) or "{sensor}" not in value:
+        raise ConfigError(f"{key}: must contain {{sensor}}, got {value!r}")
+    try:
+        value.format(sensor="id1")
+    except (KeyError, IndexError, ValueError) as err:
+        raise ConfigError(f"{key}: only {{sensor}} may be substituted, got {value!r} "
+                          f"({err})") from err
+    return value
+
+
+@dataclass(frozen=True)
+class FusionNodeConfig:
+    """The node's private parameters, checked: where the layout is, the method and Td that
+    override the layout's (None: the layout's), the units' topic, the image and marker
+    rates, the global tracker, and (from the same namespace) the live admission settings."""
+
+    layout_ns: str = setting("/psn", parse=_namespace)
+    method: str | None = setting(None, parse=_method)
+    threshold: float | None = setting(None, above=0.0, unit="m")
+    detector_topic: str = setting("/{sensor}/detector", parse=_sensor_topic)
+    image_rate: float = setting(10.0, minimum=0.0, maximum=1000.0, unit="Hz (0: no image)")
+    markers_rate: float = setting(10.0, minimum=0.1, maximum=1000.0, unit="Hz")
+    image_width: int = setting(640, minimum=64, maximum=4096, unit="pixels")
+    tracking: GlobalTrackerConfig = setting(default_factory=GlobalTrackerConfig,
+                                            parse=global_tracker_config)
+    live: LiveConfig = setting(default_factory=LiveConfig)   # its keys are ~'s own
+
+
+#: The node's own keys (the live settings' are beside them in ~).
+NODE_KEYS = settings_keys(FusionNodeConfig) - {"live"}
 #: Where the dynamic_reconfigure server keeps the live settings (under the node's name).
 RECONFIGURE_NS = "~reconfigure"
 #: Every private parameter the node reads (the server's namespace is its own).
-PARAM_KEYS = (frozenset(NODE_DEFAULTS) | {f.name for f in dataclasses.fields(LiveConfig)}
-              | {RECONFIGURE_NS[1:]})
+PARAM_KEYS = NODE_KEYS | settings_keys(LiveConfig) | {RECONFIGURE_NS[1:]}
 
 
-def params_from_dict(params: Mapping[str, Any]) -> dict:
+def params_from_dict(params: Mapping[str, Any]) -> FusionNodeConfig:
     """The node's settings from its private parameters (``rospy.get_param('~')``), with
     defaults; ConfigError naming the key (``~key``) and the value. The layout's method and
-    threshold are checked when the layout is read (``Layout.with_fusion``)."""
+    threshold are checked again when the layout is read (``Layout.with_fusion``)."""
     if not isinstance(params, Mapping):
         raise ConfigError(f"~: private parameters must be a mapping, got {params!r}")
     unknown = sorted(str(k) for k in params if k not in PARAM_KEYS)
     if unknown:
         raise ConfigError(f"~{unknown[0]}: unknown parameter (known: {sorted(PARAM_KEYS)})")
-    out = {k: params.get(k, d) for k, d in NODE_DEFAULTS.items()}
-    if not isinstance(out["layout_ns"], str) or not out["layout_ns"].strip():
-        raise ConfigError(f"~layout_ns: must be a parameter namespace such as /psn, got "
-                          f"{out['layout_ns']!r}")
-    out["method"] = out["method"] or None
-    # Checked here, not only by the layout, so that the error names ~method, not /psn.
-    if out["method"] is not None and (not isinstance(out["method"], str)
-                                      or out["method"] not in RULES):
-        raise ConfigError(f"~method: must be a fusion method name (known: {sorted(RULES)}), "
-                          f"got {out['method']!r}")
-    threshold = out["threshold"]
-    if threshold is not None and (isinstance(threshold, bool)
-                                  or not isinstance(threshold, (int, float))
-                                  or not 0.0 < threshold < math.inf):
-        raise ConfigError(f"~threshold: must be a positive number of metres, got {threshold!r}")
-    topic = out["detector_topic"]
-    if not isinstance(topic, str) or "{sensor}" not in topic:
-        raise ConfigError(f"~detector_topic: must contain {{sensor}}, got {topic!r}")
-    try:
-        topic.format(sensor="id1")
-    except (KeyError, IndexError, ValueError) as err:
-        raise ConfigError(f"~detector_topic: only {{sensor}} may be substituted, got "
-                          f"{topic!r} ({err})") from err
-    for key, low, high in (("image_rate", 0.0, 1000.0), ("markers_rate", 0.1, 1000.0),
-                           ("image_width", 64, 4096)):
-        value = out[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not low <= value <= high:      # NaN fails too
-            raise ConfigError(f"~{key}: must be a number in [{low}, {high}], got {value!r}")
-    if not float(out["image_width"]).is_integer():
-        raise ConfigError(f"~image_width: must be a whole number of pixels, got "
-                          f"{out['image_width']!r}")
-    out["image_width"] = int(out["image_width"])
-    out["tracking"] = global_tracker_config(out["tracking"], "~tracking")
-    out["live"] = LiveConfig.from_params(params)
-    return out
+    config = parse_settings(FusionNodeConfig,
+                            {k: v for k, v in params.items() if k in NODE_KEYS}, "~")
+    return dataclasses.replace(config, live=LiveConfig.from_params(params))
 
 
-def read_params() -> dict:
+def read_params() -> FusionNodeConfig:
     """The node's private parameters, with defaults, checked (``params_from_dict``)."""
     return params_from_dict(read_private_params(PARAM_KEYS))
 
@@ -483,11 +492,10 @@ def main(argv=None) -> int:
     init_node("where_fusion")
     try:
         params = read_params()
-        layout = layout_from_param(rospy.get_param(params["layout_ns"], None),
-                                   params["layout_ns"]).with_fusion(params["method"],
-                                                                    params["threshold"])
+        layout = layout_from_param(rospy.get_param(params.layout_ns, None),
+                                   params.layout_ns).with_fusion(params.method, params.threshold)
     except ConfigError as err:
         return refused("where_fusion", err, rospy.logfatal)
-    FusionNode(layout, params["live"], params)
+    FusionNode(layout, params)
     rospy.spin()
     return 0

@@ -32,7 +32,7 @@ parameter, the evaluator and the setting.
 """
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 from typing import Any
 
 import rospy
@@ -40,7 +40,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
                                 read_gesture_config)
-from where_pkg.config import ConfigError, refused
+from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.msg import Gesture, WhereArray
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg
@@ -83,32 +83,35 @@ class GesturesNode:
                           event.person, event.end - event.start, event.confidence)
 
 
-def _seconds(params: dict, key: str, default: float) -> float:
-    value = params.get(key, default)
-    if (isinstance(value, bool) or not isinstance(value, (int, float))
-            or not math.isfinite(value) or value <= 0):
-        raise ConfigError(f"~{key}: must be a number of seconds > 0, got {value!r}")
-    return float(value)
+@dataclass(frozen=True)
+class GesturesNodeConfig:
+    """The node's private parameters: where the layout is, the evaluators (inline, or a
+    file; None: the package's gestures.yaml), and the engine's window and memory."""
+
+    layout_ns: str = "/psn"
+    evaluators: Any = None          # a mapping, read by load_evaluators
+    config: str | None = None       # a gesture file, when no ~evaluators
+    window: float = setting(3.0, above=0.0, unit="s")
+    forget_after: float = setting(2.0, above=0.0, unit="s")
 
 
 #: Every private parameter the node reads.
-PARAM_KEYS = frozenset({"layout_ns", "evaluators", "config", "window", "forget_after"})
+PARAM_KEYS = settings_keys(GesturesNodeConfig)
 
 
 def build_engine(params: dict, get_param=rospy.get_param) -> GestureEngine:
     """The engine of the node's private parameters ``params``; ConfigError naming the bad
     parameter, file, evaluator or setting."""
-    layout_ns = params.get("layout_ns", "/psn")
-    raw = get_param(layout_ns, None) if isinstance(layout_ns, str) and layout_ns else None
-    layout = layout_from_param(raw, layout_ns) if raw is not None else None
-    if "evaluators" in params:
-        config, source = params["evaluators"], "~evaluators"
+    config = parse_settings(GesturesNodeConfig, params, "~")
+    raw = get_param(config.layout_ns, None) if config.layout_ns else None
+    layout = layout_from_param(raw, config.layout_ns) if raw is not None else None
+    if config.evaluators is not None:
+        evaluators, source = config.evaluators, "~evaluators"
     else:
-        path = params.get("config") or str(DEFAULT_CONFIG)
-        config, source = read_gesture_config(path), str(path)
-    evaluators = load_evaluators(config, layout, source)
-    return GestureEngine(evaluators, _seconds(params, "window", 3.0),
-                         _seconds(params, "forget_after", 2.0))
+        path = config.config or str(DEFAULT_CONFIG)
+        evaluators, source = read_gesture_config(path), str(path)
+    return GestureEngine(load_evaluators(evaluators, layout, source), config.window,
+                         config.forget_after)
 
 
 def main(argv: Any = None) -> int:

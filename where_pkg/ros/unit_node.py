@@ -65,8 +65,8 @@ from __future__ import annotations
 import os
 import sys
 import threading
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Callable, Literal, Mapping
 
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
@@ -74,7 +74,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
-from where_pkg.config import ConfigError, find_file, refused
+from where_pkg.config import ConfigError, find_file, parse_settings, refused, setting, settings_keys
 from where_pkg.layout import Layout
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
@@ -100,29 +100,50 @@ STALE_S = 1.0
 SIM_RATE = 30.0
 #: Source sim depth's default capture resolution: the Kinect v1's QVGA depth mode.
 SIM_DEPTH_SIZE = (320, 240)
-_DEFAULTS = {"source": "sim", "sim_mode": "depth", "layout_ns": "/psn", "background_frames": 30,
-             "oni_dir": "", "loop": False, "publish_depth": False, "detector": {}}
-_KEYS = {"sensor", "scenario", "rate", "depth_size", "device", "oni"} | set(_DEFAULTS)
+
+
+def _sensor_id(value: Any, key: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f"{key}: must be a sensor id, got {value!r}")
+    return value
+
+
+def _name(value: Any, key: str) -> str | None:
+    if value is not None and (not isinstance(value, str) or not value):
+        raise ConfigError(f"{key}: must be a non-empty name, got {value!r}")
+    return value
+
+
+def _rate(value: Any, key: str) -> float | None:
+    return None if value is None else rate_hz(value, key)
 
 
 @dataclass(frozen=True)
 class UnitConfig:
-    """A unit's validated parameters."""
+    """A unit's validated parameters (``unit_config`` reads them)."""
 
-    sensor: str
-    source: str = "sim"
-    rate: float | None = SIM_RATE      # None: the source's own (recording, device)
-    layout_ns: str = "/psn"
-    scenario: str | None = None
-    sim_mode: str = "depth"
-    depth_size: tuple[int, int] = SIM_DEPTH_SIZE
-    background_frames: int = 30
-    device: str | None = None
-    oni: str | None = None
+    sensor: str = setting(parse=_sensor_id)       # required: the unit's id in the calibration
+    source: Literal["sim", "openni2"] = "sim"
+    rate: float | None = setting(SIM_RATE, parse=_rate)   # None: the source's own
+    layout_ns: str = setting("/psn", parse=_name)
+    scenario: str | None = setting(None, parse=_name)
+    sim_mode: Literal["depth", "detections"] = "depth"
+    depth_size: tuple[int, int] = setting(SIM_DEPTH_SIZE, minimum=1, unit="pixels")
+    background_frames: int = setting(30, minimum=0)
+    device: str | None = None                    # "": the first device found
+    oni: str | None = setting(None, parse=_name)
     oni_dir: str = ""
     loop: bool = False
     publish_depth: bool = False
-    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    detector: DetectorConfig = setting(default_factory=DetectorConfig, parse=detector_config)
+
+    def validate(self, where: str) -> None:
+        if self.source == "sim" and self.scenario is None:
+            raise ConfigError(f"{where}scenario: source 'sim' needs a scenario file; set "
+                              f"~scenario or {SCENARIO_PARAM}")
+        if self.device is not None and self.oni is not None:
+            raise ConfigError(f"{where}device {self.device!r} and {where}oni {self.oni!r}: "
+                              f"give one, not both")
 
     @property
     def frame_id(self) -> str:
@@ -130,80 +151,26 @@ class UnitConfig:
         return f"{self.sensor}_optical_frame"
 
 
-def _flag(values: Mapping[str, Any], key: str) -> bool:
-    value = values[key]
-    if not isinstance(value, bool):
-        raise ConfigError(f"~{key}: must be true or false, got {value!r}")
-    return value
-
-
-def _text(values: Mapping[str, Any], key: str, empty_ok: bool = False) -> str | None:
-    value = values.get(key)
-    if value is None:
-        return None
-    if not isinstance(value, str) or (not value and not empty_ok):
-        raise ConfigError(f"~{key}: must be {'text' if empty_ok else 'a non-empty name'}, "
-                          f"got {value!r}")
-    return value
-
-
 def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> UnitConfig:
-    """A UnitConfig from the node's private parameters (``rospy.get_param('~')``);
-    ConfigError naming the parameter and the value if one is bad."""
+    """A UnitConfig from the node's private parameters (``rospy.get_param('~')``), the
+    scenario defaulting to ``default_scenario`` (``/sim/scenario``) and the rate to the
+    simulator's for source sim, the source's own else; ConfigError naming the parameter
+    and the value if one is bad."""
     if not isinstance(params, Mapping):
         raise ConfigError(f"~: private parameters must be a mapping, got {params!r}")
-    unknown = set(params) - _KEYS
+    keys = settings_keys(UnitConfig)
+    unknown = set(params) - keys
     if unknown:
         raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
-                          f"(known: {sorted('~' + k for k in _KEYS)})")
-    values = {**_DEFAULTS, **params}
-    sensor = values.get("sensor")
-    if sensor is None:
-        raise ConfigError("~sensor: required (the unit's id in the calibration), not set")
-    if not isinstance(sensor, str) or not sensor.strip():
-        raise ConfigError(f"~sensor: must be a sensor id, got {sensor!r}")
-    source = values["source"]
-    if source not in SOURCES:
-        raise ConfigError(f"~source: unknown source {source!r} (available: {list(SOURCES)})")
-    sim_mode = values["sim_mode"]
-    if sim_mode not in SIM_MODES:
-        raise ConfigError(f"~sim_mode: unknown mode {sim_mode!r} (available: {list(SIM_MODES)})")
-    rate = values.get("rate", SIM_RATE if source == "sim" else None)
-    rate = None if rate is None else rate_hz(rate, "~rate")
-    layout_ns = values["layout_ns"]
-    if not isinstance(layout_ns, str) or not layout_ns:
-        raise ConfigError(f"~layout_ns: must be a parameter namespace, got {layout_ns!r}")
-    scenario = values.get("scenario", default_scenario)
-    if source == "sim" and scenario is None:
-        raise ConfigError(f"~scenario: source 'sim' needs a scenario file; set ~scenario or "
-                          f"{SCENARIO_PARAM}")
-    if scenario is not None and (not isinstance(scenario, str) or not scenario):
-        raise ConfigError(f"~scenario: must be a scenario file name, got {scenario!r}")
-    size = values.get("depth_size", SIM_DEPTH_SIZE)
-    if (not isinstance(size, (list, tuple)) or len(size) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
-        raise ConfigError(f"~depth_size: must be [width, height] in pixels, got {size!r}")
-    frames = values["background_frames"]
-    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 0:
-        raise ConfigError(f"~background_frames: must be a whole number >= 0, got {frames!r}")
-    device, oni = _text(values, "device", empty_ok=True), _text(values, "oni")
-    if device is not None and oni is not None:
-        raise ConfigError(f"~device {device!r} and ~oni {oni!r}: give one, not both")
-    if source == "openni2" and device is not None and "rate" in params:
-        raise ConfigError(f"~rate: a device delivers frames at its own rate; ~rate {rate!r} "
-                          f"is for ~oni recordings")
-    settings = values["detector"]
-    if not isinstance(settings, Mapping):
-        raise ConfigError(f"~detector: must be a mapping of detector settings, got "
-                          f"{settings!r}")
-    try:
-        detector = detector_config(settings)
-    except ConfigError as err:
-        raise ConfigError(f"~detector: {err}") from None
-    return UnitConfig(sensor, source, rate, layout_ns,
-                      scenario, sim_mode, (int(size[0]), int(size[1])), frames, device, oni,
-                      _text(values, "oni_dir", empty_ok=True) or "", _flag(values, "loop"),
-                      _flag(values, "publish_depth"), detector)
+                          f"(known: {sorted('~' + k for k in keys)})")
+    values = {"scenario": default_scenario, **params}
+    if "rate" not in params and params.get("source") == "openni2":
+        values["rate"] = None
+    config = parse_settings(UnitConfig, values, "~")
+    if config.source == "openni2" and config.device is not None and "rate" in params:
+        raise ConfigError(f"~rate: a device delivers frames at its own rate; ~rate "
+                          f"{config.rate!r} is for ~oni recordings")
+    return config
 
 
 def openni_target(config: UnitConfig, layout: Layout) -> tuple[str, str | None, float | None]:
@@ -390,7 +357,8 @@ def main() -> int:
     exit_on_help(__doc__)
     init_node("where_unit")
     try:
-        config = unit_config(read_private_params(_KEYS), rospy.get_param(SCENARIO_PARAM, None))
+        config = unit_config(read_private_params(settings_keys(UnitConfig)),
+                             rospy.get_param(SCENARIO_PARAM, None))
         layout = layout_from_param(rospy.get_param(config.layout_ns, None), config.layout_ns,
                                    config.sensor)
         node, rate = build_unit(config, layout)
