@@ -128,7 +128,7 @@ def parse_settings(cls, raw: Any, where: str):
     for name, f in fields.items():
         if (name not in raw and f.default is dataclasses.MISSING
                 and f.default_factory is dataclasses.MISSING):
-            raise ConfigError(f"{key_path(where, name)}: required, missing")
+            raise ConfigError(f"{key_path(where, name)}: required key missing")
     hints = typing.get_type_hints(cls)
     values = {}
     for key, value in raw.items():
@@ -157,6 +157,12 @@ def settings_to_dict(settings) -> dict:
         else:
             out[f.name] = list(value) if isinstance(value, tuple) else value
     return out
+
+
+def setting_value(kind: Any, value: Any, where: str, bounds: Mapping | None = None) -> Any:
+    """One value read as a field of type ``kind`` would be (for a field's own ``parse``
+    that checks more after); ConfigError naming ``where``."""
+    return _setting(kind, value, where, bounds)
 
 
 def _setting(kind: Any, value: Any, where: str, bounds: Mapping | None) -> Any:
@@ -238,4 +244,5 @@ def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = Non
 
 
 __all__ = ["ConfigError", "find_file", "key_path", "parse_settings", "read_yaml",
-           "refuse_unknown", "refused", "require", "setting", "settings_keys", "settings_to_dict"]
+           "refuse_unknown", "refused", "require", "setting", "setting_value", "settings_keys",
+           "settings_to_dict"]

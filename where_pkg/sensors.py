@@ -4,12 +4,11 @@ two units' views relate. Validated from the ``sensors`` block of a layout; every
 names the key and the value."""
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Literal, Mapping
 
-from .config import ConfigError, refuse_unknown
+from .config import ConfigError, parse_settings, setting, setting_value
 from .geometry import SensorGeometry
 
 #: A sensor id: a letter, then letters, digits and _. It names the unit's ROS namespace,
@@ -27,10 +26,6 @@ FACING = "facing"
 PAIR_CONFIGURATIONS = (PARALLEL, FACING)
 #: Pairs whose floor-plane headings differ by at most this are parallel, the rest facing.
 PARALLEL_MAX_HEADING_DIFF_DEG = 45.0
-
-_SENSOR_KEYS = {"position", "orientation", "fov", "range", "image_size", "measurement", "device",
-                "oni", "rate"}
-_MEASUREMENT_KEYS = {"point", "offset", "noise"}
 
 #: What a unit's reported position is: the body's centre, or the near surface it sees.
 CENTRE = "centre"
@@ -127,66 +122,60 @@ def parse_sensors(raw: Any, source: str) -> dict[str, SensorConfig]:
     return sensors
 
 
+def _sensor_range(value: Any, key: str) -> tuple[float, float]:
+    low, high = setting_value(tuple[float, float], value, key)
+    if low < 0.0 or low >= high:
+        raise ConfigError(f"{key}: need 0 <= min < max metres, got {list(value)}")
+    return low, high
+
+
+@dataclass(frozen=True)
+class _SensorEntry:
+    """A ``sensors`` entry as written: the pose of the body frame (metres, degrees roll,
+    pitch, yaw) is required; the sensor model defaults to a Kinect v1; ``device``, ``oni``
+    and ``rate`` are the openni2 unit's, checked when it opens them."""
+
+    position: tuple[float, float, float] = setting()
+    orientation: tuple[float, float, float] = setting()
+    fov: tuple[float, float] = setting(DEFAULT_FOV, above=0.0, below=180.0, unit="degrees")
+    range: tuple[float, float] = setting(DEFAULT_RANGE, parse=_sensor_range)
+    image_size: tuple[int, int] = setting(DEFAULT_IMAGE_SIZE, minimum=1, unit="pixels")
+    measurement: Any = None
+    device: Any = None
+    oni: Any = None
+    rate: Any = None
+
+
+#: The keys of an entry kept as given, for the unit that reads them.
+_UNIT_KEYS = ("device", "oni", "rate")
+
+
 def _parse_sensor(sid: str, body: Any, where: str) -> SensorConfig:
-    if not isinstance(body, Mapping):
-        raise ConfigError(f"{where}: must be a mapping, got {body!r}")
-    refuse_unknown(body, _SENSOR_KEYS, where)
-    for key in ("position", "orientation"):
-        if key not in body:
-            raise ConfigError(f"{where}: missing key '{key}'")
-    position = _numbers(body["position"], 3, f"{where}.position")
-    orientation = _numbers(body["orientation"], 3, f"{where}.orientation")
-    fov = _numbers(body.get("fov", DEFAULT_FOV), 2, f"{where}.fov")
-    if not all(0.0 < f < 180.0 for f in fov):
-        raise ConfigError(f"{where}.fov: each angle must be in (0, 180) degrees, got {list(fov)}")
-    depth_range = _numbers(body.get("range", DEFAULT_RANGE), 2, f"{where}.range")
-    if depth_range[0] < 0.0 or depth_range[0] >= depth_range[1]:
-        raise ConfigError(f"{where}.range: need 0 <= min < max metres, got {list(depth_range)}")
-    size = _numbers(body.get("image_size", DEFAULT_IMAGE_SIZE), 2, f"{where}.image_size")
-    if not all(s >= 1 and float(s).is_integer() for s in size):
-        raise ConfigError(f"{where}.image_size: need two positive whole pixel counts, "
-                          f"got {list(size)}")
-    measurement = (parse_measurement(body["measurement"], f"{where}.measurement")
-                   if "measurement" in body else Measurement())
-    extra = {k: body[k] for k in body if k not in ("position", "orientation", "fov", "range",
-                                                   "image_size", "measurement")}
-    return SensorConfig(sid, position, orientation, fov, depth_range,
-                        (int(size[0]), int(size[1])), extra, measurement)
+    entry = parse_settings(_SensorEntry, body, where)
+    measurement = (parse_measurement(entry.measurement, f"{where}.measurement")
+                   if entry.measurement is not None else Measurement())
+    extra = {k: body[k] for k in _UNIT_KEYS if k in body}
+    return SensorConfig(sid, entry.position, entry.orientation, entry.fov, entry.range,
+                        entry.image_size, extra, measurement)
+
+
+@dataclass(frozen=True)
+class _MeasurementEntry:
+    """A ``measurement`` block as written; ``offset`` only for a ``surface`` report."""
+
+    point: Literal["centre", "surface"] = CENTRE
+    offset: float | None = setting(None, minimum=0.0, maximum=1.0, unit="m")
+    noise: float | None = setting(None, above=0.0, maximum=5.0, unit="m (or left out)")
+
+    def validate(self, where: str) -> None:
+        if self.offset is not None and self.point != SURFACE:
+            raise ConfigError(f"{where}.offset: only a 'surface' report has an offset "
+                              f"(point is {self.point!r}), got {self.offset!r}")
 
 
 def parse_measurement(raw: Any, where: str) -> Measurement:
     """A sensor's ``measurement`` block: ``{point: centre|surface, offset: m, noise: m}``."""
-    if not isinstance(raw, Mapping):
-        raise ConfigError(f"{where}: must be a mapping {{point: centre|surface, offset: m, "
-                          f"noise: m}}, got {raw!r}")
-    refuse_unknown(raw, _MEASUREMENT_KEYS, where)
-    point = raw.get("point", CENTRE)
-    if point not in MEASURED_POINTS:
-        raise ConfigError(f"{where}.point: must be one of {list(MEASURED_POINTS)}, got {point!r}")
-    if "offset" in raw and point != SURFACE:
-        raise ConfigError(f"{where}.offset: only a 'surface' report has an offset "
-                          f"(point is {point!r}), got {raw['offset']!r}")
-    offset = _metres(raw.get("offset", DEFAULT_SURFACE_OFFSET if point == SURFACE else 0.0),
-                     f"{where}.offset", upper=1.0)
-    noise = raw.get("noise")
-    if noise is not None:
-        noise = _metres(noise, f"{where}.noise", upper=5.0)
-        if noise <= 0.0:
-            raise ConfigError(f"{where}.noise: must be > 0 m (or left out), got {noise!r}")
-    return Measurement(point, offset, noise, declared=True)
-
-
-def _metres(value: Any, where: str, upper: float) -> float:
-    if (isinstance(value, bool) or not isinstance(value, (int, float))
-            or not math.isfinite(value) or not 0.0 <= value <= upper):
-        raise ConfigError(f"{where}: must be a number of metres in [0, {upper}], got {value!r}")
-    return float(value)
-
-
-def _numbers(value: Any, count: int, where: str) -> tuple:
-    if (not isinstance(value, (list, tuple)) or len(value) != count
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-        raise ConfigError(f"{where}: need a list of {count} numbers, got {value!r}")
-    if not all(math.isfinite(v) for v in value):
-        raise ConfigError(f"{where}: values must be finite, got {list(value)}")
-    return tuple(float(v) for v in value)
+    entry = parse_settings(_MeasurementEntry, raw, where)
+    offset = entry.offset if entry.offset is not None else (
+        DEFAULT_SURFACE_OFFSET if entry.point == SURFACE else 0.0)
+    return Measurement(entry.point, offset, entry.noise, declared=True)
