@@ -27,7 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.depth.camera import Intrinsics  # noqa: E402
-from where_pkg.depth.render import DepthRenderer, StaticScene  # noqa: E402
+from where_pkg.sim.kinect import DepthRenderer, StaticScene  # noqa: E402
 from where_pkg.sim.body import BodyPose  # noqa: E402
 from where_pkg.sim.single import World, depth_rng, load_named_scenario, true_geometry  # noqa
 

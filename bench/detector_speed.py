@@ -1,6 +1,6 @@
 """Depth detector speed: ms per frame of HumanDetector.detect at 640x480 and 320x240.
 
-Frames are simulated Kinect v1 depth (where_pkg.depth.render) of random walkers in front of
+Frames are simulated Kinect v1 depth (where_pkg.sim.kinect) of random walkers in front of
 one sensor at the paper's mounting (1 m high, level), rendered beforehand; the detector has
 learned the empty room. The figure is the whole ``detect`` call: background model,
 foreground points, floor grid, pieces, estimates, tracking and the background update. Wall
@@ -33,7 +33,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.depth.camera import Intrinsics  # noqa: E402
 from where_pkg.depth.detector import DetectorConfig, HumanDetector  # noqa: E402
-from where_pkg.depth.render import DepthRenderer, KinectModel, StaticScene  # noqa: E402
+from where_pkg.sim.kinect import DepthRenderer, KinectModel, StaticScene  # noqa: E402
 from where_pkg.sim.body import BodyPose  # noqa: E402
 from where_pkg.sim.scenario import scenario_from_dict  # noqa: E402
 from where_pkg.sim.single import World, true_geometry  # noqa: E402

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""How fast .oni depth recordings are written (where_pkg.oni) and played (libOpenNI2), frames/s.
+"""How fast .oni depth recordings are written (where_pkg.openni.oni_file) and played
+(libOpenNI2), frames/s.
 
 Run: tools/env.sh python3 bench/oni_speed.py [--frames 300] [--size 640 480] [--repeats 3]
 """
@@ -18,8 +19,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from bench_common import add_repeats  # noqa: E402
-from where_pkg.oni import OniWriter, read_oni_header  # noqa: E402
-from where_pkg.openni_source import open_oni  # noqa: E402
+from where_pkg.openni.oni_file import OniWriter, read_oni_header  # noqa: E402
+from where_pkg.openni.source import open_oni  # noqa: E402
 
 STEPS = (("write", "write (`OniWriter`)"), ("check", "check the structure (`read_oni_header`)"),
          ("read", "read through libOpenNI2 (`open_oni`: open, check, play, copy out)"))

@@ -10,7 +10,7 @@ sys.path.insert(0, ROOT)
 
 from where_pkg.fusion import Fuser  # noqa: E402
 from where_pkg.layout import layout_from_dict  # noqa: E402
-from where_pkg.scoring import Scorer  # noqa: E402
+from where_pkg.evaluation.scoring import Scorer  # noqa: E402
 from where_pkg.sim import Simulation, load_scenario  # noqa: E402
 
 

@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from bench_common import add_repeats, median_runs, spread  # noqa: E402
 from where_pkg.fusion import Fuser  # noqa: E402
-from where_pkg.global_tracking import GlobalTracker, global_tracker_config  # noqa: E402
+from where_pkg.tracking.global_tracker import GlobalTracker, global_tracker_config  # noqa: E402
 from where_pkg.sim import Simulation, scenario_from_dict  # noqa: E402
 
 WARMUP = 60   # fused sets not timed (tracks being born)

@@ -19,7 +19,7 @@ from scipy.optimize import linear_sum_assignment
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.depth.detector import (BackgroundModel, DetectorConfig, FloorPlane,
                                       HumanDetector, detector_config)
-from where_pkg.depth.render import DepthRenderer, KinectModel, StaticScene
+from where_pkg.sim.kinect import DepthRenderer, KinectModel, StaticScene
 from where_pkg.config import parse_settings
 from where_pkg.geometry import SensorGeometry
 from where_pkg.config import ConfigError

@@ -1,4 +1,4 @@
-"""Tests of the simulated Kinect v1 depth renderer (where_pkg.depth.render)."""
+"""Tests of the simulated Kinect v1 depth renderer (where_pkg.sim.kinect)."""
 import math
 import os
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from where_pkg.depth.camera import Intrinsics
-from where_pkg.depth.render import Box, DepthRenderer, KinectModel, StaticScene
+from where_pkg.sim.kinect import Box, DepthRenderer, KinectModel, StaticScene
 from where_pkg.geometry import SensorGeometry
 from where_pkg.config import ConfigError
 from where_pkg.sim.body import body_pose

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from where_pkg.depth.tracking import Tracker, TrackerConfig, tracker_config
+from where_pkg.tracking.unit_tracker import Tracker, TrackerConfig, tracker_config
 from where_pkg.config import ConfigError
 
 RATE = 30.0

@@ -7,7 +7,7 @@ import pytest
 
 from where_pkg.depth.recording import record_scenario
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
-from where_pkg.openni_source import open_oni
+from where_pkg.openni.source import open_oni
 from where_pkg.sim.body import BodyPose
 from where_pkg.sim.records import read_truth
 from where_pkg.sim.single import World, load_named_scenario

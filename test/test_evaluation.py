@@ -14,7 +14,7 @@ from where_pkg.evaluation.metrics import METRICS, RunScorer
 from where_pkg.evaluation.report import base_table, sweep_table
 from where_pkg.evaluation.suite import apply_overrides, load_suite
 from where_pkg.config import ConfigError
-from where_pkg.scoring import score_frame
+from where_pkg.evaluation.scoring import score_frame
 from where_pkg.sim import TruthFrame, TruthPerson
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -9,10 +9,10 @@ import yaml
 
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.fusion import Fuser
-from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
-                                       global_tracker_config, name_number)
+from where_pkg.tracking.global_tracker import (GlobalTracker, GlobalTrackerConfig, Trails,
+                                               global_tracker_config, name_number)
 from where_pkg.config import ConfigError
-from where_pkg.render import KEPT, TopView
+from where_pkg.visualisation.top_view import KEPT, TopView
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
 
 SCENARIOS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenarios")

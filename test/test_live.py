@@ -7,7 +7,7 @@ import pytest
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.config import ConfigError
 from where_pkg.live import LiveConfig, LiveFusion, optical_frame, seen_count
-from where_pkg.render import KEPT, MERGED, TopView
+from where_pkg.visualisation.top_view import KEPT, MERGED, TopView
 
 
 def det(sensor="id1", name="p01", position=(0.0, 0.0, 2.0), roi=(10.0, 10.0, 40.0, 100.0)):

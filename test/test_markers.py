@@ -10,9 +10,9 @@ import yaml
 from visualization_msgs.msg import Marker
 
 from where_pkg.detections import Detection, FusedHuman
-from where_pkg.global_tracking import Trails
-from where_pkg.render import (KEPT, LEGEND_TEXT, MERGED, SENSOR, TopView, label_levels,
-                              sensor_colour, text_size)
+from where_pkg.tracking.global_tracker import Trails
+from where_pkg.visualisation.top_view import (KEPT, LEGEND_TEXT, MERGED, SENSOR, TopView,
+                                              label_levels, sensor_colour, text_size)
 from where_pkg.ros.markers import NAME_M, label_width, where_markers
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

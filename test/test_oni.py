@@ -17,9 +17,9 @@ import pytest
 
 from conftest import ROOT
 from where_pkg.depth.camera import Intrinsics
-from where_pkg.oni import (PIXEL_FORMAT_DEPTH_100_UM, PIXEL_FORMAT_GRAY16, OniFormatError,
-                           OniWriter, read_oni_header, write_oni)
-from where_pkg.openni_source import OpenNIError, open_device, open_oni
+from where_pkg.openni.oni_file import (PIXEL_FORMAT_DEPTH_100_UM, PIXEL_FORMAT_GRAY16,
+                                       OniFormatError, OniWriter, read_oni_header, write_oni)
+from where_pkg.openni.source import OpenNIError, open_device, open_oni
 
 SCRIPT = os.path.join(ROOT, "scripts", "where_record_oni")
 CHILD_TIMEOUT_S = 30
@@ -44,7 +44,7 @@ def child(code, env=None, timeout=CHILD_TIMEOUT_S):
 def child_error(path):
     """The OpenNIError message open_oni gives for ``path``, from a child interpreter."""
     out = child(f"""
-        from where_pkg.openni_source import OpenNIError, open_oni
+        from where_pkg.openni.source import OpenNIError, open_oni
         try:
             open_oni({str(path)!r}).close()
             print("OPENED")
@@ -109,7 +109,7 @@ def test_many_open_play_close_cycles(tmp_path):
     path = tmp_path / "cycles.oni"
     write_oni(path, depth_frames(3, 32, 24, seed=2))
     out = child(f"""
-        from where_pkg.openni_source import open_oni
+        from where_pkg.openni.source import open_oni
         counts = set()
         for _ in range(300):
             with open_oni({str(path)!r}) as source:
@@ -156,7 +156,7 @@ def test_streaming_writer_matches_write_oni(tmp_path, small_oni):
 # -- the DummyDevice and device errors ------------------------------------------------------
 
 DUMMY = """
-    from where_pkg.openni_source import open_device
+    from where_pkg.openni.source import open_device
     source = open_device("Dummy")
     frames = [source.read() for _ in range(3)]
     print(source.intrinsics.size, source.fps,
@@ -179,7 +179,7 @@ def test_close_from_another_thread_while_reading():
     """A shutdown hook closes the source while the main thread waits in read()."""
     out = child("""
         import threading
-        from where_pkg.openni_source import open_device
+        from where_pkg.openni.source import open_device
         source = open_device("Dummy")
         closer = threading.Timer(0.2, source.close)
         closer.start()
@@ -211,7 +211,7 @@ def test_device_uri_that_is_a_file(small_oni):
 
 def test_library_not_found_names_folder_and_package(tmp_path):
     out = child("""
-        from where_pkg.openni_source import OpenNIError, open_device
+        from where_pkg.openni.source import OpenNIError, open_device
         try:
             open_device("Dummy")
         except OpenNIError as err:
@@ -226,8 +226,8 @@ def test_core_imports_without_the_bindings(small_oni):
     out = child(f"""
         import sys
         sys.modules["openni"] = None   # as if PyPI's openni were not installed
-        import where_pkg.oni, where_pkg.openni_source
-        from where_pkg.openni_source import OpenNIError, open_oni
+        import where_pkg.openni.oni_file, where_pkg.openni.source
+        from where_pkg.openni.source import OpenNIError, open_oni
         try:
             open_oni({str(small_oni[0])!r})
         except OpenNIError as err:
@@ -303,7 +303,7 @@ def test_openni2_recorder_file_is_refused_with_the_reason(tmp_path):
     out = child(f"""
         import time
         from openni import openni2
-        from where_pkg.openni_source import library_folder
+        from where_pkg.openni.source import library_folder
         openni2.initialize(library_folder())
         device = openni2.Device(b"Dummy")
         stream = device.create_depth_stream()

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import FIGURE_SCENES, METHODS
 from where_pkg.fusion import Fuser
-from where_pkg.scenes import load_scene
+from where_pkg.sim.scenes import load_scene
 
 CASES = [(path, method) for path in FIGURE_SCENES for method in METHODS]
 

@@ -1,10 +1,11 @@
-"""Tests of where_pkg.scoring on hand-made frames with known answers."""
+"""Tests of where_pkg.evaluation.scoring on hand-made frames with known answers."""
 import math
 
 import pytest
 
 from where_pkg.detections import Detection, FusedHuman
-from where_pkg.scoring import ScoreResult, Scorer, provenance_errors, score_frame, score_run
+from where_pkg.evaluation.scoring import (ScoreResult, Scorer, provenance_errors, score_frame,
+                                          score_run)
 from where_pkg.sim import TruthFrame, TruthPerson
 
 

@@ -9,7 +9,7 @@ from where_pkg.cli import sim as sim_cli
 from where_pkg.evaluation.oracle import ORACLE, oracle_layout
 from where_pkg.evaluation.runner import score_frames, score_run
 from where_pkg.evaluation.suite import Run, load_suite
-from where_pkg.global_tracking import GlobalTrackerConfig
+from where_pkg.tracking.global_tracker import GlobalTrackerConfig
 from where_pkg.config import ConfigError, read_yaml
 from where_pkg.layout import load_layout
 from where_pkg.sensors import Measurement

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from where_pkg.oni import PIXEL_FORMAT_DEPTH_100_UM, write_oni
+from where_pkg.openni.oni_file import PIXEL_FORMAT_DEPTH_100_UM, write_oni
 
 from conftest import CONFIG
 

@@ -10,7 +10,7 @@ import yaml
 
 from conftest import CONFIG, FIGURE_SCENES, ROOT
 from where_pkg.jsonl import detection_record
-from where_pkg.scenes import load_scene
+from where_pkg.sim.scenes import load_scene
 
 SCRIPT = os.path.join(ROOT, "scripts", "where_fuse")
 PAPER = os.path.join(CONFIG, "paper.yaml")

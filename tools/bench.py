@@ -203,7 +203,7 @@ the machine is busy."""),
     Section(
         "oni", "OpenNI2 recordings",
         """\
-`where_pkg.oni.OniWriter` writing 300 random 640x480 frames to a temporary file, the
+`where_pkg.openni.oni_file.OniWriter` writing 300 random 640x480 frames to a temporary file, the
 structural check (`read_oni_header`), and playback through libOpenNI2 (`open_oni`: open,
 check, play, copy each frame out), the file in the page cache. Each run writes a new file,
 so the write rate includes the temporary folder's disk.""",

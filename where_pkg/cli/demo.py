@@ -11,8 +11,8 @@ from typing import Sequence
 from ..fusion import RULES, Fuser
 from ..jsonl import parse_output
 from ..paths import CONFIG_DIR, SCENE_DIR
-from ..scenes import load_scene
-from ..scoring import Scorer
+from ..sim.scenes import load_scene
+from ..evaluation.scoring import Scorer
 from ..sim import read_truth
 
 METHODS = ("where", "paper", "distance")

@@ -17,7 +17,7 @@ import sys
 import time
 
 from ..config import ConfigError, refused
-from ..scoring import DEFAULT_GATE
+from ..evaluation.scoring import DEFAULT_GATE
 
 DEFAULT_OUT = "eval_out"
 

@@ -10,7 +10,7 @@ from typing import Iterable, Iterator, Sequence
 import numpy as np
 
 from ..config import refused
-from ..oni import OniWriter
+from ..openni.oni_file import OniWriter
 
 PROGRESS_EVERY_S = 2.0
 PNG_SUFFIX = ".png"

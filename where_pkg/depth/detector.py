@@ -13,8 +13,8 @@ The method is that of OpenPTrack's ground-based people detector, on depth alone:
 4. each piece is kept as a person if its top is at a person's height, its width a body's
    and it shows enough surface for its distance; its torso centre, ROI, head and raised
    hands are estimated from its points;
-5. :class:`~where_pkg.depth.tracking.Tracker` names the people across frames, from their floor
-   positions, measured body heights and which of them stands behind whom.
+5. :class:`~where_pkg.tracking.unit_tracker.Tracker` names the people across frames, from
+   their floor positions, measured body heights and which of them stands behind whom.
 
 Frames (working grid): the detector works on every ``step``-th pixel; ``lat``/``along`` are
 floor-plane coordinates across and along the ray from the sensor to a person.
@@ -34,7 +34,7 @@ from ..detections import Detection
 from ..config import parse_settings, require
 from ..geometry import SensorGeometry
 from .camera import Intrinsics
-from .tracking import Tracker, TrackerConfig
+from ..tracking.unit_tracker import Tracker, TrackerConfig
 
 LOG = logging.getLogger(__name__)
 

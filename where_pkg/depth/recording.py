@@ -18,13 +18,13 @@ from typing import Callable, Sequence
 import numpy as np
 import yaml
 
-from ..oni import OniWriter
+from ..openni.oni_file import OniWriter
 from ..sim.body import BodyPose
 from ..sim.records import TruthFrame, TruthPerson, write_truth
 from ..sim.scenario import Scenario
 from ..sim.single import World
 from .camera import Intrinsics
-from .render import DepthRenderer, StaticScene
+from ..sim.kinect import DepthRenderer, StaticScene
 from .unit import SimDepthCamera
 
 #: A person counts as seen by a sensor when at least this fraction of their whole image is

@@ -22,7 +22,7 @@ from ..sim.scenario import Scenario
 from ..sim.single import depth_rng, true_geometry
 from .camera import Intrinsics
 from .detector import DetectorConfig, HumanDetector
-from .render import DepthRenderer, KinectModel, StaticScene
+from ..sim.kinect import DepthRenderer, KinectModel, StaticScene
 
 
 class DepthUnit:

@@ -24,7 +24,7 @@ from ..detections import Detection
 from ..geometry import SensorGeometry
 from ..layout import Layout
 from ..live import LiveConfig, floor_distances
-from ..scoring import gated_matches
+from .scoring import gated_matches
 from ..sim.records import TruthFrame, TruthPerson
 
 #: Farthest (floor plane, metres) a unit's detection may be from a true person to report them;

@@ -1,5 +1,5 @@
-"""One run's figures: counts and provenance (where_pkg.scoring) plus CLEAR-MOT and IDF1 from
-``motmetrics``, so the tracking metrics are the community's implementation, not ours.
+"""One run's figures: counts and provenance (where_pkg.evaluation.scoring) plus CLEAR-MOT and
+IDF1 from ``motmetrics``, so the tracking metrics are the community's implementation, not ours.
 
 Ground truth objects are the people at least one unit reported (nobody can fuse a person no
 unit saw); hypotheses are the fused humans, identified by their global name. Fused humans
@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from ..detections import FusedHuman
-from ..scoring import DEFAULT_GATE, Scorer, ScoreResult
+from .scoring import DEFAULT_GATE, Scorer, ScoreResult
 from ..sim.records import TruthFrame
 
 #: The figures a result reports, in table order, with their headings.

@@ -13,7 +13,7 @@ import time
 from typing import Callable, Mapping, Sequence
 
 from ..fusion import Fuser
-from ..global_tracking import GlobalTracker, GlobalTrackerConfig
+from ..tracking.global_tracker import GlobalTracker, GlobalTrackerConfig
 from ..config import ConfigError
 from ..layout import Layout
 from ..sim import Scenario, SimFrame, Simulation

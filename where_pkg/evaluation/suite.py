@@ -33,11 +33,11 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 from ..fusion import RULES
-from ..global_tracking import GlobalTrackerConfig, global_tracker_config
+from ..tracking.global_tracker import GlobalTrackerConfig, global_tracker_config
 from ..config import (ConfigError, find_file, parse_settings, read_yaml, refuse_unknown,
                       setting)
 from ..paths import CONFIG_DIR
-from ..scoring import DEFAULT_GATE
+from .scoring import DEFAULT_GATE
 from ..sim import Scenario, scenario_from_dict
 from .oracle import EVAL_METHODS
 

@@ -29,7 +29,7 @@
     ``~markers_rate`` (float, 10): most Hz of ``/where/markers``.
     ``~image_width`` (int, 640): pixels of the top view (64..4096).
     ``~tracking`` (dict, {}): settings of the global tracker that names each fused human
-    (where_pkg.global_tracking.GlobalTrackerConfig: ``gate`` m, ``gate_growth`` m/s,
+    (where_pkg.tracking.global_tracker.GlobalTrackerConfig: ``gate`` m, ``gate_growth`` m/s,
     ``birth_frames``, ``death_s`` s, ``accel`` m/s per sqrt(s) (process noise), ``noise`` m
     (measurement noise), ``max_speed``, ``detect_prob``, ``new_density``, ``unit_swap``,
     ``merge_error``).
@@ -93,13 +93,13 @@ from visualization_msgs.msg import MarkerArray
 from where_pkg.cfg import FusionConfig
 from where_pkg.fusion import RULES, Fuser
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
-from where_pkg.global_tracking import (GlobalTracker, GlobalTrackerConfig, Trails,
-                                       global_tracker_config)
+from where_pkg.tracking.global_tracker import (GlobalTracker, GlobalTrackerConfig, Trails,
+                                               global_tracker_config)
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.layout import layout_from_dict
 from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
-from where_pkg.render import TopView
+from where_pkg.visualisation.top_view import TopView
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
 from where_pkg.ros.markers import where_markers

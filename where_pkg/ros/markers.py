@@ -27,10 +27,11 @@ from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
 from where_pkg.detections import FusedHuman
-from where_pkg.global_tracking import Trails, name_number
+from where_pkg.tracking.global_tracker import Trails, name_number
 from where_pkg.layout import Layout
-from where_pkg.render import (KEPT, MERGED, floor_bounds, label_levels, label_order,
-                              merged_positions, sensor_colour, view_wedge)
+from where_pkg.visualisation.top_view import (KEPT, MERGED, floor_bounds, label_levels,
+                                              label_order, merged_positions, sensor_colour,
+                                              view_wedge)
 
 BODY_M = (0.4, 1.7)        # person cylinder: diameter, height
 NAME_M = 0.25              # height of a person's name, metres

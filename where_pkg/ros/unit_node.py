@@ -308,7 +308,7 @@ def sim_depth_unit(config: UnitConfig, layout: Layout, scenario: Scenario) -> Un
 def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | None]:
     """Source openni2: a device or a recording through libOpenNI2, and the rate to tick at
     (None: as fast as the device delivers)."""
-    from where_pkg.openni_source import open_device, open_oni
+    from where_pkg.openni.source import open_device, open_oni
 
     kind, target, rate = openni_target(config, layout)
     source = open_oni(target, loop=config.loop) if kind == "oni" else open_device(target)
@@ -352,7 +352,7 @@ def build_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | No
 
 def main() -> int:
     """Run the node; 2 on a bad parameter, calibration, device or recording."""
-    from where_pkg.openni_source import OpenNIError
+    from where_pkg.openni.source import OpenNIError
 
     exit_on_help(__doc__)
     init_node("where_unit")

@@ -15,8 +15,8 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .detections import FusedHuman
-from .sim.records import TruthFrame
+from ..detections import FusedHuman
+from ..sim.records import TruthFrame
 
 #: Farthest a fused human may be from a true person and still match them, metres.
 DEFAULT_GATE = 0.5

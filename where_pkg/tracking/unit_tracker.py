@@ -22,7 +22,6 @@ newcomer. A detection no track takes gets a new name; names are never reused.
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -31,6 +30,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..config import parse_settings, require
+from .kalman import discrete_motion, innovation, kalman_correct
 
 #: Cost given to a track-detection pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
@@ -296,7 +296,7 @@ class Tracker:
         return dt
 
     def _predict(self, dt: float) -> None:
-        f, q = _motion(dt, self.config.accel)
+        f, q = discrete_motion(dt, self.config.accel)
         # einsum, not @: tiny products, and @ may wake BLAS threads.
         self.state = np.einsum("ij,tj->ti", f, self.state)
         self.cov = np.einsum("ij,tjk,lk->til", f, self.cov, f) + q
@@ -320,7 +320,7 @@ class Tracker:
         if not t or not n:
             return empty, empty
         cfg = self.config
-        sxx, sxy, syy = _innovation(self.cov, self.config.noise ** 2)
+        sxx, sxy, syy = innovation(self.cov, self.config.noise ** 2)
         dx = points[None, :, 0] - self.state[:, None, 0]                   # (T, N)
         dy = points[None, :, 1] - self.state[:, None, 1]
         det = (sxx * syy - sxy * sxy)[:, None]
@@ -406,43 +406,6 @@ class Tracker:
         memory = np.full((k, self.config.height_memory), np.nan)
         memory[:, -1] = heights
         self.heights = np.vstack([self.heights, memory])
-
-
-def kalman_correct(state: np.ndarray, cov: np.ndarray, points: np.ndarray, noise: float,
-                   max_speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """Kalman update of constant-velocity floor tracks ((M, 4) state x, y, vx, vy and
-    (M, 4, 4) covariance) with one (M, 2) position each, measured with ``noise`` (m, one
-    sigma); speeds clipped to ``max_speed`` so one bad association cannot fling a track.
-    The per-unit and the global trackers share it."""
-    sxx, sxy, syy = _innovation(cov, noise ** 2)
-    det = sxx * syy - sxy * sxy
-    inv = np.empty((len(state), 2, 2))
-    inv[:, 0, 0], inv[:, 1, 1] = syy / det, sxx / det
-    inv[:, 0, 1] = inv[:, 1, 0] = -sxy / det
-    gain = np.einsum("mij,mjk->mik", cov[:, :, :2], inv)               # (M, 4, 2)
-    state = state + np.einsum("mij,mj->mi", gain, points - state[:, :2])
-    speed = np.hypot(state[:, 2], state[:, 3])
-    fast = speed > max_speed
-    state[fast, 2:] *= (max_speed / speed[fast])[:, None]
-    return state, cov - np.einsum("mij,mjk->mik", gain, cov[:, :2, :])
-
-
-def _innovation(cov: np.ndarray, noise2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The (2x2, symmetric) covariance of a detection about tracks' predictions: xx, xy, yy."""
-    return cov[:, 0, 0] + noise2, cov[:, 0, 1], cov[:, 1, 1] + noise2
-
-
-@functools.lru_cache(maxsize=64)
-def _motion(dt: float, accel: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constant-velocity transition over ``dt`` and the covariance white acceleration adds."""
-    f = np.eye(4)
-    f[0, 2] = f[1, 3] = dt
-    a2 = accel ** 2
-    q = np.zeros((4, 4))
-    for p, v in ((0, 2), (1, 3)):
-        q[p, p], q[p, v], q[v, v] = a2 * dt ** 4 / 4.0, a2 * dt ** 3 / 2.0, a2 * dt ** 2
-        q[v, p] = q[p, v]
-    return f, q
 
 
 def _row_medians(values: np.ndarray, finite: np.ndarray) -> np.ndarray:

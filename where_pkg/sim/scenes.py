@@ -14,10 +14,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .detections import Detection
-from .geometry import SensorGeometry
-from .config import ConfigError, read_yaml
-from .layout import Layout, layout_from_dict, resolve_layout
+from ..detections import Detection
+from ..geometry import SensorGeometry
+from ..config import ConfigError, read_yaml
+from ..layout import Layout, layout_from_dict, resolve_layout
 
 #: Torso centre height as a fraction of body height; body width for ROIs, metres.
 TORSO_HEIGHT_FRACTION = 0.6

@@ -12,9 +12,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .detections import FusedHuman
-from .global_tracking import name_number
-from .layout import Layout
+from ..detections import FusedHuman
+from ..tracking.global_tracker import name_number
+from ..layout import Layout
 
 BACKGROUND = (30, 30, 30)
 GRID = (55, 55, 55)

@@ -6,7 +6,7 @@ frame is dropped), so test and simulated recordings are written here, record by 
 container layout libOpenNI2's OniFile driver plays (``Source/Drivers/OniFile`` of OpenNI2).
 Pixels are stored raw (codec ``NONE``): 2 bytes a pixel, nothing to get wrong, fastest to write.
 
-Reading pixels is left to libOpenNI2 (:mod:`where_pkg.openni_source`). What this module reads
+Reading pixels is left to libOpenNI2 (:mod:`where_pkg.openni.source`). What this module reads
 itself is the structure (:func:`read_oni_header`), because libOpenNI2 does not report a bad
 file usefully: a recording cut short plays up to the cut and then waits forever, and most
 other damage makes it refuse the file with an empty error message. The check walks every
@@ -186,7 +186,7 @@ class OniWriter:
         are not checked against it.
     pixel_format
         The OniPixelFormat the stream declares: :data:`PIXEL_FORMAT_DEPTH_1_MM` (what
-        :mod:`where_pkg.openni_source` reads) or another 16-bit format such as
+        :mod:`where_pkg.openni.source` reads) or another 16-bit format such as
         :data:`PIXEL_FORMAT_DEPTH_100_UM`.
     """
 

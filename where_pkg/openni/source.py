@@ -15,7 +15,7 @@ Debian's libOpenNI2 2.2 by experiment, and handled here (test/test_oni.py checks
   the frames itself, from the file's structure, and closes the file after the last one.
 - On a truncated or inconsistent file the player plays what it can and then waits forever,
   or refuses the file with an empty message; files are therefore checked first
-  (:func:`where_pkg.oni.read_oni_header`), and every read waits with a timeout.
+  (:func:`where_pkg.openni.oni_file.read_oni_header`), and every read waits with a timeout.
 - The DummyDevice's thread outlives ``stop()``: unloading the library within ~33 ms of it
   segfaults. A device is closed :data:`STOP_SETTLE_S` after its stream stops, and sources left
   open are closed that way before the bindings' own exit handler unloads the library.
@@ -37,8 +37,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .depth.camera import Intrinsics
-from .oni import PIXEL_FORMAT_DEPTH_1_MM, PIXEL_FORMAT_NAMES, OniFormatError, read_oni_header
+from ..depth.camera import Intrinsics
+from .oni_file import PIXEL_FORMAT_DEPTH_1_MM, PIXEL_FORMAT_NAMES, OniFormatError, read_oni_header
 
 log = logging.getLogger(__name__)
 
@@ -372,8 +372,8 @@ def open_oni(path: str | os.PathLike, loop: bool = False,
     Parameters
     ----------
     path
-        The recording; checked by :func:`where_pkg.oni.read_oni_header` before libOpenNI2
-        sees it.
+        The recording; checked by :func:`where_pkg.openni.oni_file.read_oni_header` before
+        libOpenNI2 sees it.
     loop
         Start again after the last frame (by reopening the file: seeking is broken) instead of
         ending; :attr:`DepthFrame.loop` counts the restarts.

@@ -7,7 +7,7 @@ into another's keeps one name although the units name them independently.
 Each person is a constant-velocity Kalman track on the floor plane (x, y), predicted to each
 frame's stamp (frames come irregularly: the fusion node fuses on every unit message). A
 frame's fused humans are assigned to the predicted tracks by the Hungarian method on minus
-twice the log-likelihood of each choice (as the per-unit tracker, where_pkg.depth.tracking):
+twice the log-likelihood of each choice (as the per-unit tracker, where_pkg.tracking.unit_tracker):
 
 - track t takes human h (within a metric gate of t's prediction): the Mahalanobis distance
   of h from the prediction, plus ``ln |S|`` (a coasting track, less sure of where it is,
@@ -48,9 +48,9 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .depth.tracking import _innovation, kalman_correct
-from .detections import FusedHuman
-from .config import parse_settings, require
+from .kalman import innovation, kalman_correct, predict_continuous
+from ..detections import FusedHuman
+from ..config import parse_settings, require
 
 #: Cost of a track-human pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
@@ -212,7 +212,7 @@ class GlobalTracker:
         now = stamp if self.stamp is None else max(stamp, self.stamp)
         self.stamp = now
         if dt > 0.0 and len(self.names):
-            self.state, self.cov = _predict(self.state, self.cov, dt, self.config.accel)
+            self.state, self.cov = predict_continuous(self.state, self.cov, dt, self.config.accel)
         self._drop(now - self.last_seen <= self.config.death_s)
         keys = [_unit_keys(h) for h in humans]
         named = np.array([bool(name) for name in self.names], dtype=bool)
@@ -259,7 +259,7 @@ class GlobalTracker:
             return empty, empty
         cfg = self.config
         state, pts = self.state[tracks], points[humans]
-        sxx, sxy, syy = _innovation(self.cov[tracks], cfg.noise ** 2)
+        sxx, sxy, syy = innovation(self.cov[tracks], cfg.noise ** 2)
         dx = pts[None, :, 0] - state[:, None, 0]                            # (T, N)
         dy = pts[None, :, 1] - state[:, None, 1]
         det = (sxx * syy - sxy * sxy)[:, None]
@@ -341,43 +341,6 @@ class GlobalTracker:
         self.names = [n for n, k in zip(self.names, keep) if k]
         self.state, self.cov = self.state[keep], self.cov[keep]
         self.last_seen, self.hits = self.last_seen[keep], self.hits[keep]
-
-
-def _motion(dt: float, accel: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constant-velocity transition over ``dt`` and the covariance that continuous white
-    acceleration of spectral density ``accel**2`` adds.
-
-    Continuous, not piecewise-constant, noise: frames come at any rate (30 to 120 a second,
-    irregularly), and predicting over ``dt`` in one step or in many must give the same
-    uncertainty; the per-step model where_pkg.depth.tracking uses at a fixed rate would make
-    a track's uncertainty depend on how often the fusion runs.
-    """
-    f = np.eye(4)
-    f[0, 2] = f[1, 3] = dt
-    a2 = accel ** 2
-    q = np.zeros((4, 4))
-    for p, v in ((0, 2), (1, 3)):
-        q[p, p], q[p, v], q[v, v] = a2 * dt ** 3 / 3.0, a2 * dt ** 2 / 2.0, a2 * dt
-        q[v, p] = q[p, v]
-    return f, q
-
-
-def _predict(state: np.ndarray, cov: np.ndarray, dt: float, accel: float
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """Tracks ((T, 4) state, (T, 4, 4) covariance) predicted ``dt`` ahead: ``F x`` and
-    ``F P F^T + Q`` of :func:`_motion`.
-
-    F is the identity plus ``dt`` from velocity to position, so the products are two row
-    and two column updates: the fusion node predicts on every fusion (hundreds a second),
-    where a general three-operand einsum cost more than the rest of the prediction.
-    """
-    _, q = _motion(dt, accel)
-    state = state.copy()
-    state[:, :2] += dt * state[:, 2:]
-    cov = cov.copy()
-    cov[:, :2, :] += dt * cov[:, 2:, :]          # F P
-    cov[:, :, :2] += dt * cov[:, :, 2:]          # (F P) F^T
-    return state, cov + q
 
 
 def _unit_keys(human: FusedHuman) -> tuple[UnitKey, ...]:

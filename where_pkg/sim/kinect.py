@@ -30,9 +30,9 @@ import numpy as np
 
 from ..geometry import SensorGeometry
 from ..config import ConfigError, parse_settings
-from ..sim.body import BodyPose
-from ..sim.people import Walls
-from .camera import Intrinsics
+from .body import BodyPose
+from .people import Walls
+from ..depth.camera import Intrinsics
 
 #: A body part is drawn only if all of it is this far in front of the camera (metres):
 #: nothing nearer than the Kinect's 0.5 m minimum range can be read anyway.

@@ -1,0 +1,1 @@
+"""Pictures of the PSN: the top-view image of the fused people (top_view)."""
