@@ -23,7 +23,7 @@ import rostest
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.ros.common import layout_from_param
 from where_pkg.ros.convert import fused_from_msg
-from where_pkg.sim.records import read_truth
+from where_pkg.records import read_truth
 
 
 class OniPsn(unittest.TestCase):

@@ -9,7 +9,7 @@ from where_pkg.depth.recording import record_scenario
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.openni.source import open_oni
 from where_pkg.sim.body import BodyPose
-from where_pkg.sim.records import read_truth
+from where_pkg.records import read_truth
 from where_pkg.sim.single import World, load_named_scenario
 
 from conftest import CONFIG

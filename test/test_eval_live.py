@@ -25,7 +25,7 @@ from where_pkg.ros.convert import (detections_to_msg, fused_from_msg, human_to_m
                                    truth_people_from_msg, where_to_msg)
 from where_pkg.ros.eval_live import bag_command, read_bag, score_pairs
 from where_pkg.sim.body import JOINT_NAMES
-from where_pkg.sim.records import TruthPerson
+from where_pkg.records import TruthPerson
 
 from conftest import CONFIG, ROOT
 

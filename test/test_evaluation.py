@@ -240,7 +240,7 @@ def test_where_eval_kinectmultitrack_fixture(tmp_path):
 
 def test_where_eval_wildtrack_fixture(tmp_path):
     """A dataset written in the Wildtrack format from the simulator, read and scored."""
-    from where_pkg.datasets import write_wildtrack
+    from where_pkg.sim.wildtrack_export import write_wildtrack
     from where_pkg.sim import load_scenario
     write_wildtrack(tmp_path / "wt", load_scenario("config/scenarios/paper_walk.yaml"),
                     unit="cm", frames=12)

@@ -133,3 +133,19 @@ def test_a_cycle_is_found():
 
 def test_no_import_cycle():
     assert cycles(import_graph()) == []
+
+
+def test_the_layers_stay_apart():
+    """The dataset importers read files without the simulator (the simulator writes its runs
+    in their format); the depth pipeline and the trackers read their settings without the
+    fusion rules; config.py is the bottom layer."""
+    graph = import_graph()
+
+    def reaches(source: str, prefix: str) -> list[str]:
+        return sorted(t for m in graph if m == source or m.startswith(source + ".")
+                      for t in graph[m] if t == prefix or t.startswith(prefix + "."))
+
+    assert reaches("where_pkg.datasets", "where_pkg.sim") == []
+    assert reaches("where_pkg.depth", "where_pkg.fusion") == []
+    assert reaches("where_pkg.tracking", "where_pkg.fusion") == []
+    assert graph["where_pkg.config"] == set()

@@ -6,7 +6,8 @@ import pytest
 
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.config import ConfigError
-from where_pkg.live import LiveConfig, LiveFusion, optical_frame, seen_count
+from where_pkg.evaluation.live_truth import seen_count
+from where_pkg.live import LiveConfig, LiveFusion, optical_frame
 from where_pkg.visualisation.top_view import KEPT, MERGED, TopView
 
 
@@ -97,6 +98,14 @@ def test_seen_count_is_the_people_some_unit_reported(paper_layout):
     frames = [("id1", 5.0, id1), ("id2", 5.0, id2), ("id3", 5.0, [])]
     assert seen_count(frames, truth, paper_layout) == 2
     assert seen_count([("id1", 6.0, id1)], truth, paper_layout) is None
+
+
+def test_seen_count_matches_a_unit_frame_one_to_one(paper_layout):
+    """Two reports of one unit, both nearest h1, one also within reach of h4: a unit frame
+    shows each person once, so they are h1 and h4 (a nearest-person rule gave h1 twice)."""
+    truth = {5.0: {"h1": (2.5, 1.5), "h4": (2.5, 1.0)}}
+    id1 = [det("id1", "p01", (0.0, 0.0, 2.5)), det("id1", "p02", (0.2, 0.0, 2.5))]
+    assert seen_count([("id1", 5.0, id1)], truth, paper_layout) == 2
 
 
 # -- refusals added for bad input, foreign publishers and floods -----------------------------

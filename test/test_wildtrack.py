@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from where_pkg.datasets import (MULTIVIEWX_GRID, WILDTRACK_GRID, DatasetError, DetectionNoise,
-                                FloorGrid, read_wildtrack, write_wildtrack)
+                                FloorGrid, read_wildtrack)
 from where_pkg.datasets.wildtrack import (Z_FLIP, distort, read_cameras, rodrigues,
                                           rotation_vector, sensor_id, undistort)
 from where_pkg.fusion import Fuser
+from where_pkg.sim.wildtrack_export import write_wildtrack
 from where_pkg.geometry import rotation_rpy, rpy_from_rotation
 from where_pkg.sim import scenario_from_dict
 

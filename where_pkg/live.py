@@ -16,11 +16,9 @@ import statistics
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence, Union
 
-import numpy as np
 
 from .detections import Detection, DetectionError, FusedHuman, validate_detection
 from .fusion import Fuser
-from .geometry import SensorGeometry
 from .config import ConfigError, parse_settings, setting, settings_keys
 from .layout import Layout
 
@@ -408,36 +406,3 @@ class LiveFusion:
                                   flooding, None if delay is None else unit.skew,
                                   unit.skewed and delay is not None, delay))
         return out
-
-
-def floor_distances(detections: Sequence[Detection], geometry: SensorGeometry,
-                    spots) -> np.ndarray:
-    """(detections, spots) floor-plane distances, metres, from a unit's detections (optical
-    frame, mapped to psn with ``geometry``, its calibration) to psn floor points ``spots``
-    ((x, y) each): how the ground truth of a live run decides whom a detection reports."""
-    optical = np.array([d.position for d in detections], dtype=float).reshape(-1, 3)
-    points = geometry.to_psn(optical)[:, :2]
-    spots = np.asarray(spots, dtype=float).reshape(-1, 2)
-    return np.linalg.norm(points[:, None, :] - spots[None, :, :], axis=-1)
-
-
-def seen_count(unit_frames, truth, layout: Layout, match_m: float = 0.6) -> int | None:
-    """How many true people at least one unit reported: the ground-truth count of a fusion.
-
-    ``unit_frames``: (sensor, capture stamp, detections in its optical frame) per unit;
-    ``truth``: capture stamp -> {person id: (x, y) floor point in psn}. A detection, mapped
-    to psn with the calibration, reports the nearest person within ``match_m`` on the floor.
-    None when the truth of a unit's stamp is not known.
-    """
-    seen = set()
-    for sensor, stamp, detections in unit_frames:
-        people = truth.get(stamp)
-        if people is None:
-            return None
-        if not people or not detections:
-            continue
-        ids = list(people)
-        dist = floor_distances(detections, layout.geometry(sensor), [people[i] for i in ids])
-        nearest = dist.argmin(axis=1)
-        seen.update(ids[k] for k, row in zip(nearest, dist) if row[k] < match_m)
-    return len(seen)

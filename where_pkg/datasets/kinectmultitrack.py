@@ -56,7 +56,7 @@ from ..fusion import Fuser
 from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
 from ..layout import Layout, layout_from_dict
 from ..sensors import FACING, PARALLEL, PARALLEL_MAX_HEADING_DIFF_DEG
-from .wildtrack import DatasetError
+from .errors import DatasetError
 
 LOG = logging.getLogger(__name__)
 

@@ -38,14 +38,12 @@ import numpy as np
 
 from ..depth.camera import Intrinsics
 from ..detections import Detection
-from ..geometry import OPTICAL_TO_BODY, SensorGeometry, rpy_from_rotation
+from ..geometry import OPTICAL_TO_BODY, rpy_from_rotation
 from ..config import ConfigError
 from ..layout import Layout, layout_from_dict
+from ..records import SimFrame, TruthPerson
 from ..sensors import SENSOR_ID
-from ..sim import SimFrame, Simulation, TruthPerson
-from ..sim.observe import ObservationModel, Observer
-from ..sim.scenario import Scenario
-from ..sim.single import World
+from .errors import DatasetError
 
 LOG = logging.getLogger(__name__)
 
@@ -61,14 +59,8 @@ Z_FLIP = np.diag([1.0, -1.0, -1.0])
 MAX_DISTORTION = 8
 #: Fixed-point iterations of the undistortion (OpenCV's undistortPoints does 5 by default).
 UNDISTORT_ITERATIONS = 20
-#: Cylinder of a person when the simulator does not say, metres (radius, height).
-DEFAULT_BODY = (0.25, 1.75)
 #: Camera names safe as file names and layout / ROS names.
-_NAME = SENSOR_ID
-
-
-class DatasetError(ValueError):
-    """A dataset file that cannot be used; the message names the file and the problem."""
+CAMERA_NAME = SENSOR_ID
 
 
 @dataclass(frozen=True)
@@ -215,8 +207,8 @@ def read_wildtrack(root: str | os.PathLike, *, unit: str = "cm", grid: FloorGrid
     as the floor point under the person; a box cut by the image's bottom edge puts it too
     near the camera.
     """
-    _unit_scale(unit)
-    size = _image_size(image_size)
+    unit_scale(unit)
+    size = checked_image_size(image_size)
     near, far = _range(range_m)
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise ValueError(f"rate: must be a positive number of frames per second, got {rate!r}")
@@ -246,7 +238,7 @@ def read_cameras(root: str | os.PathLike, *, unit: str = "cm",
                  cameras: Sequence[str] | None = None) -> list[Camera]:
     """The calibrated cameras of a dataset, in ``viewNum`` order (see :func:`read_wildtrack`);
     DatasetError naming the file for a missing or bad calibration file."""
-    scale = _unit_scale(unit)
+    scale = unit_scale(unit)
     root = Path(root)
     calib = root / "calibrations"
     intr_dir = next((calib / d for d in INTRINSIC_DIRS if (calib / d).is_dir()), None)
@@ -306,7 +298,7 @@ def sensor_id(name: str) -> str:
     """The layout sensor id of a camera: its name if that is a plain identifier (a letter,
     then letters, digits, _), else the name with other characters as ``_`` and a leading
     ``c`` if it does not start with a letter, so it also serves as a ROS name."""
-    if _NAME.fullmatch(name):
+    if CAMERA_NAME.fullmatch(name):
         return name
     clean = re.sub(r"[^A-Za-z0-9_]", "_", name)
     return clean if clean[:1].isalpha() else "c" + clean
@@ -616,13 +608,13 @@ def _integer(record: dict, key: str, where: str) -> int:
 
 
 # -- arguments ------------------------------------------------------------------------------
-def _unit_scale(unit: str) -> float:
+def unit_scale(unit: str) -> float:
     if unit not in UNITS:
         raise ValueError(f"unit: must be one of {sorted(UNITS)}, got {unit!r}")
     return UNITS[unit]
 
 
-def _image_size(size: Sequence[int]) -> tuple[int, int]:
+def checked_image_size(size: Sequence[int]) -> tuple[int, int]:
     if (len(size) != 2 or not all(isinstance(s, (int, np.integer)) and not isinstance(s, bool)
                                   and s >= 1 for s in size)):
         raise ValueError(f"image_size: need (width, height) in whole pixels >= 1, got {size!r}")
@@ -641,131 +633,3 @@ def _range(range_m: Sequence[float]) -> tuple[float, float]:
 def _natural_key(name: str) -> list:
     """Sort key that orders the digit runs of a name as numbers (C2 before C10)."""
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", name)]
-
-
-# -- writing --------------------------------------------------------------------------------
-def write_wildtrack(root: str | os.PathLike, scenario: Scenario, *, unit: str = "m",
-                    grid: FloorGrid = WILDTRACK_GRID, image_size: Sequence[int] = (1920, 1080),
-                    frames: int | None = None) -> list[SimFrame]:
-    """Write a simulated run as a Wildtrack-format dataset (test fixtures, examples).
-
-    Each sensor of the scenario's layout becomes a camera named after its id: K from its
-    fov and ``image_size`` (principal point at the centre, no distortion), R and t from its
-    calibrated pose, psn being the world (z up). Each frame's people are snapped to the
-    ``grid`` (positionID); a person gets a box in the cameras that saw them in the
-    simulation (``seen_by``), else -1s. The box is the simulator's body box through the
-    sensor's *true* pose (a scenario's calibration error thus stays in the files): as wide
-    as a standing cylinder of the person's radius, from the top of the head to the floor,
-    its middle over the floor point under the person, so that its bottom centre is where
-    they stand (the convention :func:`read_wildtrack` reads). It is not clipped to the
-    image.
-
-    Parameters
-    ----------
-    root : the folder to write (created; existing files of the same names are replaced).
-    scenario : the simulation to run.
-    unit : unit of ``tvec`` in the files ("m", "cm" or "mm").
-    grid : the positionID grid; every person must stand on it.
-    image_size : (width, height) of every camera's image, pixels.
-    frames : write only the first this many frames (default: the whole run).
-
-    Returns
-    -------
-    The simulated frames written (with the unsnapped truth).
-
-    Raises
-    ------
-    ValueError if a sensor id cannot be a file name or a person stands off the grid.
-    """
-    scale = _unit_scale(unit)
-    size = _image_size(image_size)
-    if frames is not None and (isinstance(frames, bool) or not isinstance(frames, int)
-                               or frames < 1):
-        raise ValueError(f"frames: must be a whole number >= 1 or None, got {frames!r}")
-    root = Path(root)
-    layout = scenario.layout
-    for sid in layout.sensor_ids:
-        if not _NAME.fullmatch(sid):
-            raise ValueError(f"sensor id {sid!r}: cannot be a camera file name (need a letter, "
-                             f"then letters, digits or _)")
-    intr_dir = root / "calibrations" / INTRINSIC_DIRS[0]
-    extr_dir = root / "calibrations" / EXTRINSIC_DIR
-    notes = root / ANNOTATION_DIR
-    for folder in (intr_dir, extr_dir, notes):
-        folder.mkdir(parents=True, exist_ok=True)
-    for sid, geo in zip(layout.sensor_ids, layout.geometries):
-        k = Intrinsics.from_fov(geo.fov, size)
-        matrix = np.array([[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]])
-        rotation = geo.optical_to_psn.T
-        translation = -rotation @ geo.position / scale
-        (intr_dir / f"intr_{sid}.xml").write_text(_intrinsics_xml(matrix), encoding="utf-8")
-        (extr_dir / f"extr_{sid}.xml").write_text(_extrinsics_xml(rotation_vector(rotation),
-                                                                  translation),
-                                                  encoding="utf-8")
-    sim = Simulation(scenario)
-    true = [sim.true_geometries[sid] for sid in layout.sensor_ids]
-    observer = Observer({sid: SensorGeometry(g.position, g.orientation, g.fov, g.depth_range,
-                                             size) for sid, g in zip(layout.sensor_ids, true)},
-                        ObservationModel(), np.random.default_rng(0), np.random.default_rng(0))
-    world = World(scenario)
-    body = dict(zip(world.ids, zip(world.crowd.radius.tolist(), world.crowd.height.tolist())))
-    written = []
-    for index, frame in enumerate(sim.frames()):
-        if frames is not None and index >= frames:
-            break
-        written.append(frame)
-        records = _annotations(frame, body, observer, layout.sensor_ids, grid, index)
-        (notes / f"{index:08d}.json").write_text(json.dumps(records), encoding="utf-8")
-    return written
-
-
-def _annotations(frame: SimFrame, body: dict, observer: Observer, sensor_ids: Sequence[str],
-                 grid: FloorGrid, index: int) -> list[dict]:
-    """One frame's annotation records: positionID and the box in every view."""
-    if not frame.people:
-        return []
-    torso = np.array([p.torso for p in frame.people])
-    floor = np.array([p.floor for p in frame.people])
-    radius, height = (np.array([body.get(p.id, DEFAULT_BODY)[i] for p in frame.people])
-                      for i in (0, 1))
-    boxes = observer.views(torso, radius, height, torso[:, 2]).box    # (S, n, 4)
-    # The box's width is the body's; its middle goes over the feet, which a tilted camera
-    # sees to the side of the torso for someone off its centre line.
-    half = (boxes[..., 2] - boxes[..., 0]) / 2.0
-    feet = np.stack([g.project(g.to_optical(floor))[:, 0] for g in observer.geometries])
-    boxes[..., 0], boxes[..., 2] = feet - half, feet + half
-    records = []
-    for i, person in enumerate(frame.people):
-        try:
-            pos = grid.position_id(person.floor[0], person.floor[1])
-        except ValueError as err:
-            raise ValueError(f"frame {index}, person {person.id}: {err}") from err
-        views = []
-        for s, sid in enumerate(sensor_ids):
-            if sid in person.seen_by:
-                x0, y0, x1, y1 = (int(round(v)) for v in boxes[s, i])
-            else:
-                x0 = y0 = x1 = y1 = -1
-            views.append({"viewNum": s, "xmin": x0, "ymin": y0, "xmax": x1, "ymax": y1})
-        records.append({"personID": i + 1, "positionID": pos, "views": views})
-    return records
-
-
-def _numbers_text(values: np.ndarray) -> str:
-    return " ".join(f"{float(v):.17g}" for v in np.asarray(values).reshape(-1))
-
-
-def _intrinsics_xml(matrix: np.ndarray) -> str:
-    """The intrinsics file as OpenCV writes it: opencv-matrix elements."""
-    def element(key: str, values: np.ndarray) -> str:
-        rows, cols = values.shape
-        return (f'<{key} type_id="opencv-matrix">\n  <rows>{rows}</rows>\n  <cols>{cols}</cols>'
-                f'\n  <dt>d</dt>\n  <data>\n    {_numbers_text(values)}</data></{key}>\n')
-    return ('<?xml version="1.0"?>\n<opencv_storage>\n' + element("camera_matrix", matrix)
-            + element("distortion_coefficients", np.zeros((1, 5))) + "</opencv_storage>\n")
-
-
-def _extrinsics_xml(rvec: np.ndarray, tvec: np.ndarray) -> str:
-    """The extrinsics file as Wildtrack's: plain lists of numbers."""
-    return (f'<?xml version="1.0"?>\n<opencv_storage>\n<rvec>{_numbers_text(rvec)}</rvec>\n'
-            f"<tvec>{_numbers_text(tvec)}</tvec>\n</opencv_storage>\n")

@@ -20,7 +20,7 @@ import yaml
 
 from ..openni.oni_file import OniWriter
 from ..sim.body import BodyPose
-from ..sim.records import TruthFrame, TruthPerson, write_truth
+from ..records import TruthFrame, TruthPerson, write_truth
 from ..sim.scenario import Scenario
 from ..sim.single import World
 from .camera import Intrinsics

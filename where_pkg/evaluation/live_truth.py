@@ -23,9 +23,9 @@ import numpy as np
 from ..detections import Detection
 from ..geometry import SensorGeometry
 from ..layout import Layout
-from ..live import LiveConfig, floor_distances
+from ..live import LiveConfig
 from .scoring import gated_matches
-from ..sim.records import TruthFrame, TruthPerson
+from ..records import TruthFrame, TruthPerson
 
 #: Farthest (floor plane, metres) a unit's detection may be from a true person to report them;
 #: the rostests' figure (test/psn_checks.py).
@@ -34,6 +34,17 @@ MATCH_M = 0.6
 #: Why a /where message got no truth (keys of the skipped counter of ``truth_frames``).
 SKIP_WARMUP = "warm-up"           # within max_age of the first unit frame: earlier ones unknown
 SKIP_NO_PEOPLE = "no /sim/people"  # no world frame within half a period of a needed stamp
+
+
+def floor_distances(detections: Sequence[Detection], geometry: SensorGeometry,
+                    spots) -> np.ndarray:
+    """(detections, spots) floor-plane distances, metres, from a unit's detections (optical
+    frame, mapped to psn with ``geometry``, its calibration) to psn floor points ``spots``
+    ((x, y) each)."""
+    optical = np.array([d.position for d in detections], dtype=float).reshape(-1, 3)
+    points = geometry.to_psn(optical)[:, :2]
+    spots = np.asarray(spots, dtype=float).reshape(-1, 2)
+    return np.linalg.norm(points[:, None, :] - spots[None, :, :], axis=-1)
 
 
 def match_people(detections: Sequence[Detection], people: Sequence[TruthPerson],
@@ -51,6 +62,27 @@ def match_people(detections: Sequence[Detection], people: Sequence[TruthPerson],
     for r, c in zip(*gated_matches(dist, match_m, inclusive=False)):
         out[r] = people[c].id
     return out
+
+
+def seen_count(unit_frames, truth: Mapping[float, Mapping[str, tuple[float, float]]],
+               layout: Layout, match_m: float = MATCH_M) -> int | None:
+    """How many true people at least one unit reported now: the count a live fusion should
+    give (the rostests' truth), judged as ``truth_frames`` judges a recorded run.
+
+    ``unit_frames``: (sensor, capture stamp, detections in its optical frame), each unit's
+    latest; ``truth``: capture stamp -> {person id: (x, y) floor point in psn}. Each
+    detection reports the person ``match_people`` gives it. None when the truth of a unit's
+    stamp is not known.
+    """
+    seen = set()
+    for sensor, stamp, detections in unit_frames:
+        people = truth.get(stamp)
+        if people is None:
+            return None
+        spots = [TruthPerson(pid, (x, y, 0.0), (x, y, 0.0)) for pid, (x, y) in people.items()]
+        seen.update(pid for pid in match_people(detections, spots, layout.geometry(sensor),
+                                                match_m) if pid is not None)
+    return len(seen)
 
 
 class UnitFrame(NamedTuple):

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..detections import FusedHuman
 from .scoring import DEFAULT_GATE, Scorer, ScoreResult
-from ..sim.records import TruthFrame
+from ..records import TruthFrame
 
 #: The figures a result reports, in table order, with their headings.
 METRICS = (("count_exact_rate", "count exact"), ("count_mae", "count MAE"), ("moda", "MODA"),

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..detections import FusedHuman
-from ..sim.records import TruthFrame
+from ..records import TruthFrame
 
 #: Farthest a fused human may be from a true person and still match them, metres.
 DEFAULT_GATE = 0.5

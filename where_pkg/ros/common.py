@@ -15,7 +15,7 @@ from typing import Any, Callable, Collection, Mapping
 
 from where_pkg.config import ConfigError
 from where_pkg.layout import Layout, layout_from_dict
-from where_pkg.live import seen_count
+from where_pkg.evaluation.live_truth import MATCH_M, seen_count
 
 
 def rate_hz(value: Any, key: str) -> float:
@@ -138,11 +138,12 @@ def spin_at(rate_hz: float, step: Callable[[], None]) -> None:
 
 class TruthWatcher:
     """Follows /sim/people and every unit's ``detector`` to judge a /where count: the
-    people at least one unit reported in its latest frame (where_pkg.live.seen_count)."""
+    people at least one unit reported in its latest frame
+    (where_pkg.evaluation.live_truth.seen_count)."""
 
     HISTORY = 300   # /sim/people frames kept, by stamp
 
-    def __init__(self, layout: Layout, match_m: float = 0.6, on_unit=None):
+    def __init__(self, layout: Layout, match_m: float = MATCH_M, on_unit=None):
         import rospy
         from where_pkg.msg import DetectionArray
 

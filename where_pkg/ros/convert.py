@@ -17,7 +17,7 @@ from where_pkg.detections import Detection, DetectionError, FusedHuman
 from where_pkg.gestures import GestureEvent, PersonRecord
 from where_pkg.msg import (DetectionArray, FusedHuman as FusedHumanMsg, Gesture, Human,
                            WhereArray)
-from where_pkg.sim.records import TruthPerson
+from where_pkg.records import TruthPerson
 from where_pkg.sim.single import people_from_detections
 
 

@@ -26,7 +26,7 @@ from where_pkg.layout import Layout, named_layout
 from where_pkg.live import LiveFusion
 from where_pkg.ros.convert import detections_from_msg, fused_from_msg, truth_people_from_msg
 from where_pkg.evaluation.scoring import DEFAULT_GATE
-from where_pkg.sim.records import TruthFrame
+from where_pkg.records import TruthFrame
 
 WHERE_TOPIC = "/where"
 PEOPLE_TOPIC = "/sim/people"

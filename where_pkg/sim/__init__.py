@@ -15,9 +15,8 @@ import numpy as np
 from ..geometry import SensorGeometry
 from .observe import CalibrationNoise, ObservationModel, Observer
 from .people import BodyModel, Crowd, MotionModel, Room, ScriptedPerson
-from .records import (RecordError, SimFrame, TruthFrame, TruthPerson, detections_to_json,
-                      read_detections, read_truth, truth_to_json, write_detections,
-                      write_truth)
+from ..records import (RecordError, SimFrame, TruthFrame, TruthPerson, detections_to_json,
+                       read_detections, read_truth, truth_to_json, write_detections, write_truth)
 from .scenario import SHIFT_STREAM, Scenario, load_scenario, room_from_views, scenario_from_dict
 
 __all__ = ["BodyModel", "CalibrationNoise", "MotionModel", "ObservationModel", "RecordError",

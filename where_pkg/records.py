@@ -19,8 +19,8 @@ import math
 from dataclasses import dataclass, field
 from typing import IO, Any, Iterable, Iterator, Mapping, Optional, Tuple
 
-from ..detections import Detection, Frame
-from ..jsonl import POSITION_DECIMALS, FrameFormatError, detection_from_record, detection_record
+from .detections import Detection, Frame
+from .jsonl import POSITION_DECIMALS, FrameFormatError, detection_from_record, detection_record
 
 
 class RecordError(ValueError):
