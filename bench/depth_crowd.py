@@ -65,14 +65,14 @@ HIDERS = ("whole", "occluded", "border")
 def _record_pieces(unit: DepthUnit, sink: list) -> None:
     """Make the unit's detector append the floor positions (across, along) of its candidate
     pieces, before its checks, to ``sink`` each frame (a diagnostic hook)."""
-    detector = unit.detector
-    measure = detector._measure
+    measurer = unit.detector.measurer
+    measure = measurer.measure
 
     def recording(p, *args):
         sink.append(np.column_stack([p.total(p.a) / p.count, p.total(p.b) / p.count]))
         return measure(p, *args)
 
-    detector._measure = recording
+    measurer.measure = recording
 
 
 def _floor_to_psn(unit: DepthUnit, ground: np.ndarray) -> np.ndarray:

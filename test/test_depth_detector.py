@@ -17,8 +17,9 @@ import yaml
 from scipy.optimize import linear_sum_assignment
 
 from where_pkg.depth.camera import Intrinsics
-from where_pkg.depth.detector import (BackgroundModel, DetectorConfig, FloorPlane,
-                                      HumanDetector, detector_config)
+from where_pkg.depth.background import BackgroundModel
+from where_pkg.depth.detector import DetectorConfig, HumanDetector, detector_config
+from where_pkg.depth.floor import FloorPlane
 from where_pkg.sim.kinect import DepthRenderer, KinectModel, StaticScene
 from where_pkg.config import parse_settings
 from where_pkg.geometry import SensorGeometry
