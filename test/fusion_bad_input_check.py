@@ -7,6 +7,7 @@ kind of malformed message is sent on id1's topic.
 import math
 import sys
 import threading
+import time
 import unittest
 
 import rospy
@@ -55,7 +56,13 @@ class BadInput(unittest.TestCase):
         rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics)
         self.pubs = {s: rospy.Publisher(f"/{s}/detector", DetectionArray, queue_size=50)
                      for s in ("id1", "id3")}
-        rospy.sleep(1.0)
+        # Ready when the fusion node has subscribed to both topics and is diagnosing.
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and not rospy.is_shutdown() and not (
+                all(p.get_num_connections() for p in self.pubs.values())
+                and self.diagnostics is not None):
+            time.sleep(0.1)
+        self.assertIsNotNone(self.diagnostics, "where_fusion never came up")
 
     def on_where(self, msg):
         with self.lock:
@@ -77,9 +84,17 @@ class BadInput(unittest.TestCase):
                 self.pubs["id1"].publish(msg)
                 sent[reason] = sent.get(reason, 0) + 1
             rate.sleep()
-        rospy.sleep(1.5)   # the next diagnostics
+        # The first diagnostics made after the last message was taken (they come at 1 Hz).
+        sent_by = rospy.Time.now() + rospy.Duration(0.2)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            with self.lock:
+                if self.diagnostics.header.stamp > sent_by:
+                    break
+            time.sleep(0.05)
         with self.lock:
             where, diagnostics = list(self.where), self.diagnostics
+        self.assertGreater(diagnostics.header.stamp, sent_by, "no /diagnostics after the input")
         self.assertGreater(len(where), 200, "the node stopped publishing /where")
         late = where[len(where) // 2:]
         self.assertTrue(all(len(m.humans) == 1 for m in late),

@@ -96,10 +96,25 @@ class PsnChecks(unittest.TestCase):
         victim = self.layout.sensor_ids[1]
         killed = time.monotonic()
         rosnode.kill_nodes([f"/{victim}/where_unit"])
-        time.sleep(8.0)
+
+        def levels_since_kill():
+            with self.lock:
+                return [(t - killed, lv.get(victim)) for t, lv in self.unit_levels
+                        if t > killed]
+
+        def back_after_stale():
+            levels = levels_since_kill()
+            stale = [t for t, level in levels if level == 1]
+            return bool(stale) and any(level == 0 and t > stale[0] for t, level in levels)
+
+        # Until the respawned unit is used again (its restart takes seconds; a loaded
+        # machine, more), or 60 s.
+        deadline = time.monotonic() + 60.0
+        while not back_after_stale() and time.monotonic() < deadline:
+            time.sleep(0.2)
         with self.lock:
             where_after = [t for t, _, _ in self.where if t > killed]
-            levels = [(t - killed, lv.get(victim)) for t, lv in self.unit_levels if t > killed]
+        levels = levels_since_kill()
         # /where keeps coming while the unit is gone (the others still publish).
         gaps = np.diff([killed] + where_after)
         self.assertLess(gaps.max(), 0.5, f"/where stopped for {gaps.max():.2f} s")

@@ -1,6 +1,7 @@
 """Fuzzing what reaches where_fusion from outside (hypothesis, derandomized): unit messages
-field by field through the node's own path (FusionCore: admission, conversion, LiveFusion,
-fusion, global tracker, /where), the layout YAML and the node's parameters.
+field by field through the node's own path (take_message, then FusionCore: admission,
+conversion, LiveFusion, fusion, global tracker; where_message: /where), the layout YAML and
+the node's parameters.
 
 Each case draws a good message and a few mutations, each either surely bad (with the reason
 the node must give) or an arbitrary value (any outcome but an exception). No master needed.
@@ -23,7 +24,8 @@ from where_pkg.layout import layout_from_dict
 from where_pkg.live import REASONS, LiveConfig, optical_frame
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.convert import MAX_HUMANS, detections_to_msg, human_to_msg
-from where_pkg.ros.fusion_node import FusionCore, params_from_dict
+from where_pkg.fusion_core import FusionCore
+from where_pkg.ros.fusion_node import params_from_dict, take_message, where_message
 from where_pkg.detections import Detection
 
 from conftest import CONFIG
@@ -79,7 +81,7 @@ def warmed_core(config=None):
             stamp = NOW - 0.5 + k * PERIOD
             msg = good_msg(unit, stamp)
             msg._connection_header = {"callerid": ALLOWED.format(sensor=unit)}
-            assert core.take(unit, msg, stamp + 0.005) is None
+            assert take_message(core, unit, msg, stamp + 0.005) is None
     return core
 
 
@@ -209,7 +211,7 @@ def test_bad_messages_are_refused_counted_and_good_ones_still_fused(cases):
     for k, (unit, msg, expected, arbitrary) in enumerate(cases):
         now += 0.001
         before = core.live.units[unit].received
-        reason = core.take(unit, msg, now)
+        reason = take_message(core, unit, msg, now)
         kind = None if reason is None else reason.split(":", 1)[0]
         assert kind is None or kind in REASONS, reason
         if not arbitrary:
@@ -223,9 +225,10 @@ def test_bad_messages_are_refused_counted_and_good_ones_still_fused(cases):
         other = UNITS[(UNITS.index(unit) + 1 + k) % len(UNITS)]
         good = wire(good_msg(other, now - 0.01))
         good._connection_header = {"callerid": ALLOWED.format(sensor=other)}
-        assert core.take(other, good, now) is None
+        assert take_message(core, other, good, now) is None
         stamp, detections, received, used = core.frames(now)
-        humans, out = core.fuse(now, stamp, detections, received, used)
+        humans, stamp = core.fuse(now, stamp, detections, used)
+        out = where_message(core, humans, stamp, received)
         assert any(d.sensor == other for h in humans for d in (h.kept, *h.merged))
         assert all(math.isfinite(v) for h in humans for v in h.position)
         assert out.humans and math.isfinite(out.header.stamp.to_sec())
@@ -356,7 +359,7 @@ def test_one_bad_field_is_named():
     msg.humans[0].position.x = math.nan
     msg = wire(msg)
     msg._connection_header = {"callerid": "/id1/where_unit"}
-    assert warmed_core().take("id1", msg, NOW).startswith(
+    assert take_message(warmed_core(), "id1", msg, NOW).startswith(
         "bad_detection: humans[0] ('p01').position.x: nan")
     with pytest.raises(ConfigError, match="~image_width"):
         params_from_dict({"image_width": 10})

@@ -109,6 +109,23 @@ def test_malformed_lines_are_reported_and_skipped():
     assert "<stdin>:3:" in out.stderr and "6 malformed" in out.stderr
 
 
+@pytest.mark.parametrize("field, value, words", [
+    ("confidence", 2.0, ["detections[0].confidence: 2.0 (need 0..1)"]),
+    ("name", "", ["detections[0].name must not be empty"]),
+    ("position", [0, 5000.0, 2], ["detections[0].position.y: 5000.0", "within 1000"]),
+])
+def test_a_detection_is_held_to_what_a_live_unit_message_is(field, value, words):
+    """Offline input is checked as where_fusion checks a unit's message (one place:
+    detections.detection_problem)."""
+    det = {"sensor": "id1", "name": "p01", "position": [0, 0, 2], "roi": [1, 2, 30, 90],
+           field: value}
+    out = run(["--config", PAPER], json.dumps({"stamp": 1.0, "detections": [det]}) + "\n")
+    assert out.returncode == 0
+    error = json.loads(out.stdout)["error"]
+    for word in words:
+        assert word in error, error
+
+
 @pytest.mark.parametrize("args, words", [
     (["--config", "/nonexistent.yaml"], ["/nonexistent.yaml", "cannot read"]),
     (["--config", PAPER, "/nonexistent.jsonl"], ["/nonexistent.jsonl"]),

@@ -102,20 +102,113 @@ class DetectionBatch:
         return rank
 
 
-def validate_detection(det: Detection, layout: Layout) -> None:
-    """Raise DetectionError naming what is wrong with one detection."""
+#: Largest coordinate (metres) a position or joint may have: farther is a corrupt message (and
+#: squared distances stay far from overflow).
+MAX_METRES = 1000.0
+#: Longest human or joint name, characters.
+MAX_NAME = 64
+
+
+def name_problem(name: str) -> str | None:
+    """What is wrong with a human's or joint's name (empty, too long, unprintable), or None."""
+    if name and len(name) <= MAX_NAME and name.isprintable():
+        return None
+    if not name:
+        return "must not be empty"
+    if len(name) > MAX_NAME:
+        return f"longer than {MAX_NAME} characters ({len(name)})"
+    return f"has unprintable characters: {name!r}"
+
+
+def _point_problem(point: Sequence[float]) -> str | None:
+    x, y, z = point
+    # One chained comparison per axis: NaN fails it as an infinity or a huge value does.
+    if -MAX_METRES <= x <= MAX_METRES and -MAX_METRES <= y <= MAX_METRES \
+            and -MAX_METRES <= z <= MAX_METRES:
+        return None
+    axis, value = next((a, v) for a, v in zip("xyz", point)
+                       if not -MAX_METRES <= v <= MAX_METRES)
+    return f".{axis}: {value!r} (need a finite number of metres within {MAX_METRES:g})"
+
+
+def detection_problem(det: Detection) -> str | None:
+    """What is wrong with one detection in itself (the field, named as in a Human message,
+    and its value), or None: its name, a finite and bounded position, a confidence in 0..1,
+    named joints. What depends on the calibration is ``calibration_problem``'s, what depends
+    on the unit's frame ``frame_problem``'s."""
+    problem = name_problem(det.name)
+    if problem:
+        return f"name {problem}"
+    problem = _point_problem(det.position)
+    if problem:
+        return f"position{problem}"
+    if not 0.0 <= det.confidence <= 1.0:     # NaN fails too
+        return f"confidence: {det.confidence!r} (need 0..1)"
+    if len(det.joints) != len(det.joint_names):
+        return f"joints: {len(det.joints)} points but {len(det.joint_names)} joint_names"
+    for k, (point, name) in enumerate(zip(det.joints, det.joint_names)):
+        problem = name_problem(name)
+        if problem:
+            return f"joint_names[{k}] {problem}"
+        problem = _point_problem(point)
+        if problem:
+            return f"joints[{k}] ({name}){problem}"
+    if len(set(det.joint_names)) != len(det.joint_names):
+        return f"joint_names: a name given twice in {list(det.joint_names)}"
+    return None
+
+
+def calibration_problem(det: Detection, layout: Layout) -> str | None:
+    """What makes a detection unusable with this calibration (unknown sensor, a position or
+    ROI that is no finite numbers, an empty ROI), or None."""
     if det.sensor not in layout.index:
-        raise DetectionError(f"detection {det.name!r}: unknown sensor {det.sensor!r} "
-                             f"(calibrated: {layout.sensor_ids})")
+        return (f"detection {det.name!r}: unknown sensor {det.sensor!r} "
+                f"(calibrated: {layout.sensor_ids})")
     if len(det.position) != 3 or not all(math.isfinite(v) for v in det.position):
-        raise DetectionError(f"detection {det.sensor}/{det.name}: position must be 3 finite "
-                             f"numbers, got {list(det.position)}")
+        return (f"detection {det.sensor}/{det.name}: position must be 3 finite numbers, got "
+                f"{list(det.position)}")
     if len(det.roi) != 4 or not all(math.isfinite(v) for v in det.roi):
-        raise DetectionError(f"detection {det.sensor}/{det.name}: roi must be 4 finite numbers "
-                             f"(x, y, w, h), got {list(det.roi)}")
+        return (f"detection {det.sensor}/{det.name}: roi must be 4 finite numbers (x, y, w, h), "
+                f"got {list(det.roi)}")
     if det.roi[2] <= 0 or det.roi[3] <= 0:
-        raise DetectionError(f"detection {det.sensor}/{det.name}: roi width and height must be "
-                             f"positive, got {list(det.roi)}")
+        return (f"detection {det.sensor}/{det.name}: roi width and height must be positive, "
+                f"got {list(det.roi)}")
+    return None
+
+
+def validate_detection(det: Detection, layout: Layout) -> None:
+    """Raise DetectionError naming what makes one detection unusable with the calibration
+    (what every fusion checks, offline and live)."""
+    problem = calibration_problem(det, layout)
+    if problem:
+        raise DetectionError(problem)
+
+
+def frame_problem(sensor: str, detections: Sequence[Detection], layout: Layout) -> str | None:
+    """Why one unit's frame cannot be fused live, or None, prefixed by its kind:
+    ``bad_detection`` (a human of another sensor, one the calibration cannot use, behind the
+    sensor, or with a box outside its image) or ``duplicate_name`` (a name twice)."""
+    width, height = layout.sensors[sensor].image_size
+    for det in detections:
+        if det.sensor != sensor:
+            return f"bad_detection: human names sensor {det.sensor!r} in {sensor!r}'s frame"
+        problem = calibration_problem(det, layout)
+        if problem:
+            return f"bad_detection: {problem}"
+        if not det.position[2] > 0.0:
+            return (f"bad_detection: {sensor}/{det.name}: position z (forward) must be > 0 "
+                    f"m (in front of the sensor), got {det.position[2]!r}")
+        x, y, w, h = det.roi
+        # One pixel of slack: boxes scaled from a smaller capture resolution round up.
+        if x < 0 or y < 0 or x + w > width + 1 or y + h > height + 1:
+            return (f"bad_detection: {sensor}/{det.name}: roi {list(det.roi)} leaves the "
+                    f"{width}x{height} image (image_size)")
+    names = set()
+    for det in detections:
+        if det.name in names:
+            return f"duplicate_name: {det.name!r} twice in one frame"
+        names.add(det.name)
+    return None
 
 
 def to_batch(detections: Sequence[Detection], layout: Layout,

@@ -5,7 +5,7 @@ import json
 import math
 from typing import Any, Sequence
 
-from .detections import Detection, FusedHuman
+from .detections import Detection, FusedHuman, detection_problem
 
 
 class FrameFormatError(ValueError):
@@ -51,7 +51,11 @@ def detection_from_record(item: Any, where: str) -> Detection:
     confidence = item.get("confidence", 1.0)
     if not _is_number(confidence):
         raise FrameFormatError(f"{where}.confidence must be a number, got {confidence!r}")
-    return Detection(item["sensor"], item["name"], position, roi, float(confidence))
+    det = Detection(item["sensor"], item["name"], position, roi, float(confidence))
+    problem = detection_problem(det)     # what a unit's message is held to, live
+    if problem:
+        raise FrameFormatError(f"{where}.{problem}")
+    return det
 
 
 def _numbers(value: Any, count: int, where: str) -> tuple:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence, Union
 
 
-from .detections import Detection, DetectionError, FusedHuman, validate_detection
+from .detections import Detection, FusedHuman, frame_problem
 from .fusion import Fuser
 from .config import ConfigError, parse_settings, setting, settings_keys
 from .layout import Layout
@@ -274,30 +274,6 @@ class LiveFusion:
             return f"future_stamp: {corrected - now:.3f} s ahead of now{skew}"
         return None
 
-    def _refuse_detections(self, sensor: str, detections: Sequence[Detection]) -> str | None:
-        width, height = self.layout.sensors[sensor].image_size
-        for det in detections:
-            if det.sensor != sensor:
-                return f"bad_detection: human names sensor {det.sensor!r} in {sensor!r}'s frame"
-            try:
-                validate_detection(det, self.layout)
-            except DetectionError as err:
-                return f"bad_detection: {err}"
-            if not det.position[2] > 0.0:
-                return (f"bad_detection: {sensor}/{det.name}: position z (forward) must be > 0 "
-                        f"m (in front of the sensor), got {det.position[2]!r}")
-            x, y, w, h = det.roi
-            # One pixel of slack: boxes scaled from a smaller capture resolution round up.
-            if x < 0 or y < 0 or x + w > width + 1 or y + h > height + 1:
-                return (f"bad_detection: {sensor}/{det.name}: roi {list(det.roi)} leaves the "
-                        f"{width}x{height} image (image_size)")
-        names = set()
-        for det in detections:
-            if det.name in names:
-                return f"duplicate_name: {det.name!r} twice in one frame"
-            names.add(det.name)
-        return None
-
     def refuse(self, unit: str, sensor: str, frame_id: str, stamp: float,
                detections: Sequence[Detection], now: float) -> str | None:
         """Why a message that came on ``unit``'s topic and names ``sensor`` cannot be used
@@ -305,7 +281,7 @@ class LiveFusion:
         skew sample): ``accept`` is what the node calls."""
         reason = self._refuse_source(unit, sensor, frame_id, stamp)
         return reason or self._refuse_time(self.units[unit], stamp, now) or \
-            self._refuse_detections(sensor, detections)
+            frame_problem(sensor, detections, self.layout)
 
     # -- taking frames -------------------------------------------------------------------
     def accept(self, unit_id: str, sensor: str, frame_id: str, stamp: float,
@@ -332,7 +308,7 @@ class LiveFusion:
             except ValueError as err:
                 reason = f"bad_detection: {err}"
         if reason is None:
-            reason = self._refuse_detections(sensor, detections)
+            reason = frame_problem(sensor, detections, self.layout)
         if reason is not None:
             return self.drop(unit_id, reason)
         unit.detections = tuple(detections)

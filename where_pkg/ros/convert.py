@@ -13,7 +13,8 @@ from geometry_msgs.msg import Point, Vector3
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 
 from where_pkg.depth.camera import Intrinsics
-from where_pkg.detections import Detection, DetectionError, FusedHuman
+from where_pkg.detections import (Detection, DetectionError, FusedHuman, detection_problem,
+                                  name_problem)
 from where_pkg.gestures import GestureEvent, PersonRecord
 from where_pkg.msg import (DetectionArray, FusedHuman as FusedHumanMsg, Gesture, Human,
                            WhereArray)
@@ -80,59 +81,6 @@ def detections_to_msg(sensor: str, frame_id: str, stamp, detections: Sequence[De
 
 #: Most humans one DetectionArray may hold: more is a corrupt or hostile message, not a crowd.
 MAX_HUMANS = 1000
-#: Largest coordinate (metres) a position or joint may have: farther is a corrupt message (and
-#: squared distances stay far from overflow).
-MAX_METRES = 1000.0
-#: Longest human or joint name, characters.
-MAX_NAME = 64
-
-
-def _name_problem(name: str) -> str | None:
-    if name and len(name) <= MAX_NAME and name.isprintable():
-        return None
-    if not name:
-        return "must not be empty"
-    if len(name) > MAX_NAME:
-        return f"longer than {MAX_NAME} characters ({len(name)})"
-    return f"has unprintable characters: {name!r}"
-
-
-def _point_problem(point: Sequence[float]) -> str | None:
-    x, y, z = point
-    # One chained comparison per axis: NaN fails it as an infinity or a huge value does.
-    if -MAX_METRES <= x <= MAX_METRES and -MAX_METRES <= y <= MAX_METRES \
-            and -MAX_METRES <= z <= MAX_METRES:
-        return None
-    axis, value = next((a, v) for a, v in zip("xyz", point)
-                       if not -MAX_METRES <= v <= MAX_METRES)
-    return f".{axis}: {value!r} (need a finite number of metres within {MAX_METRES:g})"
-
-
-def detection_problem(det: Detection) -> str | None:
-    """What is wrong with one Human of a DetectionArray, read into ``det`` (the field, named
-    as in the message, and its value), or None. Only what holds for every Human (finite,
-    bounded, consistent, named): what depends on the calibration and the unit (its sensor, a
-    box inside its image, a point in front of it) is where_pkg.live's to check."""
-    problem = _name_problem(det.name)
-    if problem:
-        return f"name {problem}"
-    problem = _point_problem(det.position)
-    if problem:
-        return f"position{problem}"
-    if not 0.0 <= det.confidence <= 1.0:     # NaN fails too
-        return f"confidence: {det.confidence!r} (need 0..1)"
-    if len(det.joints) != len(det.joint_names):
-        return f"joints: {len(det.joints)} points but {len(det.joint_names)} joint_names"
-    for k, (point, name) in enumerate(zip(det.joints, det.joint_names)):
-        problem = _name_problem(name)
-        if problem:
-            return f"joint_names[{k}] {problem}"
-        problem = _point_problem(point)
-        if problem:
-            return f"joints[{k}] ({name}){problem}"
-    if len(set(det.joint_names)) != len(det.joint_names):
-        return f"joint_names: a name given twice in {list(det.joint_names)}"
-    return None
 
 
 def detections_from_msg(msg: DetectionArray) -> list[Detection]:
@@ -147,7 +95,7 @@ def detections_from_msg(msg: DetectionArray) -> list[Detection]:
     for i, det in enumerate(out):
         problem = detection_problem(det)
         if problem:
-            named = f" ({det.name!r})" if _name_problem(det.name) is None else ""
+            named = f" ({det.name!r})" if name_problem(det.name) is None else ""
             raise DetectionError(f"humans[{i}]{named}.{problem}")
     return out
 

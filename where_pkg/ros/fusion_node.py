@@ -79,7 +79,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import rospy
@@ -91,13 +91,12 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
 from where_pkg.cfg import FusionConfig
-from where_pkg.fusion import RULES, Fuser
+from where_pkg.fusion import RULES
+from where_pkg.fusion_core import FusionCore
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
-from where_pkg.tracking.global_tracker import (GlobalTracker, GlobalTrackerConfig, Trails,
-                                               global_tracker_config)
+from where_pkg.tracking.global_tracker import GlobalTrackerConfig, global_tracker_config
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
-from where_pkg.layout import layout_from_dict
-from where_pkg.live import LiveConfig, LiveFusion, UnitHealth, body_frame, optical_frame
+from where_pkg.live import LiveConfig, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
@@ -105,7 +104,6 @@ from where_pkg.ros.convert import detections_from_msg, where_to_msg
 from where_pkg.ros.markers import where_markers
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
-TRAIL_S = 3.0          # seconds of each named person's positions drawn as a trail
 LOG_PERIOD = 5.0       # s: most one log line per unit and refusal reason in this time
 
 
@@ -127,88 +125,30 @@ def calibration_transforms(layout, stamp) -> list[TransformStamped]:
     return out
 
 
-class FusionCore:
-    """What the node does with messages, without publishing: admission and conversion of
-    unit messages into the live fusion, and one fusion step (rule, global tracker, trails,
-    the /where message). No master needed; the node locks around ``take`` and ``frames``
-    and runs ``fuse`` on its fusion thread."""
+def take_message(core: FusionCore, unit: str, msg: DetectionArray, now: float) -> str | None:
+    """Hand a message that came on ``unit``'s topic at ``now`` to the core; the refusal
+    (counted) or None. Its humans are converted only if it is admitted."""
+    header = getattr(msg, "_connection_header", None) or {}
+    return core.take(unit, msg.sensor, msg.header.frame_id, msg.header.stamp.to_sec(),
+                     lambda: detections_from_msg(msg), now, header.get("callerid"),
+                     lambda: {(unit, h.name): h for h in msg.humans})
 
-    def __init__(self, layout, live_config: LiveConfig,
-                 tracking: GlobalTrackerConfig = GlobalTrackerConfig()):
-        self.layout = layout
-        self.live = LiveFusion(layout, live_config)
-        self.tracker = GlobalTracker(tracking)
-        self.trails = Trails(TRAIL_S)
-        self.received: dict[str, dict] = {}   # unit -> its latest humans, as received
 
-    @property
-    def method(self) -> str:
-        """The rule fusing now (live tuning may change it)."""
-        return self.layout.fusion.method
-
-    def tuning(self) -> dict:
-        """The settings live tuning may change, as they are now."""
-        return {"method": self.method, "threshold": self.layout.fusion.distance_threshold,
-                "gate": self.layout.fusion.rule_options("where").gate,
-                "max_age": self.live.config.max_age}
-
-    def retune(self, method: str, threshold: float, gate: float, max_age: float) -> None:
-        """Fuse from now on with these settings (dynamic_reconfigure); ConfigError naming the
-        bad one, the old settings kept. A changed rule starts afresh: what ``where`` learnt
-        of the units is learnt again."""
-        data = self.layout.to_dict()
-        fusion = data["fusion"]
-        fusion["method"], fusion["distance_threshold"] = method, threshold
-        if gate != self.tuning()["gate"]:
-            fusion["where"] = dict(fusion.get("where", {}), gate=gate)
-        layout = layout_from_dict(data, source="reconfigure")
-        live_config = LiveConfig.from_params({**dataclasses.asdict(self.live.config),
-                                              "max_age": max_age}, "reconfigure: ")
-        if layout.fusion != self.layout.fusion:
-            self.live.fuser = Fuser(layout)
-            self.layout = layout
-        self.live.config = live_config
-
-    def take(self, unit: str, msg: DetectionArray, now: float) -> str | None:
-        """Check and keep a message that came on ``unit``'s topic at ``now``; the refusal
-        (counted) or None."""
-        header = getattr(msg, "_connection_header", None) or {}
-        reason = self.live.accept(unit, msg.sensor, msg.header.frame_id,
-                                  msg.header.stamp.to_sec(), lambda: detections_from_msg(msg),
-                                  now, publisher=header.get("callerid"))
-        if reason is None:
-            self.received[unit] = {(unit, h.name): h for h in msg.humans}
-        return reason
-
-    def frames(self, now: float):
-        """(stamp, detections, received humans, ids of the units) of the live units' latest
-        frames."""
-        stamp, detections, used = self.live.frames(now)
-        received = {}
-        for sid in used:
-            received.update(self.received.get(sid, {}))
-        return stamp, detections, received, used
-
-    def fuse(self, now: float, stamp: float | None, detections, received, used=None
-             ) -> tuple[list, WhereArray]:
-        """Fuse ``frames``' result: the named humans and the /where message. ``used``: the
-        live units (a silent or cut-off unit is no witness of anyone's absence)."""
-        humans = self.live.fuser.fuse(detections, used)
-        # The tracker and trails belong to the fusion thread: no lock held while naming.
-        stamp = now if stamp is None else stamp
-        humans = self.tracker.update(stamp, humans)
-        self.trails.update(stamp, humans, self.tracker.active_names)
-        return humans, where_to_msg(humans, rospy.Time.from_sec(stamp), self.method,
-                                    self.layout.frame_id, received)
+def where_message(core: FusionCore, humans, stamp: float, received) -> WhereArray:
+    """The /where message of a fusion: ``humans`` named, stamped ``stamp``; ``received``
+    the units' humans as they came (their ROIs and names are copied)."""
+    return where_to_msg(humans, rospy.Time.from_sec(stamp), core.method, core.layout.frame_id,
+                        received)
 
 
 class FusionNode:
-    """Holds the fusion core, its publishers and subscribers; callbacks stay short."""
+    """Wires a fusion core (built in ``main``) to topics, tf, timers and its fusion thread;
+    callbacks stay short."""
 
-    def __init__(self, layout, params: FusionNodeConfig):
-        self.layout = layout
-        self.core = FusionCore(layout, params.live, params.tracking)
-        self.live = self.core.live
+    def __init__(self, core: FusionCore, params: FusionNodeConfig):
+        layout = self.layout = core.layout
+        self.core = core
+        self.live = core.live
         self.latencies: list[float] = []
         self.changed = threading.Condition()   # guards core's units, waiting_since, logged
         self.waiting_since: float | None = None   # first unfused arrival (perf_counter)
@@ -264,7 +204,7 @@ class FusionNode:
         arrived = time.perf_counter()
         with self.changed:
             now = rospy.get_time()
-            reason = self.core.take(unit, msg, now)
+            reason = take_message(self.core, unit, msg, now)
             if reason is None:
                 if self.live.wakes_fusion(unit, now):
                     if self.waiting_since is None:
@@ -323,7 +263,8 @@ class FusionNode:
                          used) -> None:
         """One fusion of the frames taken under the lock: /where, and markers and the top
         view when due."""
-        humans, out = self.core.fuse(now, stamp, detections, received, used)
+        humans, stamp = self.core.fuse(now, stamp, detections, used)
+        out = where_message(self.core, humans, stamp, received)
         self.where_pub.publish(out)
         self.latencies.append(time.perf_counter() - arrived)
         del self.latencies[:-LATENCY_WINDOW]
@@ -356,21 +297,29 @@ class FusionNode:
         out.header.stamp = rospy.Time.now()
         out.status = [unit_status(unit, self.live.config, learnt.get(unit.sensor))
                       for unit in health]
-        latency = np.array(self.latencies) * 1000.0
-        fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
-                                  message=f"method {self.core.method}")
-        values = {"fusion_errors": str(self.fusion_errors),
-                  "stamp_delay_s": "unknown" if delay is None else f"{delay:.4f}"}
-        if len(latency):
-            values.update({"latency_p50_ms": f"{np.median(latency):.3f}",
-                           "latency_p99_ms": f"{np.percentile(latency, 99):.3f}",
-                           "fusions": str(len(latency))})
-        if self.fusion_errors:
-            fusion.level = DiagnosticStatus.ERROR
-            fusion.message += f"; {self.fusion_errors} fusions failed (see the log)"
-        fusion.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        out.status.append(fusion)
+        out.status.append(fusion_status(self.core.method, self.fusion_errors, delay,
+                                        self.latencies))
         self.diag_pub.publish(out)
+
+
+def fusion_status(method: str, fusion_errors: int, stamp_delay: float | None,
+                  latencies: Sequence[float]) -> DiagnosticStatus:
+    """The fusion's /diagnostics entry: the method, fusions that failed (ERROR if any), the
+    PSN's median stamp delay and the latency of the last fusions (seconds each)."""
+    latency = np.array(latencies, dtype=float) * 1000.0
+    fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
+                              message=f"method {method}")
+    values = {"fusion_errors": str(fusion_errors),
+              "stamp_delay_s": "unknown" if stamp_delay is None else f"{stamp_delay:.4f}"}
+    if len(latency):
+        values.update({"latency_p50_ms": f"{np.median(latency):.3f}",
+                       "latency_p99_ms": f"{np.percentile(latency, 99):.3f}",
+                       "fusions": str(len(latency))})
+    if fusion_errors:
+        fusion.level = DiagnosticStatus.ERROR
+        fusion.message += f"; {fusion_errors} fusions failed (see the log)"
+    fusion.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return fusion
 
 
 def unit_status(unit: UnitHealth, config: LiveConfig,
@@ -496,6 +445,6 @@ def main(argv=None) -> int:
                                    params.layout_ns).with_fusion(params.method, params.threshold)
     except ConfigError as err:
         return refused("where_fusion", err, rospy.logfatal)
-    FusionNode(layout, params)
+    FusionNode(FusionCore(layout, params.live, params.tracking), params)
     rospy.spin()
     return 0
