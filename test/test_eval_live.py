@@ -19,7 +19,7 @@ from where_pkg.detections import Detection, FusedHuman
 from where_pkg.evaluation.live_truth import (SKIP_NO_PEOPLE, SKIP_WARMUP, UnitFrame,
                                              match_people, truth_frames)
 from where_pkg.evaluation.metrics import METRICS
-from where_pkg.live import optical_frame
+from where_pkg.live.admission import optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.ros.convert import (detections_to_msg, fused_from_msg, human_to_msg,
                                    truth_people_from_msg, where_to_msg)

@@ -174,7 +174,7 @@ def test_suite_expands_into_runs(tmp_path):
     ({"gate": 0}, "gate"),
     ({"gate": float("inf")}, "gate: must be a finite number, got inf"),
     ({"duration": True}, "duration: must be a finite number, got True"),
-    ({"seeds": [1, 2.5]}, "seeds: must be a whole number, got 2.5"),
+    ({"seeds": [1, 2.5]}, "seeds: must be a whole number >= 0, got 2.5"),
     ({"colour": "red"}, "colour"),
 ])
 def test_bad_suites_name_the_problem(tmp_path, changes, named):

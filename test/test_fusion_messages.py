@@ -8,8 +8,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from where_pkg.detections import Detection
-from where_pkg.fusion_core import FusionCore
-from where_pkg.live import LiveConfig, UnitHealth
+from where_pkg.live.core import FusionCore
+from where_pkg.live.admission import LiveConfig, UnitHealth
 from where_pkg.ros.fusion_node import (calibration_transforms, fusion_status, unit_status,
                                        where_message)
 

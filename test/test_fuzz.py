@@ -21,10 +21,10 @@ from hypothesis import strategies as st
 
 from where_pkg.config import ConfigError, read_yaml
 from where_pkg.layout import layout_from_dict
-from where_pkg.live import REASONS, LiveConfig, optical_frame
+from where_pkg.live.admission import REASONS, LiveConfig, optical_frame
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.convert import MAX_HUMANS, detections_to_msg, human_to_msg
-from where_pkg.fusion_core import FusionCore
+from where_pkg.live.core import FusionCore
 from where_pkg.ros.fusion_node import params_from_dict, take_message, where_message
 from where_pkg.detections import Detection
 

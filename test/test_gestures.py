@@ -258,8 +258,9 @@ def test_builtins_by_name_and_renamed_with_type():
     ({"x": {"type": "where_pkg.gestures.testing:Nope"}}, "has no 'Nope'"),
     ({"x": {"type": "where_pkg.gestures.builtin.TORSO_RATIO"}}, "not an evaluator class"),
     ({"raise_hand": {"hieght": 2}}, "evaluators.raise_hand: unknown setting(s) ['hieght']"),
-    ({"raise_hand": {"hold": -1}}, "evaluators.raise_hand: hold: must be a number >= 0.0, "
-                                   "got -1"),
+    ({"raise_hand": {"hold": -1}}, "evaluators.raise_hand: hold: must be >= 0, got -1.0"),
+    ({"raise_hand": {"hold": "long"}}, "evaluators.raise_hand: hold: must be a finite number, "
+                                       "got 'long'"),
     ({"raise_hand": [1, 2]}, "evaluators.raise_hand: need a mapping of settings"),
     ({"wave": {"min_reversals": 1.5}}, "evaluators.wave: min_reversals: must be a whole"),
     ({"dwell": {}}, "evaluators.dwell: missing setting(s) ['zone']"),

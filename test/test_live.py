@@ -7,7 +7,7 @@ import pytest
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.config import ConfigError
 from where_pkg.evaluation.live_truth import seen_count
-from where_pkg.live import LiveConfig, LiveFusion, optical_frame
+from where_pkg.live.admission import LiveConfig, LiveFusion, optical_frame
 from where_pkg.visualisation.top_view import KEPT, MERGED, TopView
 
 

@@ -25,7 +25,7 @@ import time
 import numpy as np
 import pytest
 
-from where_pkg.live import LiveConfig
+from where_pkg.live.admission import LiveConfig
 
 from conftest import ROOT
 from netns import Network, NetnsError, cannot_make_namespaces, remove_orphans

@@ -12,8 +12,8 @@ import pytest
 from where_pkg.fusion import RULES
 from where_pkg.config import ConfigError
 from where_pkg.layout import load_layout
-from where_pkg.live import LiveConfig
-from where_pkg.fusion_core import FusionCore
+from where_pkg.live.admission import LiveConfig
+from where_pkg.live.core import FusionCore
 
 from conftest import CONFIG, stop_group
 

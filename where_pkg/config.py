@@ -182,7 +182,8 @@ def _setting(kind: Any, value: Any, where: str, bounds: Mapping | None) -> Any:
         any_length = args[-1:] == (Ellipsis,)
         if not isinstance(value, (list, tuple)) or (not any_length and len(value) != len(args)):
             count = "" if any_length else f"{len(args)} "
-            raise ConfigError(f"{where}: need a list of {count}values, got {value!r}")
+            what = "numbers" if all(a in (int, float, Ellipsis) for a in args) else "values"
+            raise ConfigError(f"{where}: need a list of {count}{what}, got {value!r}")
         items = args[:1] * len(value) if any_length else args
         return tuple(_setting(k, v, where, bounds) for k, v in zip(items, value))
     if kind is bool:
@@ -197,17 +198,27 @@ def _setting(kind: Any, value: Any, where: str, bounds: Mapping | None) -> Any:
         if (isinstance(value, bool) or not isinstance(value, (int, float))
                 or not math.isfinite(value)):
             raise ConfigError(f"{where}: must be a finite number, got {value!r}")
-        if kind is int and not float(value).is_integer():
-            raise ConfigError(f"{where}: must be a whole number, got {value!r}")
+        whole = _whole_number(bounds) if kind is int else None
+        if whole is not None and not float(value).is_integer():
+            raise ConfigError(f"{where}: must be {whole}, got {value!r}")
         number = int(value) if kind is int else float(value)
         if bounds:
-            _check_bounds(number, where, **bounds)
+            _check_bounds(number, where, whole=whole, **bounds)
         return number
     return value
 
 
+def _whole_number(bounds: Mapping | None) -> str:
+    """How an int setting is described: with only a lower bound, ``a whole number >= N``
+    (for a fraction and for a number below it alike)."""
+    if bounds and bounds.get("minimum") is not None and not any(
+            bounds.get(k) is not None for k in ("maximum", "above", "below")):
+        return f"a whole number >= {bounds['minimum']:g}"
+    return "a whole number"
+
+
 def _check_bounds(value: float, where: str, minimum=None, maximum=None, above=None,
-                  below=None, unit: str = "") -> None:
+                  below=None, unit: str = "", whole: str | None = None) -> None:
     low = (f"[{minimum:g}" if minimum is not None else f"({above:g}" if above is not None
            else None)
     high = (f"{maximum:g}]" if maximum is not None else f"{below:g})" if below is not None
@@ -216,6 +227,8 @@ def _check_bounds(value: float, where: str, minimum=None, maximum=None, above=No
               and (maximum is None or value <= maximum) and (below is None or value < below))
     if inside:
         return
+    if whole is not None and whole != "a whole number":
+        raise ConfigError(f"{where}: must be {whole}{' ' + unit if unit else ''}, got {value!r}")
     if low and high:
         expectation = f"must be in {low}, {high}"
     elif low:

@@ -23,7 +23,7 @@ import numpy as np
 from ..detections import Detection
 from ..geometry import SensorGeometry
 from ..layout import Layout
-from ..live import LiveConfig
+from ..live.admission import LiveConfig
 from .scoring import gated_matches
 from ..records import TruthFrame, TruthPerson
 

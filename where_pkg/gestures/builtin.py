@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import ConfigError
+from ..config import ConfigError, setting_value
 from .core import GestureEvaluator, GestureEvent, Occurrences, PersonTrack
 
 #: Torso centre over stature (the simulator's bodies: 0.55 to 0.6), for a person whose head
@@ -40,16 +40,9 @@ _REQUIRED = object()
 
 def _number(values: Mapping[str, Any], key: str, low: float = 0.0, strict: bool = False,
             high: float = math.inf) -> float:
-    value = values[key]
-    ok = (not isinstance(value, bool) and isinstance(value, (int, float))
-          and math.isfinite(value) and (value > low if strict else value >= low)
-          and value <= high)
-    if not ok:
-        bound = f"> {low}" if strict else f">= {low}"
-        if high < math.inf:
-            bound += f" and <= {high}"
-        raise ConfigError(f"{key}: must be a number {bound}, got {value!r}")
-    return float(value)
+    bounds = {"above" if strict else "minimum": low,
+              "maximum": high if high < math.inf else None}
+    return setting_value(float, values[key], key, bounds)
 
 
 def _point(value: Any, key: str) -> tuple[float, float]:
@@ -185,10 +178,8 @@ class Wave(_Occurring):
         s = _settings(settings, self.DEFAULTS)
         super().__init__(_number(s, "hold"), _number(s, "release"))
         self.window = _number(s, "window", strict=True)
-        self.min_reversals = _number(s, "min_reversals", low=1.0)
-        if not self.min_reversals.is_integer():
-            raise ConfigError(f"min_reversals: must be a whole number >= 1, got "
-                              f"{s['min_reversals']!r}")
+        self.min_reversals = float(setting_value(int, s["min_reversals"], "min_reversals",
+                                                 {"minimum": 1}))
         self.amplitude = _number(s, "amplitude", strict=True)
         self.shoulder_ratio = _number(s, "shoulder_ratio", strict=True, high=1.0)
         self.torso_ratio = _number(s, "torso_ratio", strict=True, high=1.0)

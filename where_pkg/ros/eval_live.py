@@ -23,7 +23,7 @@ from where_pkg.detections import FusedHuman
 from where_pkg.evaluation.live_truth import MATCH_M, UnitFrame, truth_frames
 from where_pkg.evaluation.metrics import METRICS, RunResult, RunScorer
 from where_pkg.layout import Layout, named_layout
-from where_pkg.live import LiveFusion
+from where_pkg.live.admission import LiveFusion
 from where_pkg.ros.convert import detections_from_msg, fused_from_msg, truth_people_from_msg
 from where_pkg.evaluation.scoring import DEFAULT_GATE
 from where_pkg.records import TruthFrame
@@ -57,7 +57,7 @@ def _expected_type(topic: str, kind: str) -> str | None:
 class RunRecording:
     """The messages of one run, converted to core data as they come (in receive order).
 
-    A unit message the fusion node would refuse (where_pkg.live.LiveFusion.refuse: wrong
+    A unit message the fusion node would refuse (where_pkg.live.admission.LiveFusion.refuse: wrong
     sensor or frame, bad detection) is not truth either: it is dropped and counted.
     """
 

@@ -92,11 +92,11 @@ from visualization_msgs.msg import MarkerArray
 
 from where_pkg.cfg import FusionConfig
 from where_pkg.fusion import RULES
-from where_pkg.fusion_core import FusionCore
+from where_pkg.live.core import FusionCore
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.tracking.global_tracker import GlobalTrackerConfig, global_tracker_config
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
-from where_pkg.live import LiveConfig, UnitHealth, body_frame, optical_frame
+from where_pkg.live.admission import LiveConfig, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params

@@ -80,7 +80,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import ConfigError, read_yaml
+from ..config import ConfigError, read_yaml, setting_value
 from ..layout import Layout, layout_from_dict, resolve_layout
 from ..sensors import CENTRE, SURFACE, Measurement
 from .observe import CALIBRATION_MODELS, CAMERA, UNIT_KINDS, CalibrationNoise, ObservationModel
@@ -523,46 +523,34 @@ def _check_room_fits(room: Room, walkers: int, body: BodyModel, motion: MotionMo
                           f"do not fit in room {room.to_dict()}; use fewer or a bigger room")
 
 
-# -- scalar checks, each naming the key and the value ---------------------------------------
+# -- scalar checks (config.setting_value), each naming the key and the value -----------------
 def _check(condition: bool, key: str, value: Any, source: str, expectation: str) -> None:
     if not condition:
         raise ConfigError(f"{source}: {key}: {expectation}, got {value!r}")
 
 
 def _number(value: Any, key: str, source: str) -> float:
-    _check(not isinstance(value, bool) and isinstance(value, (int, float))
-           and math.isfinite(value), key, value, source, "must be a finite number")
-    return float(value)
+    return setting_value(float, value, f"{source}: {key}")
 
 
 def _flag(value: Any, key: str, source: str) -> bool:
-    _check(isinstance(value, bool), key, value, source, "must be true or false")
-    return value
+    return setting_value(bool, value, f"{source}: {key}")
 
 
 def _nonnegative(value: Any, key: str, source: str) -> float:
-    number = _number(value, key, source)
-    _check(number >= 0.0, key, value, source, "must be >= 0")
-    return number
+    return setting_value(float, value, f"{source}: {key}", {"minimum": 0.0})
 
 
 def _positive(value: Any, key: str, source: str) -> float:
-    number = _number(value, key, source)
-    _check(number > 0.0, key, value, source, "must be > 0")
-    return number
+    return setting_value(float, value, f"{source}: {key}", {"above": 0.0})
 
 
 def _whole(value: Any, key: str, source: str, minimum: int) -> int:
-    number = _number(value, key, source)
-    _check(number.is_integer() and number >= minimum, key, value, source,
-           f"must be a whole number >= {minimum}")
-    return int(number)
+    return setting_value(int, value, f"{source}: {key}", {"minimum": minimum})
 
 
 def _numbers(value: Any, count: int, key: str, source: str) -> tuple[float, ...]:
-    _check(isinstance(value, (list, tuple)) and len(value) == count, key, value, source,
-           f"need a list of {count} numbers")
-    return tuple(_number(v, key, source) for v in value)
+    return setting_value(tuple[(float,) * count], value, f"{source}: {key}")
 
 
 def _span(value: Any, key: str, source: str, positive: bool = False,

@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable, Mapping
 
-from .detections import FusedHuman
-from .fusion import Fuser
-from .layout import layout_from_dict
-from .live import Detections, LiveConfig, LiveFusion
-from .tracking.global_tracker import GlobalTracker, GlobalTrackerConfig, Trails
+from ..detections import FusedHuman
+from ..fusion import Fuser
+from ..layout import layout_from_dict
+from .admission import Detections, LiveConfig, LiveFusion
+from ..tracking.global_tracker import GlobalTracker, GlobalTrackerConfig, Trails
 
 #: Seconds of each named person's positions kept as a trail (for /where/markers).
 TRAIL_S = 3.0

@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence, Union
 
 
-from .detections import Detection, FusedHuman, frame_problem
-from .fusion import Fuser
-from .config import ConfigError, parse_settings, setting, settings_keys
-from .layout import Layout
+from ..detections import Detection, FusedHuman, frame_problem
+from ..fusion import Fuser
+from ..config import ConfigError, parse_settings, setting, settings_keys
+from ..layout import Layout
 
 #: Reasons a unit's message is refused, as counted in diagnostics, in the order checked.
 REASONS = ("publisher", "flood", "unknown_sensor", "wrong_topic", "frame_id", "bad_stamp",
