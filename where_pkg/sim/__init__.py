@@ -14,10 +14,11 @@ import numpy as np
 
 from ..geometry import SensorGeometry
 from .observe import CalibrationNoise, ObservationModel, Observer
-from .people import BodyModel, Crowd, MotionModel, Room, ScriptedPerson
+from .people import BodyModel, MotionModel, Room, ScriptedPerson
 from ..records import (RecordError, SimFrame, TruthFrame, TruthPerson, detections_to_json,
                        read_detections, read_truth, truth_to_json, write_detections, write_truth)
 from .scenario import SHIFT_STREAM, Scenario, load_scenario, room_from_views, scenario_from_dict
+from .single import DETECT_STREAM, GHOST_STREAM, World, scenario_streams, true_geometries
 
 __all__ = ["BodyModel", "CalibrationNoise", "MotionModel", "ObservationModel", "RecordError",
            "Room", "Scenario", "ScriptedPerson", "SimFrame", "Simulation", "TruthFrame",
@@ -43,12 +44,11 @@ class Simulation:
     def __init__(self, scenario: Scenario):
         self.scenario = scenario
         self.layout = scenario.layout
-        streams = np.random.SeedSequence(scenario.seed).spawn(4)
-        self._streams = streams[1:]
+        streams = scenario_streams(scenario)
+        self._streams = (streams[DETECT_STREAM], streams[GHOST_STREAM])
         self._shift = np.random.SeedSequence(scenario.seed, spawn_key=(SHIFT_STREAM,))
         #: Each sensor's true pose (calibration perturbed by the scenario's error), by id.
-        self.true_geometries: dict[str, SensorGeometry] = scenario.calibration.true_geometries(
-            self.layout, np.random.default_rng(streams[0]))
+        self.true_geometries: dict[str, SensorGeometry] = true_geometries(scenario)
 
     @property
     def n_frames(self) -> int:
@@ -58,21 +58,17 @@ class Simulation:
     def frames(self) -> Iterator[SimFrame]:
         """The run, frame by frame; raises ConfigError if the walkers cannot be placed."""
         sc = self.scenario
-        walk, detect, ghosts = (np.random.default_rng(s) for s in self._streams)
-        crowd = Crowd(sc.room, sc.walkers, sc.scripted, sc.body, sc.motion, walk)
+        detect, ghosts = (np.random.default_rng(s) for s in self._streams)
+        world = World(sc)       # the people, stepped as the ROS world node steps them
+        crowd = world.crowd
         calibrated = {sid: self.layout.geometry(sid) for sid in self.layout.sensor_ids}
         observer = Observer(self.true_geometries, sc.observation, detect, ghosts,
                             np.random.default_rng(self._shift), calibrated, sc.snapshot)
-        ids = [f"h{i + 1:02d}" for i in range(len(crowd))]
-        dt = 1.0 / sc.rate
+        ids = world.ids
         skew = ClockSkew(self.layout.sensor_ids, sc.clock_skew, sc.rate)
-        for k in range(sc.n_frames):
-            stamp = k / sc.rate
-            if k and sc.snapshot:
-                crowd.scatter(stamp)
-            elif k:
-                crowd.step(stamp, dt)
-            torso = crowd.torso()
+        for _ in range(sc.n_frames):
+            frame = world.step(joints=False)
+            stamp, torso = frame.time, frame.torso
             detections, persons, seen_by = skew.delay(*observer.observe(
                 torso, crowd.radius, crowd.height, crowd.torso_height))
             people = tuple(

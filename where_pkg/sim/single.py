@@ -33,7 +33,7 @@ from .scenario import SHIFT_STREAM, Scenario, load_scenario
 
 #: Folder searched for a scenario given by a bare or relative file name.
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
-#: Index of each stream in ``SeedSequence(seed).spawn(4)``, as ``Simulation`` uses them.
+#: Index of each stream in ``scenario_streams``.
 CALIBRATION_STREAM, WALK_STREAM, DETECT_STREAM, GHOST_STREAM = range(4)
 #: Stream key of the depth renderers' noise: SeedSequence(seed, spawn_key=(DEPTH_STREAM,
 #: unit index)), next to the four above without changing them.
@@ -59,8 +59,10 @@ def load_named_scenario(value: object, key: str = "scenario") -> Scenario:
     return load_scenario(resolve_scenario(value, key))
 
 
-def _streams(scenario: Scenario) -> list[np.random.SeedSequence]:
-    # The same spawn as Simulation.__init__: keep the two in step.
+def scenario_streams(scenario: Scenario) -> list[np.random.SeedSequence]:
+    """The four streams of a scenario's seed (index them with CALIBRATION_STREAM,
+    WALK_STREAM, DETECT_STREAM, GHOST_STREAM): the one spawn ``Simulation`` and the ROS
+    nodes' pieces both draw from."""
     return np.random.SeedSequence(scenario.seed).spawn(4)
 
 
@@ -71,7 +73,7 @@ def true_geometries(scenario: Scenario, layout: Layout | None = None
     ``layout`` is the calibration the error is added to (default: the scenario's). With the
     scenario's own layout, this equals ``Simulation(scenario).true_geometries``.
     """
-    rng = np.random.default_rng(_streams(scenario)[CALIBRATION_STREAM])
+    rng = np.random.default_rng(scenario_streams(scenario)[CALIBRATION_STREAM])
     return scenario.calibration.true_geometries(layout or scenario.layout, rng)
 
 
@@ -126,7 +128,7 @@ class WorldFrame:
     ids: tuple[str, ...]     # h01, h02, ... as in the truth files
     torso: np.ndarray        # (n, 3) torso centres
     height: np.ndarray       # (n,) body heights (top of the head)
-    joints: np.ndarray       # (n, 16, 3) every joint, JOINT_NAMES order
+    joints: np.ndarray | None  # (n, 16, 3) every joint, JOINT_NAMES order (None: not asked)
 
     @property
     def floor(self) -> np.ndarray:
@@ -157,13 +159,14 @@ class World:
 
     def _restart(self) -> None:
         sc = self.scenario
-        walk = np.random.default_rng(_streams(sc)[WALK_STREAM])
+        walk = np.random.default_rng(scenario_streams(sc)[WALK_STREAM])
         self.crowd = Crowd(sc.room, sc.walkers, sc.scripted, sc.body, sc.motion, walk)
         self.ids = tuple(f"h{i + 1:02d}" for i in range(len(self.crowd)))
 
-    def step(self) -> WorldFrame:
-        """The next frame (the first call gives frame 0); raises ConfigError if the walkers
-        cannot be placed."""
+    def step(self, joints: bool = True) -> WorldFrame:
+        """The next frame (the first call gives frame 0; without ``joints``, its joints are
+        None: they cost more than the step); raises ConfigError if the walkers cannot be
+        placed."""
         self.frame += 1
         if self.frame >= self.n_frames:
             self.loop += 1
@@ -175,7 +178,7 @@ class World:
         elif self.frame:
             self.crowd.step(t, 1.0 / self.rate)
         return WorldFrame(self.frame, self.loop, t, self.ids, self.crowd.torso().copy(),
-                          self.crowd.height.copy(), self.crowd.joints())
+                          self.crowd.height.copy(), self.crowd.joints() if joints else None)
 
 
 #: Joints a world person must have for the detection-level units: the torso centre and the
