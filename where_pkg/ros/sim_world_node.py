@@ -26,20 +26,32 @@ is what keeps a demo going. Units treat a person who jumps as someone new.
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import rospy
 
-from where_pkg.config import ConfigError, refused
+from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import exit_on_help, init_node, rate_hz, read_private_params, spin_at
+from where_pkg.ros.common import exit_on_help, init_node, read_private_params, spin_at
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
 from where_pkg.sim.single import WORLD_SENSOR, World, load_named_scenario, world_detections
 
 #: Global parameter naming the scenario when ``~scenario`` is not set (psn.launch sets it).
 SCENARIO_PARAM = "/sim/scenario"
-_KEYS = {"scenario", "rate"}
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    """The node's private parameters: the scenario file (None: ``/sim/scenario``) and the
+    rate (None: the scenario's)."""
+
+    scenario: Any = None
+    rate: float | None = setting(None, above=0.0, unit="Hz")
+
+
+_KEYS = settings_keys(WorldParams)
 
 
 def world_config(params: Mapping[str, Any], default_scenario: Any = None
@@ -50,12 +62,13 @@ def world_config(params: Mapping[str, Any], default_scenario: Any = None
     if unknown:
         raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
                           f"(known: {sorted('~' + k for k in _KEYS)})")
-    value = params.get("scenario", default_scenario)
+    own = parse_settings(WorldParams, params, "~")
+    value = own.scenario if own.scenario is not None else default_scenario
     if value is None:
         raise ConfigError(f"~scenario: not set, and no {SCENARIO_PARAM} either; give a scenario "
                           f"file")
     scenario = load_named_scenario(value, "~scenario")
-    return scenario, rate_hz(params.get("rate", scenario.rate), "~rate")
+    return scenario, own.rate if own.rate is not None else scenario.rate
 
 
 class SimWorldNode:

@@ -30,17 +30,16 @@ started, so that a configuration error is reported once and not respawned for ev
 """
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Literal, Mapping
 
 import rosgraph.names
 import roslaunch.core
 import roslaunch.scriptapi
 import rospy
 
-from where_pkg.config import ConfigError, refused
+from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario
@@ -50,8 +49,18 @@ PACKAGE, UNIT_TYPE, UNIT_NAME = "where_pkg", "where_unit", "where_unit"
 #: Unit parameters this node passes on to every unit when they are set here.
 _FORWARDED = ("source", "sim_mode", "rate", "layout_ns", "scenario", "depth_size",
               "background_frames", "oni_dir", "loop", "publish_depth", "detector")
-_DEFAULTS = {"layout_ns": "/psn", "source": "sim", "respawn_delay": 1.0, "output": "screen"}
-_KEYS = set(_DEFAULTS) | set(_FORWARDED)
+
+
+@dataclass(frozen=True)
+class LauncherParams:
+    """The launcher's own parameters (the units' are checked by ``unit_config``)."""
+
+    layout_ns: str = "/psn"
+    respawn_delay: float = setting(1.0, minimum=0.0, unit="s")
+    output: Literal["screen", "log"] = "screen"
+
+
+_KEYS = settings_keys(LauncherParams) | set(_FORWARDED)
 
 
 @dataclass(frozen=True)
@@ -73,9 +82,12 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
     if unknown:
         raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
                           f"(known: {sorted('~' + k for k in _KEYS)})")
-    values = {**_DEFAULTS, **params}
-    unit_params = {k: values[k] for k in _FORWARDED if k in values}
-    layout = layout_from_param(layout_value, values["layout_ns"])
+    own = parse_settings(LauncherParams, {k: v for k, v in params.items()
+                                          if k in settings_keys(LauncherParams)}, "~")
+    # Every unit is told the layout's namespace and its source, the defaults included.
+    unit_params = {"layout_ns": own.layout_ns, "source": "sim",
+                   **{k: params[k] for k in _FORWARDED if k in params}}
+    layout = layout_from_param(layout_value, own.layout_ns)
     for sid in layout.sensor_ids:
         # Each unit would check this too; doing it here reports a bad value once.
         unit = unit_config({**unit_params, "sensor": sid}, default_scenario)
@@ -83,14 +95,7 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
             openni_target(unit, layout)    # a missing recording is named once, here
     if unit.source == "sim":
         load_named_scenario(unit.scenario, "~scenario")
-    delay = values["respawn_delay"]
-    if (isinstance(delay, bool) or not isinstance(delay, (int, float))
-            or not math.isfinite(delay) or delay < 0.0):
-        raise ConfigError(f"~respawn_delay: must be a number of seconds >= 0, got {delay!r}")
-    output = values["output"]
-    if output not in ("screen", "log"):
-        raise ConfigError(f"~output: must be 'screen' or 'log', got {output!r}")
-    return LauncherConfig(tuple(layout.sensor_ids), unit_params, float(delay), output)
+    return LauncherConfig(tuple(layout.sensor_ids), unit_params, own.respawn_delay, own.output)
 
 
 def unit_nodes(config: LauncherConfig, namespace: str
@@ -113,7 +118,7 @@ def main() -> int:
     exit_on_help(__doc__)
     init_node("where_units")
     params = read_private_params(_KEYS)
-    layout_ns = params.get("layout_ns", _DEFAULTS["layout_ns"])
+    layout_ns = params.get("layout_ns", LauncherParams.layout_ns)
     try:
         if not isinstance(layout_ns, str) or not layout_ns:
             raise ConfigError(f"~layout_ns: must be a parameter namespace, got {layout_ns!r}")
