@@ -80,7 +80,7 @@ def _with(path, value):
 
 
 @pytest.mark.parametrize("path, value, words", [
-    (("sensors", "id1", "position"), KeyError, ["sensors.id1.position", "required key missing"]),
+    (("sensors", "id1", "position"), KeyError, ["sensors.id1", "missing key 'position'"]),
     (("sensors", "id1", "position"), [0, 1], ["sensors.id1.position", "[0, 1]"]),
     (("sensors", "id1", "position"), "here", ["sensors.id1.position", "'here'"]),
     (("sensors", "id1", "fov"), [57.0, 190.0], ["sensors.id1.fov", "190"]),

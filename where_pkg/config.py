@@ -128,7 +128,9 @@ def parse_settings(cls, raw: Any, where: str):
     for name, f in fields.items():
         if (name not in raw and f.default is dataclasses.MISSING
                 and f.default_factory is dataclasses.MISSING):
-            raise ConfigError(f"{key_path(where, name)}: required key missing")
+            if where.endswith(("~", "/")):       # a node's parameter
+                raise ConfigError(f"{key_path(where, name)}: required, not set")
+            raise ConfigError(f"{block}: missing key {name!r}")
     hints = typing.get_type_hints(cls)
     values = {}
     for key, value in raw.items():

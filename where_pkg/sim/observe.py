@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Literal, Sequence
 
 import numpy as np
 
+from ..config import setting
 from ..detections import Detection
 from ..geometry import SensorGeometry
 from ..layout import Layout
@@ -35,6 +36,8 @@ MIN_PROJECTION_DEPTH = 0.05
 #: Unit kinds: a depth detector reporting torso centres, or a camera reporting foot points.
 DEPTH, CAMERA = "depth", "camera"
 UNIT_KINDS = (DEPTH, CAMERA)
+#: Largest surface_offset, metres.
+MAX_SURFACE_OFFSET = 0.5
 #: A camera's foot ray must point at least this far below the horizon (its psn z per unit
 #: length of the optical ray) to meet the floor.
 MIN_FOOT_RAY_DROP = 1e-6
@@ -112,22 +115,22 @@ class ObservationModel:
     pixel_noise : sigma of a camera's box-foot pixel, per image axis, pixels.
     """
 
-    depth_noise: float = 0.0015
-    lateral_noise: float = 0.03
-    surface_bias: float = 0.5
-    miss_rate: float = 0.0
-    false_positive_rate: float = 0.0
-    false_positive_frames: float = 10.0
-    min_visible: float = 0.4
-    min_visible_height: float = 0.25
-    max_occlusion: float = 0.65
-    track_gap: int = 5
-    position_noise: float = 0.0
-    surface_offset: float = 0.0
-    outlier_rate: float = 0.0
-    outlier_noise: float = 0.5
-    unit_kind: str = DEPTH
-    pixel_noise: float = 2.0
+    depth_noise: float = setting(0.0015, minimum=0.0)
+    lateral_noise: float = setting(0.03, minimum=0.0)
+    surface_bias: float = setting(0.5, minimum=0.0, maximum=1.0)
+    miss_rate: float = setting(0.0, minimum=0.0, below=1.0)
+    false_positive_rate: float = setting(0.0, minimum=0.0)
+    false_positive_frames: float = setting(10.0, minimum=1.0, unit="frames")
+    min_visible: float = setting(0.4, minimum=0.0, maximum=1.0)
+    min_visible_height: float = setting(0.25, minimum=0.0, maximum=1.0)
+    max_occlusion: float = setting(0.65, minimum=0.0, maximum=1.0)
+    track_gap: int = setting(5, minimum=0)
+    position_noise: float = setting(0.0, minimum=0.0)
+    surface_offset: float = setting(0.0, minimum=0.0, maximum=MAX_SURFACE_OFFSET, unit="m")
+    outlier_rate: float = setting(0.0, minimum=0.0, maximum=1.0)
+    outlier_noise: float = setting(0.5, minimum=0.0)
+    unit_kind: Literal["depth", "camera"] = DEPTH
+    pixel_noise: float = setting(2.0, minimum=0.0)
 
     @property
     def shifted(self) -> bool:

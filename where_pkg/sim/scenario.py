@@ -80,10 +80,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import ConfigError, read_yaml, setting_value
+from ..config import (ConfigError, parse_settings, read_yaml, refuse_unknown, setting,
+                      setting_value, settings_keys)
 from ..layout import Layout, layout_from_dict, resolve_layout
 from ..sensors import CENTRE, SURFACE, Measurement
-from .observe import CALIBRATION_MODELS, CAMERA, UNIT_KINDS, CalibrationNoise, ObservationModel
+from .observe import CALIBRATION_MODELS, CAMERA, CalibrationNoise, ObservationModel
 from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
                      MotionModel, Room, ScriptedPerson, Walls)
 from .random_layout import random_layout, random_layout_room
@@ -101,14 +102,6 @@ WALL_MARGIN, WALL_HEIGHT = 0.5, 2.8
 #: SeedSequence(seed, spawn_key=(key,)), beside Simulation's four (SeedSequence(seed)
 #: .spawn(4)) and the depth renderers' (4, unit), so they change none of those.
 SHIFT_STREAM, STRADDLE_STREAM = 5, 6
-#: Largest surface_offset, metres.
-MAX_SURFACE_OFFSET = 0.5
-
-_OBSERVATION_KEYS = {f.name for f in dataclasses.fields(ObservationModel)}
-_KEYS = ({"layout", "room", "people", "min_spacing", "speed", "pause", "body",
-          "calibration_error", "duration", "rate", "seed", "description", "furniture", "walls",
-          "clock_skew", "snapshot", "declare"}
-         | _OBSERVATION_KEYS)
 _SCRIPTED_KEYS = {"at", "path", "radius", "height", "heading", "gestures"}
 
 
@@ -191,6 +184,32 @@ def load_scenario(path: str | Path) -> Scenario:
     return scenario_from_dict(data, source=str(path), base_dir=path.parent)
 
 
+@dataclass(frozen=True)
+class ScenarioFile:
+    """The keys of a scenario file beside the observation model's (``ObservationModel``,
+    at the same level): types and bounds of the single values; the blocks (layout,
+    people, room, body, furniture, walls, calibration_error, speed and pause spans) are
+    read on by ``scenario_from_dict``, as they depend on each other."""
+
+    layout: Any = setting()           # a layout file, a mapping, or {random: ...}
+    people: Any = setting()           # a count, a list of scripted people, or a mapping
+    room: Any = None
+    body: Any = None
+    furniture: Any = None
+    walls: Any = None
+    calibration_error: Any = None
+    speed: Any = MotionModel.speed
+    pause: Any = MotionModel.pause
+    min_spacing: float = setting(MotionModel.min_spacing, minimum=0.0, unit="m")
+    duration: float = setting(Scenario.duration, above=0.0)     # s
+    rate: float = setting(Scenario.rate, above=0.0)             # Hz
+    seed: int = setting(Scenario.seed, minimum=0)
+    description: str = ""
+    clock_skew: float = setting(0.0, minimum=0.0, unit="s")
+    snapshot: bool = False
+    declare: bool = True
+
+
 def scenario_from_dict(data: Any, source: str = "<scenario>",
                        base_dir: str | Path | None = None) -> Scenario:
     """Validate a scenario mapping; relative layout paths resolve against ``base_dir`` first,
@@ -198,39 +217,32 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: a scenario must be a mapping, got {type(data).__name__}")
-    unknown = set(data) - _KEYS
-    if unknown:
-        raise ConfigError(f"{source}: unknown key(s) {sorted(unknown)} (known: {sorted(_KEYS)})")
-    for key in ("layout", "people"):
-        if key not in data:
-            raise ConfigError(f"{source}: missing key '{key}'")
-    seed = _whole(data.get("seed", Scenario.seed), "seed", source, minimum=0)
-    random_spec = _random_layout_spec(data["layout"])
+    observed = settings_keys(ObservationModel)
+    refuse_unknown(data, settings_keys(ScenarioFile) | observed, source)
+    top = parse_settings(ScenarioFile, {k: v for k, v in data.items() if k not in observed},
+                         f"{source}:")
+    observation = parse_settings(ObservationModel,
+                                 {k: v for k, v in data.items() if k in observed}, f"{source}:")
+    seed = top.seed
+    random_spec = _random_layout_spec(top.layout)
     if random_spec is not None:
         layout = random_layout(random_spec, seed, f"{source}: layout.random")
     else:
-        layout = resolve_layout(data["layout"], base_dir, source)
-    body = _body(data.get("body", {}), source)
-    motion = MotionModel(
-        speed=_span(data.get("speed", MotionModel.speed), "speed", source, positive=True),
-        pause=_span(data.get("pause", MotionModel.pause), "pause", source),
-        min_spacing=_nonnegative(data.get("min_spacing", MotionModel.min_spacing),
-                                 "min_spacing", source))
-    room = (_room(data["room"], source) if "room" in data
+        layout = resolve_layout(top.layout, base_dir, source)
+    body = _body({} if top.body is None else top.body, source)
+    motion = MotionModel(speed=_span(top.speed, "speed", source, positive=True),
+                         pause=_span(top.pause, "pause", source), min_spacing=top.min_spacing)
+    room = (_room(top.room, source) if top.room is not None
             else room_from_views(layout, DEFAULT_ROOM_HEIGHT))
-    if random_spec is not None and "room" not in data:
+    if random_spec is not None and top.room is None:
         room = _clip_room(room, random_layout_room(random_spec))
-    furniture, walls = (data.get(k) for k in ("furniture", "walls"))
-    room = Room(room.x, room.y, _furniture([] if furniture is None else furniture, source))
-    walls = _walls({} if walls is None else walls, layout, room, source)
-    walkers, scripted, straddle = _people(data["people"], source)
+    room = Room(room.x, room.y, _furniture([] if top.furniture is None else top.furniture,
+                                           source))
+    walls = _walls({} if top.walls is None else top.walls, layout, room, source)
+    walkers, scripted, straddle = _people(top.people, source)
     _check_room_fits(room, walkers, body, motion, source)
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise ConfigError(f"{source}: description: must be text, got {description!r}")
-    calibration = _calibration(data.get("calibration_error", {}), source)
-    observation = _observation(data, source)
-    duration = _positive(data.get("duration", Scenario.duration), "duration", source)
+    calibration = _calibration(top.calibration_error, source)
+    duration = top.duration
     pairs: tuple[StraddlingPair, ...] = ()
     if straddle[0]:
         # The borders the units really have: their true poses, as Simulation draws them.
@@ -239,15 +251,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(STRADDLE_STREAM,)))
         pairs = straddling_pairs(*straddle, truth, room, body, motion, duration, rng, source)
     scripted += tuple(p for pair in pairs for p in (pair.inside, pair.outside))
-    declare = _flag(data.get("declare", True), "declare", source)
     return Scenario(
-        layout=declared_layout(layout, observation, body) if declare else layout,
+        layout=declared_layout(layout, observation, body) if top.declare else layout,
         room=room, walkers=walkers, scripted=scripted, body=body, motion=motion,
         calibration=calibration, observation=observation, duration=duration,
-        rate=_positive(data.get("rate", Scenario.rate), "rate", source),
-        seed=seed, description=description, source=source, walls=walls,
-        clock_skew=_nonnegative(data.get("clock_skew", 0.0), "clock_skew", source),
-        snapshot=_flag(data.get("snapshot", False), "snapshot", source), straddling=pairs,
+        rate=top.rate, seed=seed, description=top.description, source=source, walls=walls,
+        clock_skew=top.clock_skew, snapshot=top.snapshot, straddling=pairs,
         written_layout=layout, data=dict(data),
         base_dir=None if base_dir is None else str(base_dir))
 
@@ -481,34 +490,6 @@ def _calibration(value: Any, source: str) -> CalibrationNoise:
             raise ConfigError(f"{source}: calibration_error.{key}: must be below 45 degrees, "
                               f"got {value[key]!r}")
     return CalibrationNoise(**sizes, model=model)
-
-
-def _observation(data: Mapping, source: str) -> ObservationModel:
-    defaults = ObservationModel()
-    values: dict[str, Any] = {}
-    for key in _OBSERVATION_KEYS & set(data):
-        value = data[key]
-        if key == "track_gap":
-            values[key] = _whole(value, key, source, minimum=0)
-            continue
-        if key == "unit_kind":
-            _check(value in UNIT_KINDS, key, value, source,
-                   f"must be one of {'|'.join(UNIT_KINDS)}")
-            values[key] = value
-            continue
-        number = _nonnegative(value, key, source)
-        if key in ("surface_bias", "min_visible", "min_visible_height", "max_occlusion",
-                   "outlier_rate"):
-            _check(0.0 <= number <= 1.0, key, value, source, "must be in [0, 1]")
-        if key == "surface_offset":
-            _check(number <= MAX_SURFACE_OFFSET, key, value, source,
-                   f"must be in [0, {MAX_SURFACE_OFFSET}] metres")
-        if key == "miss_rate":
-            _check(number < 1.0, key, value, source, "must be a probability in [0, 1)")
-        if key == "false_positive_frames":
-            _check(number >= 1.0, key, value, source, "must be >= 1 frame")
-        values[key] = number
-    return dataclasses.replace(defaults, **values)
 
 
 def _check_room_fits(room: Room, walkers: int, body: BodyModel, motion: MotionModel,
