@@ -292,6 +292,42 @@ def test_a_clock_step_is_followed_within_half_the_window(paper_layout):
     assert live.units["id4"].skew == pytest.approx(0.1, abs=0.005)
 
 
+def test_a_backlog_after_an_outage_is_refused_and_moves_no_clock(paper_layout):
+    """id2's link cut from 102 s to 105 s: its frames of the cut all arrive at 105 s, up to
+    3 s late. Those later than ~max_age than id2's frames usually are are refused as stale,
+    counted, and no clock sample: its skew stays 0 (it was once estimated 5 s, and
+    'corrected')."""
+    live = LiveFusion(paper_layout, LiveConfig(max_age=0.5))
+    cut = {("id2", k): 105.0 - (100.0 + k * PERIOD + PERIOD / 4) + 0.001 * k
+           for k in range(180) if 102.0 <= 100.0 + k * PERIOD + PERIOD / 4 < 105.0}
+    fed = run_series(live, stamp_series(seconds=6.0, delayed=cut))
+    # id2's frames arrive 8-12 ms after capture; a cut frame is late by the rest.
+    late = [(a - c - 0.010, r) for a, u, c, r in fed if u == "id2" and 102.0 <= c < 105.0]
+    assert all(r is not None and r.startswith("stale:") for x, r in late if x > 0.51)
+    assert all(r is None for x, r in late if x < 0.49)
+    stale = [r for _, r in late if r is not None]
+    assert len(stale) > 60 and live.units["id2"].dropped["stale"] == len(stale)
+    found = skews(live, fed[-1][0])
+    assert all(abs(skew) < 0.005 and not flagged for skew, flagged in found.values()), found
+    after = [r for _, u, c, r in fed if u == "id2" and c > 105.0]
+    assert after and all(r is None for r in after)
+
+
+def test_a_clock_stepping_back_beyond_max_age_is_learnt_again(paper_layout):
+    """Not a backlog: id4's clock steps 2 s back for good. Its frames are refused as stale
+    for one skew window, then its delay is learnt again and, skewed, its stamps corrected."""
+    live = LiveFusion(paper_layout, LiveConfig(skew_window=2.0, max_age=0.5))
+    fed = run_series(live, stamp_series(seconds=8.0,
+                                        offsets={"id4": lambda t: -2.0 if t > 102.0 else 0.0}))
+    id4 = [(c, r) for _, u, c, r in fed if u == "id4" and c > 102.0]
+    refused = [c for c, r in id4 if r is not None]
+    assert refused and all(r.startswith("stale:") for _, r in id4 if r is not None)
+    assert max(refused) < 102.0 + 2.0 + 0.2          # one window, then taken
+    unit = live.units["id4"]
+    assert unit.skewed and unit.skew == pytest.approx(-2.0, abs=0.01)
+    assert unit.stamp == pytest.approx(unit.raw_stamp + 2.0, abs=0.01)
+
+
 def test_a_unit_far_ahead_is_taken_once_its_skew_is_known(paper_layout):
     for correct in (True, False):
         live = LiveFusion(paper_layout, LiveConfig(max_future=0.5, correct_skew=correct))

@@ -36,6 +36,7 @@ VICTIM = "id2"
 SCENARIO = "paper_walk.yaml"
 OK, WARN = 0, 1                             # diagnostic_msgs/DiagnosticStatus levels
 MAX_AGE = LiveConfig.max_age               # where_fusion's ~max_age (its default here)
+MAX_SKEW = LiveConfig.max_skew             # and its ~max_skew
 #: Share of /where with the true count in a 2-4 s window. psn_checks asks 95 % over 12 s;
 #: in 90 s of this PSN undisturbed, 97 % of all and at least 89 % of every 2 s window were.
 MIN_AGREE = 0.85
@@ -134,7 +135,10 @@ def observe(period: float = 0.05) -> None:
         if units:
             emit("diag", levels={s.hardware_id: int(s.level) for s in units},
                  dropped={s.hardware_id: {v.key: v.value for v in s.values
-                                          if v.key.startswith("dropped_")} for s in units})
+                                          if v.key.startswith("dropped_")} for s in units},
+                 skew={s.hardware_id: next((v.value for v in s.values
+                                            if v.key == "clock_skew_s"), "unknown")
+                       for s in units})
 
     rospy.Subscriber("/where", WhereArray, on_where, queue_size=200)
     rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=20)
@@ -347,6 +351,24 @@ def check_back(rec: Records, t_repair: float) -> dict:
             "agree": agree}
 
 
+def check_backlog(rec: Records, t_repair: float) -> dict:
+    """After a link is back, VICTIM's frames queued during the cut reach the master late:
+    where_fusion refuses those older than ~max_age as stale (if the observer saw any), and
+    they never pass for a skewed clock (VICTIM's clock_skew_s stays within ~max_skew)."""
+    late = [r for r in rec.of("unit", t_repair) if r["s"] == VICTIM and r["age"] > MAX_AGE + 0.2]
+    rows = rec.of("diag", t_repair)
+    skews = [float(r["skew"][VICTIM]) for r in rows
+             if r.get("skew", {}).get(VICTIM, "unknown") != "unknown"]
+    assert skews and max(abs(v) for v in skews) < MAX_SKEW, \
+        f"{VICTIM}'s backlog moved its clock estimate: {skews}"
+    stale = max((int(r["dropped"].get(VICTIM, {}).get("dropped_stale", 0)) for r in rows),
+                default=0)
+    if late:
+        assert stale > 0, f"{len(late)} frames of {VICTIM} over ~max_age late, none refused"
+    return {"late_frames": len(late), "stale_refused": stale,
+            "max_skew_s": max(abs(v) for v in skews)}
+
+
 def link_bound(outage_s: float, capped: bool) -> float:
     """The longest wait after a repaired link that TCP explains. A segment lost while the
     link was down is sent again after 0.2 s, then after twice as long each time: the first
@@ -383,7 +405,7 @@ def test_psn_across_hosts(psn):
         t_plug = time.monotonic()
         psn.net.plug(host)
         figures["link"] = {"rto_capped": psn.rto_capped, **check_outage(rec, t_cut, t_plug),
-                           **check_back(rec, t_plug)}
+                           **check_back(rec, t_plug), **check_backlog(rec, t_plug)}
         assert figures["link"]["correct_s"] <= link_bound(LINK_CUT_S, psn.rto_capped), figures
 
         # 3. VICTIM's where_unit killed; unit.launch respawns it.

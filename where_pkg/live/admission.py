@@ -11,6 +11,7 @@ arrival, reported, and (``correct_skew``) taken out of its stamps before anythin
 from __future__ import annotations
 
 import collections
+import math
 import re
 import statistics
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from ..config import ConfigError, parse_settings, setting, settings_keys
 from ..layout import Layout
 
 #: Reasons a unit's message is refused, as counted in diagnostics, in the order checked.
-REASONS = ("publisher", "flood", "unknown_sensor", "wrong_topic", "frame_id", "bad_stamp",
+REASONS = ("publisher", "flood", "unknown_sensor", "wrong_topic", "frame_id", "stale", "bad_stamp",
            "future_stamp", "bad_detection", "duplicate_name")
 
 #: Seconds of messages a unit may send at once beyond ``max_rate`` (the token bucket's size).
@@ -171,6 +172,7 @@ class UnitState:
     delay: StampDelay = field(init=False)
     skew: float = 0.0                 # s its clock is ahead of the others' (estimate)
     skewed: bool = False              # |skew| beyond max_skew (with hysteresis)
+    late_since: float | None = None   # first arrival of the unbroken run of stale frames
 
     def __post_init__(self):
         self.delay = StampDelay(self.skew_window)
@@ -265,6 +267,28 @@ class LiveFusion:
             return f"bad_stamp: {stamp!r}"
         return None
 
+    def _refuse_backlog(self, unit: UnitState, stamp: float, now: float) -> str | None:
+        """``stale`` for a frame that arrives more than ``max_age`` later than this unit's
+        frames usually do (its median arrival - stamp): a backlog delivered after an outage
+        (frames queued while a link was cut), refused and counted, and no clock sample, so
+        that it cannot pass for a skewed clock. Frames late for longer than ``skew_window``
+        on end are no backlog but a clock that stepped: the unit's delay is learnt again."""
+        if not (math.isfinite(stamp) and stamp > 0.0) or len(unit.delay) < MIN_SKEW_SAMPLES:
+            unit.late_since = None
+            return None
+        late = (now - stamp) - unit.delay.value
+        if not late > self.config.max_age:
+            unit.late_since = None
+            return None
+        if unit.late_since is None:
+            unit.late_since = now
+        elif now - unit.late_since > self.config.skew_window:
+            unit.delay = StampDelay(self.config.skew_window)
+            unit.skew, unit.skewed, unit.late_since = 0.0, False, None
+            return None
+        return (f"stale: {late:.3f} s later than this unit's frames arrive (a backlog; "
+                f"~max_age {self.config.max_age:g} s)")
+
     def _refuse_time(self, unit: UnitState, stamp: float, now: float) -> str | None:
         corrected = stamp + unit.correction(self.config.correct_skew)
         if corrected <= 0:
@@ -298,7 +322,8 @@ class LiveFusion:
         """
         unit = self.units[unit_id]
         reason = self._refuse_publisher(unit, publisher, now) or \
-            self._refuse_source(unit_id, sensor, frame_id, stamp)
+            self._refuse_source(unit_id, sensor, frame_id, stamp) or \
+            self._refuse_backlog(unit, stamp, now)
         if reason is None:
             self._clock_sample(unit, stamp, now)
             reason = self._refuse_time(unit, stamp, now)

@@ -47,7 +47,9 @@
 :ROS Subscribers:
     each unit's ``detector`` (where_pkg/DetectionArray). A message is used whole or dropped
     whole: from a publisher not allowed, beyond ``~max_rate``, naming another or an unknown
-    sensor or another frame, with a bad or future stamp, or with a malformed human (a NaN,
+    sensor or another frame, later than the unit's frames usually are by more than
+    ``~max_age`` (a backlog after an outage: ``stale``), with a bad or future stamp, or with
+    a malformed human (a NaN,
     infinite or huge coordinate, a confidence outside 0..1, joints without names, an empty or
     repeated name, a box outside the image, a point behind the sensor). Drops are counted per
     unit and reason and logged (at most once per 5 s per unit and reason, naming the field
