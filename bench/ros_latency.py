@@ -5,7 +5,9 @@ staggered) to a real where_fusion node and listens to /where. Reported:
 - fusion latency inside the node: receipt of a unit's message to publish of /where
   (the node's own figures in /diagnostics, last 300 fusions, median over the run);
 - end to end: capture stamp of the newest detections to /where received by the driver;
-- /where rate; CPU of the node and of the driver (share of one core).
+- /where rate, and the share of /where messages whose stamp is not later than the one
+  before (a repeat of frames already fused); CPU of the node and of the driver (share of
+  one core).
 Every figure is the median over --repeats runs, each with a roscore (on a free port) and a
 where_fusion of its own.
 
@@ -20,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -35,7 +38,7 @@ from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
 RATE_HZ = 30.0
 NODE_ARGS = os.environ.get("WHERE_FUSION_ARGS", "_image_rate:=10").split()
-COLUMNS = ("where_rate", "node_p50", "node_p99", "e2e_p50", "e2e_p99", "cpu_node",
+COLUMNS = ("where_rate", "repeats", "node_p50", "node_p99", "e2e_p50", "e2e_p99", "cpu_node",
            "cpu_driver")
 
 
@@ -44,6 +47,12 @@ def layout_for(units: int):
         return load_layout(os.path.join(ROOT, "config", "paper.yaml")), (0.6, 4.4), (-2.4, 2.4)
     columns = units // 2
     return hall_layout(columns), (0.0, 2.5 * (columns - 1)), (0.6, 4.4)
+
+
+def inside_image(roi, size):
+    """(x, y, w, h) cut to an image of ``size`` (width, height)."""
+    x, y, w, h = roi
+    return (x, y, min(w, size[0] - x), min(h, size[1] - y))
 
 
 def run(units: int, seconds: float, people: int) -> dict:
@@ -57,7 +66,9 @@ def run(units: int, seconds: float, people: int) -> dict:
     crowd = people if units == 4 else people * units // 4
     frames = []   # a few frames of detections, cycled
     for _ in range(30):
-        dets = synthetic_detections(layout, spaced_points(rng, crowd, xs, ys), rng)
+        # Boxes inside the image: a unit's frame with one outside is refused whole.
+        dets = [replace(d, roi=inside_image(d.roi, layout.sensors[d.sensor].image_size))
+                for d in synthetic_detections(layout, spaced_points(rng, crowd, xs, ys), rng)]
         frames.append({sid: [d for d in dets if d.sensor == sid] for sid in layout.sensor_ids})
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
@@ -68,10 +79,11 @@ def run(units: int, seconds: float, people: int) -> dict:
         rospy.init_node("latency_driver", anonymous=True, disable_signals=True)
         pubs = {sid: rospy.Publisher(f"/{sid}/detector", DetectionArray, queue_size=10,
                                      tcp_nodelay=True) for sid in layout.sensor_ids}
-        end_to_end, node_p50, node_p99 = [], [], []
+        end_to_end, node_p50, node_p99, stamps, sets = [], [], [], [], {}
 
         def on_where(msg):
             end_to_end.append(time.time() - msg.header.stamp.to_sec())
+            stamps.append(msg.header.stamp.to_sec())
 
         def on_diag(msg):
             for status in msg.status:
@@ -80,6 +92,8 @@ def run(units: int, seconds: float, people: int) -> dict:
                               if kv.key.startswith("latency")}
                     node_p50.append(values["latency_p50_ms"])
                     node_p99.append(values["latency_p99_ms"])
+                    sets.update({kv.key: int(kv.value) for kv in status.values
+                                 if kv.key.startswith("sets_")})
 
         where_sub = rospy.Subscriber("/where", WhereArray, on_where, queue_size=100,
                                      tcp_nodelay=True)
@@ -112,8 +126,9 @@ def run(units: int, seconds: float, people: int) -> dict:
         time.sleep(0.5)   # the last /where messages in flight
         rospy.signal_shutdown("done")
         e2e = np.array(end_to_end) * 1000.0
+        repeats = float(np.mean(np.diff(stamps) <= 0.0)) if len(stamps) > 1 else float("nan")
         return {"units": units, "people": crowd, "published": k,
-                "where_rate": len(end_to_end) / elapsed,
+                "where_rate": len(end_to_end) / elapsed, "repeats": repeats, **sets,
                 "node_p50": float(np.median(node_p50)) if node_p50 else float("nan"),
                 "node_p99": float(np.median(node_p99)) if node_p99 else float("nan"),
                 "e2e_p50": float(np.median(e2e)), "e2e_p99": float(np.percentile(e2e, 99)),
@@ -132,9 +147,9 @@ def main(argv=None) -> int:
         parser.error("need --seconds > 0 and --units 4 or even numbers (a hall of pairs)")
     print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:g} s per run, "
           f"{RATE_HZ:.0f} Hz per unit; median of {args.repeats} run(s)\n")
-    print("| units | people | /where Hz | node latency p50 ms | node p99 ms | end-to-end p50 ms "
-          "| e2e p99 ms | node CPU | driver CPU |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| units | people | /where Hz | repeated stamps | node latency p50 ms | node p99 ms "
+          "| end-to-end p50 ms | e2e p99 ms | node CPU | driver CPU |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for units in args.units:
         runs = []
         for _ in range(args.repeats):
@@ -147,7 +162,8 @@ def main(argv=None) -> int:
                 return 1
             runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
         r = {**runs[0], **median_runs([{k: run[k] for k in COLUMNS} for run in runs])}
-        print(f"| {r['units']} | {r['people']} | {r['where_rate']:.1f} | {r['node_p50']:.2f} | "
+        print(f"| {r['units']} | {r['people']} | {r['where_rate']:.1f} | "
+              f"{100 * r['repeats']:.0f} % | {r['node_p50']:.2f} | "
               f"{r['node_p99']:.2f} | {r['e2e_p50']:.2f} | {r['e2e_p99']:.2f} | "
               f"{100 * r['cpu_node']:.0f} % | {100 * r['cpu_driver']:.0f} % |", flush=True)
     return 0

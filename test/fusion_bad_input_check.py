@@ -48,6 +48,10 @@ def malformed(stamp):
     return out
 
 
+#: Rounds of good frames of id1 and id3 (one bad message on id1's topic every third).
+ROUNDS = 210
+
+
 class BadInput(unittest.TestCase):
     def setUp(self):
         self.lock = threading.Lock()
@@ -75,7 +79,7 @@ class BadInput(unittest.TestCase):
     def test_malformed_messages_are_dropped_and_counted(self):
         sent = {}
         rate = rospy.Rate(30)
-        for k in range(210):
+        for k in range(ROUNDS):
             stamp = rospy.Time.now()
             self.pubs["id1"].publish(good("id1", stamp))
             self.pubs["id3"].publish(good("id3", stamp))
@@ -93,9 +97,12 @@ class BadInput(unittest.TestCase):
                     break
             time.sleep(0.05)
         with self.lock:
-            where, diagnostics = list(self.where), self.diagnostics
+            # The /where of the frames sent (once they stop, an empty /where comes each second).
+            where = [m for m in self.where if m.header.stamp <= stamp]
+            diagnostics = self.diagnostics
         self.assertGreater(diagnostics.header.stamp, sent_by, "no /diagnostics after the input")
-        self.assertGreater(len(where), 200, "the node stopped publishing /where")
+        # One /where per round of new frames (id1's and id3's), a few lost on a busy machine.
+        self.assertGreater(len(where), 0.9 * ROUNDS, "the node stopped publishing /where")
         late = where[len(where) // 2:]
         self.assertTrue(all(len(m.humans) == 1 for m in late),
                         [len(m.humans) for m in late if len(m.humans) != 1][:5])

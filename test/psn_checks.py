@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""rostest node for a running psn.launch: /where content against the simulated truth, and
-what happens when a unit dies (``_check:=content`` or ``_check:=fault``).
+"""rostest node for a running psn.launch: /where content against the simulated truth, /where's
+rate against the units', and what happens when a unit dies (``_check:=content``,
+``_check:=rate`` or ``_check:=fault``).
 
 Truth count of a /where message: the simulated people (/sim/people) that at least one unit
 reported in its latest frame (where_pkg.ros.common.TruthWatcher).
@@ -23,6 +24,7 @@ from where_pkg.sim.single import load_named_scenario
 
 MATCH_M = 0.6
 LOOKED_AT_S = 20.0   # about this long, rounded to whole scenario loops
+RATE_WINDOW_S = 5.0  # s over which /where's and the units' rates are compared
 
 
 class PsnChecks(unittest.TestCase):
@@ -32,7 +34,8 @@ class PsnChecks(unittest.TestCase):
         self.where = []         # (received time, WhereArray, truth count)
         self.unit_levels = []   # (time, {unit: level})
         self.unit_values = {}   # unit: its last /diagnostics values
-        self.truth = TruthWatcher(self.layout, MATCH_M)
+        self.unit_frames = []   # (received time, unit) of every unit frame
+        self.truth = TruthWatcher(self.layout, MATCH_M, on_unit=self.on_unit)
         rospy.Subscriber("/where", WhereArray, self.on_where, queue_size=200)
         rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics)
 
@@ -40,6 +43,10 @@ class PsnChecks(unittest.TestCase):
         truth = self.truth.truth_count()
         with self.lock:
             self.where.append((time.monotonic(), msg, truth))
+
+    def on_unit(self, msg, sid):
+        with self.lock:
+            self.unit_frames.append((time.monotonic(), sid))
 
     def on_diagnostics(self, msg):
         levels = {s.hardware_id: s.level for s in msg.status if s.name.startswith(
@@ -90,6 +97,25 @@ class PsnChecks(unittest.TestCase):
         for unit, value in values.items():
             self.assertGreater(int(value.get("learnt_pairs", "0")), 0, f"{unit}: {value}")
             self.assertLess(float(value["learnt_sigma_along_m"]), 1.0, f"{unit}: {value}")
+
+    def check_rate(self):
+        """/where comes once per set of new frames: at the units' rate (between 80 % of the
+        slowest unit's and 110 % of the fastest's), its stamps strictly increasing."""
+        self.wait_for_where()
+        with self.lock:
+            self.where.clear()
+            self.unit_frames.clear()
+        time.sleep(RATE_WINDOW_S)
+        with self.lock:
+            stamps = [m.header.stamp.to_sec() for _, m, _ in self.where]
+            units = [sid for _, sid in self.unit_frames]
+        unit_hz = {sid: units.count(sid) / RATE_WINDOW_S for sid in self.layout.sensor_ids}
+        where_hz = len(stamps) / RATE_WINDOW_S
+        print(f"where_rate: /where {where_hz:.1f} Hz, units {unit_hz}", file=sys.stderr)
+        self.assertTrue(all(b > a for a, b in zip(stamps, stamps[1:])),
+                        "a /where stamp repeated or went back")
+        self.assertGreaterEqual(where_hz, 0.8 * min(unit_hz.values()), (where_hz, unit_hz))
+        self.assertLessEqual(where_hz, 1.1 * max(unit_hz.values()), (where_hz, unit_hz))
 
     def check_fault(self):
         self.wait_for_where()

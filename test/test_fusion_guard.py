@@ -138,6 +138,10 @@ BAD_MESSAGES = [
 ]
 
 
+#: Rounds of good frames (one of id1 and one of id3 each) after the burst.
+ROUNDS_AFTER = 45
+
+
 def drive_burst(out_path: str) -> None:
     """Good frames of id1 and id3 (one shared person), a burst of every kind of bad message
     on id1's topic at 60 Hz (within ~max_rate; the node's subscriber queue is 5), then good
@@ -157,7 +161,7 @@ def drive_burst(out_path: str) -> None:
         sent[reason] = sent.get(reason, 0) + 1
         burst.sleep()
     after = len(driver.where)
-    for _ in range(45):
+    for _ in range(ROUNDS_AFTER):
         for unit in ("id1", "id3"):
             driver.pubs[unit].publish(driver.frame(unit, SHARED))
         rate.sleep()
@@ -294,9 +298,10 @@ def test_a_burst_of_bad_messages_is_counted_and_fusion_goes_on(master, tmp_path,
     # Every message that reached the node is counted; on a busy machine a few may not reach
     # it (its subscriber queue holds 5).
     assert int(id1["dropped"]) >= (1 - LOST_SLACK) * sum(run["sent"].values()), id1
-    # The good frames after the burst: one person, seen by both units, at the right place.
+    # The good frames after the burst: one person, seen by both units, at the right place,
+    # in one /where per round of new frames (a few lost on a busy machine).
+    assert len(run["where"]) >= (1 - LOST_SLACK) * ROUNDS_AFTER, len(run["where"])
     late = run["where"][len(run["where"]) // 3:]
-    assert len(late) > 30
     for where in late:
         assert len(where["people"]) == 1, where
         assert math.dist(where["people"][0], SHARED) < 0.3, where

@@ -173,9 +173,13 @@ def test_a_flood_is_cut_to_max_rate_and_reported_the_others_untouched(paper_layo
     assert sum(t > 11.0 for t in id1.arrivals) == pytest.approx(120, abs=2)   # the 2nd s
     assert not health["id2"].flooding and health["id2"].dropped == {}
     assert live.units["id2"].received == 61
-    # A flooding unit's frames wait for the others' fusions while another unit is live.
-    assert not live.wakes_fusion("id1", 12.0) and live.wakes_fusion("id2", 12.0)
-    assert live.wakes_fusion("id1", 12.6)       # id2 stale by then: id1 is all there is
+    # A flooding unit's frames wait for the others' frames while another unit is live.
+    live.take_set(12.0)
+    live.accept("id1", "id1", optical_frame("id1"), 12.0005, [det()], now=12.0005)
+    assert not live.due(12.001)                 # id2, live, has not delivered
+    assert live.accept("id2", "id2", optical_frame("id2"), 12.002, [det("id2")],
+                       now=12.002) is None
+    assert live.due(12.002)
     # Quiet again: no longer flooding, the bucket full again.
     assert not {h.sensor: h for h in live.health(now=14.5)}["id1"].flooding
     assert live.accept("id1", "id1", optical_frame("id1"), 14.5, [det()], now=14.5) is None
@@ -326,6 +330,39 @@ def test_a_clock_stepping_back_beyond_max_age_is_learnt_again(paper_layout):
     unit = live.units["id4"]
     assert unit.skewed and unit.skew == pytest.approx(-2.0, abs=0.01)
     assert unit.stamp == pytest.approx(unit.raw_stamp + 2.0, abs=0.01)
+
+
+def test_a_set_is_due_once_every_live_unit_delivered_or_after_max_wait(paper_layout):
+    live = LiveFusion(paper_layout, LiveConfig(max_wait=0.05, max_age=0.5))
+    for k, unit in enumerate(("id1", "id2", "id3", "id4")):        # all four live
+        live.accept(unit, unit, optical_frame(unit), 10.0 + k * 0.008, [], now=10.01 + k * 0.008)
+    assert live.due(10.04)
+    assert live.take_set(10.04)[0] == pytest.approx(10.024)
+    assert not live.due(10.04) and live.wait_left(10.04) is None
+    # Three of four new frames: not due until max_wait after the first of them.
+    for k, unit in enumerate(("id1", "id2", "id3")):
+        live.accept(unit, unit, optical_frame(unit), 10.033 + k * 0.008, [],
+                    now=10.043 + k * 0.008)
+    assert not live.due(10.07) and live.wait_left(10.07) == pytest.approx(0.023)
+    assert live.due(10.093)
+    stamp, _, used = live.take_set(10.093)
+    assert stamp == pytest.approx(10.049) and sorted(used) == ["id1", "id2", "id3", "id4"]
+    # A unit gone stale is not waited for: the other three complete the set.
+    for k, unit in enumerate(("id1", "id2", "id3")):
+        live.accept(unit, unit, optical_frame(unit), 10.6 + k * 0.008, [], now=10.61 + k * 0.008)
+    assert live.due(10.63)                       # id4 last heard at 10.034: stale
+
+
+def test_sets_only_ever_give_later_stamps(paper_layout):
+    live = LiveFusion(paper_layout, LiveConfig(max_wait=0.05))
+    live.accept("id1", "id1", optical_frame("id1"), 10.0, [], now=10.01)
+    live.accept("id2", "id2", optical_frame("id2"), 10.02, [], now=10.021)
+    assert live.take_set(10.1)[0] == 10.02
+    # id1's next frame is still older than id2's: nothing newer to publish.
+    live.accept("id1", "id1", optical_frame("id1"), 10.01, [], now=10.11)
+    assert live.take_set(10.2) is None
+    live.accept("id2", "id2", optical_frame("id2"), 10.05, [], now=10.21)
+    assert live.take_set(10.3)[0] == 10.05
 
 
 def test_a_unit_far_ahead_is_taken_once_its_skew_is_known(paper_layout):

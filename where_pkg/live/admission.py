@@ -96,6 +96,8 @@ class LiveConfig:
     #: s: the (arrival - stamp) samples behind the skew estimate
     skew_window: float = setting(5.0, above=0.0, unit="s")
     correct_skew: bool = True   # take a skewed unit's offset out of its stamps
+    #: s: the longest a fusion waits, after a set's first new frame, for every live unit's
+    max_wait: float = setting(0.05, above=0.0, unit="s")
     #: node names allowed to publish on the units' topics ({sensor}: the unit); () = anyone
     allowed_publishers: tuple[str, ...] = setting((), parse=publisher_names)
 
@@ -228,6 +230,12 @@ class LiveFusion:
         self.allowed = {sid: frozenset(n.format(sensor=sid)
                                        for n in self.config.allowed_publishers)
                         for sid in layout.sensor_ids}
+        #: The set of new frames: the units with one since the last fusion, and when the
+        #: first of them arrived; the newest stamp fused so far.
+        self.pending: set[str] = set()
+        self.pending_since: float | None = None
+        self.last_stamp: float | None = None
+        self.not_newer = 0     # sets with nothing later than the last one (not fused)
 
     # -- checks --------------------------------------------------------------------------
     def _refuse_publisher(self, unit: UnitState, publisher: str | None, now: float
@@ -342,6 +350,9 @@ class LiveFusion:
         unit.received += 1
         unit.arrivals.append(now)
         _trim(unit.arrivals, now, self.config.rate_window)
+        if not self.pending:
+            self.pending_since = now
+        self.pending.add(unit_id)
         return None
 
     def drop(self, unit_id: str, reason: str) -> str:
@@ -350,14 +361,34 @@ class LiveFusion:
         self.units[unit_id].dropped[reason.split(":", 1)[0]] += 1
         return reason
 
-    def wakes_fusion(self, unit_id: str, now: float) -> bool:
-        """Whether a frame just taken from ``unit_id`` should start a fusion: not while the
-        unit floods and another unit is live (its frame is fused with theirs), so that a
-        flood cannot multiply the fusion's work and delay the other units' frames."""
-        unit = self.units[unit_id]
-        if unit.last_flood is None or now - unit.last_flood > self.config.rate_window:
-            return True
-        return not any(u is not unit for u in self.live_units(now))
+    # -- sets of frames ------------------------------------------------------------------
+    def due(self, now: float) -> bool:
+        """Whether the set of new frames is complete: every live unit has delivered one since
+        the last fusion, or ``max_wait`` has passed since the first of them (a slow or
+        silent unit is not waited for longer). A flooding unit alone completes no set
+        while another unit is live: its frames are fused with theirs."""
+        if not self.pending:
+            return False
+        live = {u.sensor for u in self.live_units(now)}
+        return live <= self.pending or now - self.pending_since >= self.config.max_wait
+
+    def wait_left(self, now: float) -> float | None:
+        """Seconds until the set is due by ``max_wait``; None with no new frame."""
+        if not self.pending:
+            return None
+        return max(self.pending_since + self.config.max_wait - now, 0.0)
+
+    def take_set(self, now: float) -> tuple[float | None, list[Detection], list[str]] | None:
+        """``frames(now)`` for the set, which starts a new one; None when its newest stamp is
+        not later than the last set's (nothing newer to fuse: /where's stamps only grow)."""
+        self.pending.clear()
+        self.pending_since = None
+        stamp, detections, used = self.frames(now)
+        if stamp is None or (self.last_stamp is not None and stamp <= self.last_stamp):
+            self.not_newer += 1
+            return None
+        self.last_stamp = stamp
+        return stamp, detections, used
 
     # -- clocks --------------------------------------------------------------------------
     def _clock_sample(self, unit: UnitState, stamp: float, now: float) -> None:

@@ -72,7 +72,15 @@ class FusionCore:
     def frames(self, now: float):
         """(stamp, detections, received humans, ids of the units) of the live units' latest
         frames."""
-        stamp, detections, used = self.live.frames(now)
+        return self._with_received(*self.live.frames(now))
+
+    def take_set(self, now: float):
+        """``frames`` of a complete set of new frames (``LiveFusion.due``), which starts the
+        next set; None when it holds nothing newer than the last (``LiveFusion.take_set``)."""
+        taken = self.live.take_set(now)
+        return None if taken is None else self._with_received(*taken)
+
+    def _with_received(self, stamp, detections, used):
         received = {}
         for sid in used:
             received.update(self.received.get(sid, {}))

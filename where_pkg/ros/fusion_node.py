@@ -17,6 +17,9 @@
     is reported (WARN) and, with ``~correct_skew``, its stamps are shifted by the estimate
     before anything uses them (docs/method.md, "Clock skew").
     ``~skew_window`` (float, 5.0): seconds of stamps behind each unit's skew estimate.
+    ``~max_wait`` (float, 0.05): the longest a fusion waits, after the first new frame of a
+    set, for every live unit's (a late unit is not waited for longer).
+    ``~idle_rate`` (float, 1): Hz of the empty /where while no unit is live.
     ``~correct_skew`` (bool, true): correct skewed units' stamps (false: only report).
     ``~allowed_publishers`` (list of str, []): node names allowed to publish on the units'
     topics (checked against each message's connection header ``callerid``; ``{sensor}``
@@ -55,8 +58,10 @@
     unit and reason and logged (at most once per 5 s per unit and reason, naming the field
     and value).
 :ROS Publishers:
-    ``where`` (where_pkg/WhereArray; fused each time new frames arrived (a flooding unit's
-    frames wait for the next other unit's while any is live), each human with
+    ``where`` (where_pkg/WhereArray; fused once per set of new frames: when every live
+    unit has delivered one since the last /where, or ~max_wait after the first (a flooding
+    unit's frames wait for the other units'); stamps strictly increasing; an empty one at
+    ~idle_rate while no unit is live; each human with
     its global name w01, w02, ... ("" until its track is confirmed) and velocity; stamped
     with the newest skew-corrected capture time fused),
     ``where/markers`` (visualization_msgs/MarkerArray: people and their global names, placed
@@ -152,8 +157,13 @@ class FusionNode:
         self.core = core
         self.live = core.live
         self.latencies: list[float] = []
-        self.changed = threading.Condition()   # guards core's units, waiting_since, logged
-        self.waiting_since: float | None = None   # first unfused arrival (perf_counter)
+        self.changed = threading.Condition()   # guards core's units, newest_arrival, logged
+        self.newest_arrival = 0.0    # perf_counter of the newest frame taken
+        #: A complete set, taken by the callback that completed it: (arrival, now, frames).
+        self.ready: tuple | None = None
+        self.superseded = 0          # sets replaced by a newer one before they were fused
+        self.idle_period = 1.0 / params.idle_rate
+        self.last_where = -math.inf  # rospy time of the last /where
         self.logged: dict[tuple[str, str], list] = {}   # (unit, reason) -> [time, unlogged]
         self.fusion_errors = 0
         self.markers_period = 1.0 / params.markers_rate
@@ -208,10 +218,15 @@ class FusionNode:
             now = rospy.get_time()
             reason = take_message(self.core, unit, msg, now)
             if reason is None:
-                if self.live.wakes_fusion(unit, now):
-                    if self.waiting_since is None:
-                        self.waiting_since = arrived
-                    self.changed.notify()
+                self.newest_arrival = arrived
+                # The set is taken as its last frame completes it: a frame of the next round
+                # arriving before the fusion thread wakes belongs to the next set.
+                if self.live.due(now):
+                    frames = self.core.take_set(now)
+                    if frames is not None:
+                        self.superseded += self.ready is not None
+                        self.ready = (arrived, now, frames)
+                        self.changed.notify()
                 return
             report = self.refusal_report(unit, reason, arrived)
         if report:
@@ -231,19 +246,22 @@ class FusionNode:
         return reason[:300] + more
 
     def fuse_forever(self) -> None:
-        """Fuse whenever new frames arrived: at once when idle; under load, one fusion takes
-        every frame that came in during the previous one (no fixed-rate lag, no backlog).
-        Callbacks only wait for the copy of the latest frames, not for the fusion."""
+        """One fusion per set of new frames (``LiveFusion.due``): once every live unit has
+        delivered a frame since the last /where, or ``~max_wait`` after the first of them;
+        so /where comes at the units' rate, its stamps only growing. While no unit is live,
+        an empty /where every 1/``~idle_rate`` s. Callbacks only wait for the copy of the
+        latest frames, not for the fusion."""
         while not rospy.is_shutdown():
             with self.changed:
-                while self.waiting_since is None:
-                    if not self.changed.wait(timeout=0.5) and rospy.is_shutdown():
-                        return
-                arrived, self.waiting_since = self.waiting_since, None
-                now = rospy.get_time()
-                stamp, detections, received, used = self.core.frames(now)
+                taken = self._wait_for_set()
+                if taken is None:
+                    return
+                arrived, now, frames = taken
             try:
-                self.fuse_and_publish(arrived, now, stamp, detections, received, used)
+                if frames is None:
+                    self.publish_idle(now)
+                    continue
+                self.fuse_and_publish(arrived, now, *frames)
             except Exception:   # noqa: BLE001 (reported, counted, shown as ERROR)
                 if self._closing():   # Ctrl-C closed the topics under this fusion
                     return
@@ -253,6 +271,39 @@ class FusionNode:
                 self.fusion_errors += 1
                 rospy.logerr_throttle(LOG_PERIOD, "where_fusion: fusion failed (%d so far):\n%s",
                                       self.fusion_errors, traceback.format_exc())
+
+    def _wait_for_set(self):
+        """(arrival of the newest frame, now, the set's frames or None for an idle /where),
+        under the lock; None at shutdown."""
+        while not rospy.is_shutdown():
+            if self.ready is not None:
+                ready, self.ready = self.ready, None
+                return ready
+            now = rospy.get_time()
+            if self.live.due(now):          # by ~max_wait: a unit is late
+                frames = self.core.take_set(now)
+                if frames is not None:
+                    return self.newest_arrival, now, frames
+                continue
+            timeout = 0.5
+            if not self.live.live_units(now):
+                idle_left = self.last_where + self.idle_period - now
+                if idle_left <= 0.0:
+                    return self.newest_arrival, now, None
+                timeout = min(timeout, idle_left)
+            wait = self.live.wait_left(now)
+            if wait is not None:
+                timeout = min(timeout, wait)
+            self.changed.wait(timeout=max(timeout, 0.001))
+        return None
+
+    def publish_idle(self, now: float) -> None:
+        """An empty /where, stamped now: no unit is live ("no data", at ~idle_rate; an
+        empty /where at the units' rate means they see nobody)."""
+        with self.changed:
+            self.live.last_stamp = max(self.live.last_stamp or now, now)
+        self.last_where = now
+        self.where_pub.publish(where_message(self.core, [], now, {}))
 
     def _closing(self) -> bool:
         """Whether the node is going down: rospy says so, or /where's topic is closed (a
@@ -268,6 +319,7 @@ class FusionNode:
         humans, stamp = self.core.fuse(now, stamp, detections, used)
         out = where_message(self.core, humans, stamp, received)
         self.where_pub.publish(out)
+        self.last_where = now
         self.latencies.append(time.perf_counter() - arrived)
         del self.latencies[:-LATENCY_WINDOW]
         if now - self.last_markers >= self.markers_period:
@@ -299,20 +351,24 @@ class FusionNode:
         out.header.stamp = rospy.Time.now()
         out.status = [unit_status(unit, self.live.config, learnt.get(unit.sensor))
                       for unit in health]
+        sets = {"sets_superseded": self.superseded, "sets_not_newer": self.live.not_newer}
         out.status.append(fusion_status(self.core.method, self.fusion_errors, delay,
-                                        self.latencies))
+                                        self.latencies, sets))
         self.diag_pub.publish(out)
 
 
 def fusion_status(method: str, fusion_errors: int, stamp_delay: float | None,
-                  latencies: Sequence[float]) -> DiagnosticStatus:
+                  latencies: Sequence[float], counts: Mapping[str, int] | None = None
+                  ) -> DiagnosticStatus:
     """The fusion's /diagnostics entry: the method, fusions that failed (ERROR if any), the
-    PSN's median stamp delay and the latency of the last fusions (seconds each)."""
+    PSN's median stamp delay, the latency of the last fusions (seconds each) and ``counts``
+    (such as sets of frames not fused)."""
     latency = np.array(latencies, dtype=float) * 1000.0
     fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
                               message=f"method {method}")
     values = {"fusion_errors": str(fusion_errors),
               "stamp_delay_s": "unknown" if stamp_delay is None else f"{stamp_delay:.4f}"}
+    values.update({k: str(v) for k, v in (counts or {}).items()})
     if len(latency):
         values.update({"latency_p50_ms": f"{np.median(latency):.3f}",
                        "latency_p99_ms": f"{np.percentile(latency, 99):.3f}",
@@ -405,6 +461,7 @@ class FusionNodeConfig:
     detector_topic: str = setting("/{sensor}/detector", parse=_sensor_topic)
     image_rate: float = setting(10.0, minimum=0.0, maximum=1000.0, unit="Hz (0: no image)")
     markers_rate: float = setting(10.0, minimum=0.1, maximum=1000.0, unit="Hz")
+    idle_rate: float = setting(1.0, above=0.0, maximum=100.0, unit="Hz")
     image_width: int = setting(640, minimum=64, maximum=4096, unit="pixels")
     tracking: GlobalTrackerConfig = setting(default_factory=GlobalTrackerConfig,
                                             parse=global_tracker_config)
