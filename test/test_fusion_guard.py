@@ -62,7 +62,7 @@ class Driver:
 
     def on_where(self, msg) -> None:
         self.where.append({
-            "seq": msg.header.seq, "stamp": msg.header.stamp.to_sec(),
+            "seq": msg.header.seq, "stamp": msg.header.stamp.to_sec(), "t": time.monotonic(),
             "people": [[h.human.position.x, h.human.position.y] for h in msg.humans],
             "sources": sorted({(d.sensor, d.name) for h in msg.humans
                                for d in (h.human, *h.merged)})})
@@ -206,6 +206,25 @@ def drive_steady(out_path: str, seconds: float) -> None:
                "history": driver.history}, open(out_path, "w"))
 
 
+def drive_quiet_then_seen(out_path: str, quiet_s: float) -> None:
+    """No unit for ``quiet_s``, then id1 and id3 at 30 Hz for 2 s, then none again; /where
+    with the time each came."""
+    driver = Driver("quiet_driver", ["id1", "id3"], listen=True)
+    t0 = time.monotonic()
+    marks = {"quiet": [t0, t0 + quiet_s]}
+    time.sleep(quiet_s)
+    rate = driver.rospy.Rate(30)
+    marks["seen"] = [time.monotonic()]
+    for _ in range(60):
+        for unit in ("id1", "id3"):
+            driver.pubs[unit].publish(driver.frame(unit, SHARED))
+        rate.sleep()
+    marks["seen"].append(time.monotonic())
+    time.sleep(quiet_s)
+    marks["after"] = [marks["seen"][1], time.monotonic()]
+    json.dump({"where": driver.where, "marks": marks}, open(out_path, "w"))
+
+
 def main(argv) -> None:
     import rospy
 
@@ -223,6 +242,8 @@ def main(argv) -> None:
         drive_publisher(out, "id1", SPOT["id1"], float(argv[3]), 1000, False, "flooder")
     elif role == "steady":
         drive_steady(out, float(argv[3]))
+    elif role == "quiet":
+        drive_quiet_then_seen(out, float(argv[3]))
     else:
         raise SystemExit(f"unknown role {role!r}")
 
@@ -393,3 +414,27 @@ def test_a_flooding_unit_is_cut_and_the_others_are_all_fused(master, tmp_path, f
 
 if __name__ == "__main__":
     main(sys.argv)
+
+
+def test_where_is_empty_once_a_second_while_no_unit_is_live_and_at_their_rate_else(
+        master, tmp_path, fusion):
+    """Nobody heard: an empty /where each second ("no data"); two units at 30 Hz: /where
+    at 30 Hz with the person; stamps strictly increasing throughout."""
+    node = fusion()
+    (run,) = drivers(master, tmp_path, "quiet 4")
+    assert node.poll() is None, "where_fusion died"
+    where, marks = run["where"], run["marks"]
+
+    def within(name, margin):
+        start, end = marks[name]
+        return [w for w in where if start + margin <= w["t"] <= end - margin]
+
+    quiet = within("quiet", 0.1)
+    assert 2 <= len(quiet) <= 5 and all(not w["people"] for w in quiet), quiet
+    seen = within("seen", 0.3)
+    hz = len(seen) / (marks["seen"][1] - marks["seen"][0] - 0.6)
+    assert 24 <= hz <= 33 and all(len(w["people"]) == 1 for w in seen), (hz, seen[:3])
+    after = within("after", 0.7)                   # past ~max_age: no unit live
+    assert 2 <= len(after) <= 4 and all(not w["people"] for w in after), after
+    stamps = [w["stamp"] for w in where]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), "a /where stamp repeated"
