@@ -85,6 +85,16 @@ def known_params(params: Any, known: Collection[str], node: str) -> tuple[Any, s
     return {k: v for k, v in params.items() if k in known}, warning
 
 
+def refuse_unknown_params(params: Mapping, known: Collection[str]) -> None:
+    """ConfigError naming a node's private parameters (``~name``) that are not ``known``: for
+    the mappings a node's config function is handed directly (the node itself reads only
+    the known ones, :func:`known_params`)."""
+    unknown = sorted(str(k) for k in params if k not in known)
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) {['~' + k for k in unknown]} "
+                          f"(known: {sorted('~' + str(k) for k in known)})")
+
+
 def read_private_params(known: Collection[str]) -> Any:
     """This node's private parameters that it knows (:func:`known_params`); the unknown
     ones are logged as a warning and left out."""

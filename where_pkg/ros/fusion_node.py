@@ -106,7 +106,8 @@ from where_pkg.config import ConfigError, parse_settings, refused, setting, sett
 from where_pkg.live.admission import LiveConfig, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
-from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
+                                  refuse_unknown_params)
 from where_pkg.ros.convert import detections_from_msg, where_to_msg
 from where_pkg.ros.markers import where_markers
 
@@ -482,9 +483,7 @@ def params_from_dict(params: Mapping[str, Any]) -> FusionNodeConfig:
     threshold are checked again when the layout is read (``Layout.with_fusion``)."""
     if not isinstance(params, Mapping):
         raise ConfigError(f"~: private parameters must be a mapping, got {params!r}")
-    unknown = sorted(str(k) for k in params if k not in PARAM_KEYS)
-    if unknown:
-        raise ConfigError(f"~{unknown[0]}: unknown parameter (known: {sorted(PARAM_KEYS)})")
+    refuse_unknown_params(params, PARAM_KEYS)
     config = parse_settings(FusionNodeConfig,
                             {k: v for k, v in params.items() if k in NODE_KEYS}, "~")
     return dataclasses.replace(config, live=LiveConfig.from_params(params))

@@ -33,7 +33,8 @@ import rospy
 
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import exit_on_help, init_node, read_private_params, spin_at
+from where_pkg.ros.common import (exit_on_help, init_node, read_private_params,
+                                  refuse_unknown_params, spin_at)
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
 from where_pkg.sim.single import WORLD_SENSOR, World, load_named_scenario, world_detections
@@ -58,10 +59,7 @@ def world_config(params: Mapping[str, Any], default_scenario: Any = None
                  ) -> tuple[Scenario, float]:
     """The scenario and the rate from the node's private parameters; ConfigError naming the
     parameter and the value if one is bad."""
-    unknown = set(params) - _KEYS
-    if unknown:
-        raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
-                          f"(known: {sorted('~' + k for k in _KEYS)})")
+    refuse_unknown_params(params, _KEYS)
     own = parse_settings(WorldParams, params, "~")
     value = own.scenario if own.scenario is not None else default_scenario
     if value is None:

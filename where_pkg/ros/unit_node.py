@@ -79,7 +79,7 @@ from where_pkg.layout import Layout
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
-                                  read_private_params, spin_at)
+                                  read_private_params, refuse_unknown_params, spin_at)
 from where_pkg.ros.convert import (camera_info_to_msg, depth_to_image_msg,
                                    detections_from_msg, detections_to_msg)
 from where_pkg.sim.scenario import Scenario
@@ -158,11 +158,7 @@ def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> Unit
     and the value if one is bad."""
     if not isinstance(params, Mapping):
         raise ConfigError(f"~: private parameters must be a mapping, got {params!r}")
-    keys = settings_keys(UnitConfig)
-    unknown = set(params) - keys
-    if unknown:
-        raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
-                          f"(known: {sorted('~' + k for k in keys)})")
+    refuse_unknown_params(params, settings_keys(UnitConfig))
     values = {"scenario": default_scenario, **params}
     if "rate" not in params and params.get("source") == "openni2":
         values["rate"] = None

@@ -40,7 +40,8 @@ import roslaunch.scriptapi
 import rospy
 
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
-from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
+                                  refuse_unknown_params)
 from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
 from where_pkg.sim.single import load_named_scenario
 
@@ -78,10 +79,7 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
     """Validate the launcher's private parameters, the layout (``layout_value`` as read
     from ``~layout_ns``, None if missing) and, for source sim, the scenario (``~scenario``,
     else ``default_scenario``); ConfigError naming the parameter and value."""
-    unknown = set(params) - _KEYS
-    if unknown:
-        raise ConfigError(f"unknown parameter(s) {sorted('~' + k for k in unknown)} "
-                          f"(known: {sorted('~' + k for k in _KEYS)})")
+    refuse_unknown_params(params, _KEYS)
     own = parse_settings(LauncherParams, {k: v for k, v in params.items()
                                           if k in settings_keys(LauncherParams)}, "~")
     # Every unit is told the layout's namespace and its source, the defaults included.
