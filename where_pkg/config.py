@@ -114,7 +114,7 @@ def parse_settings(cls, raw: Any, where: str):
     """A frozen settings dataclass ``cls`` from a mapping, checked against the fields'
     declared types: bool, int (whole numbers), float (finite), str, ``Literal`` choices,
     tuples of numbers, ``X | None`` and nested settings dataclasses (from nested mappings);
-    numbers against their ``bounded`` bounds. Unknown keys are refused with the closest
+    numbers against their ``setting`` bounds. Unknown keys are refused with the closest
     known one; omitted keys keep their defaults (None, an empty YAML block, is all
     defaults); ``cls.validate(where)``, if any, checks what spans several fields.
     ConfigError names the key and the value."""
