@@ -2,6 +2,7 @@
 scenario files and the world do with them: heading, gait, gestures, furniture, walls."""
 import math
 import os
+import typing
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from where_pkg.config import ConfigError
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
 from where_pkg.sim.body import (JOINT_NAMES, PART_NAMES, BodyPose, body_joints, body_pose,
                                 stride_length)
-from where_pkg.sim.people import Furniture, Gesture
+from where_pkg.sim.people import FURNITURE_SIZES, Furniture, FurnitureKind, Gesture
 from where_pkg.sim.single import (DEPTH_STREAM, World, bodies_from_detections, depth_rng,
                                   people_from_detections, world_detections)
 
@@ -219,20 +220,22 @@ def test_gestures_raise_and_lower_an_arm():
 
 # -- scenario keys --------------------------------------------------------------------------
 @pytest.mark.parametrize("keys, named", [
-    ({"furniture": {"kind": "chair"}}, "furniture: need a list of {kind: chair|table|box"),
+    ({"furniture": {"kind": "chair"}}, "furniture: need a list of mappings, got {'kind': 'chair'}"),
     ({"furniture": [{"kind": "sofa", "at": [1, 1]}]},
      "furniture[0].kind: must be one of ['box', 'chair', 'table'], got 'sofa'"),
-    ({"furniture": [{"kind": "box"}]}, "furniture[0]: need {kind: chair|table|box, at: [x, y]}"),
-    ({"furniture": [{"kind": "box", "at": [1, 1], "colour": "red"}]}, "furniture[0]: need"),
+    ({"furniture": [{"kind": "box"}]}, "furniture[0]: missing key 'at'"),
+    ({"furniture": [{"kind": "box", "at": [1, 1], "colour": "red"}]},
+     "furniture[0]: unknown key(s) ['colour'] (known: ['at', 'kind', 'size', 'yaw'])"),
     ({"furniture": [{"kind": "table", "at": [1, 1, 0]}]},
      "furniture[0].at: need a list of 2 numbers, got [1, 1, 0]"),
     ({"furniture": [{"kind": "box", "at": [1, 1], "yaw": "left"}]},
      "furniture[0].yaw: must be a finite number, got 'left'"),
     ({"furniture": [{"kind": "box", "at": [1, 1], "size": [1, 0, 1]}]},
-     "furniture[0].size: must all be > 0, got [1, 0, 1]"),
+     "furniture[0].size: must be > 0, got 0.0"),
     ({"furniture": [{"kind": "chair", "at": [1, 1], "size": [1, 1, 1]}]},
      "furniture[0].size: a chair has a fixed size; leave it out"),
-    ({"walls": [0, 5]}, "walls: need {x: [min, max], y: [min, max], height: h} metres"),
+    ({"walls": [0, 5]}, "walls: must be a mapping, got [0, 5]"),
+    ({"walls": {"z": 3}}, "walls: unknown key(s) ['z'] (known: ['height', 'x', 'y'])"),
     ({"walls": {"x": [5, 0]}}, "walls.x: need [min, max] with min < max, got [5, 0]"),
     ({"walls": {"height": 0}}, "walls.height: must be > 0, got 0"),
     ({"walls": {"x": [0.2, 6]}}, "walls: must enclose every sensor; s1 at [0.0, 0.0, 1.0]"),
@@ -241,13 +244,15 @@ def test_gestures_raise_and_lower_an_arm():
     ({"people": [{"at": [1, 1], "heading": "north"}]},
      "people.scripted[0].heading: must be a finite number, got 'north'"),
     ({"people": [{"at": [1, 1], "gestures": {"arm": "left"}}]},
-     "people.scripted[0].gestures: need a list of {arm: left|right, t: [start, end]}"),
+     "people.scripted[0].gestures: need a list of mappings, got {'arm': 'left'}"),
     ({"people": [{"at": [1, 1], "gestures": [{"arm": "up", "t": [0, 1]}]}]},
-     "people.scripted[0].gestures[0].arm: must be left or right, got 'up'"),
+     "people.scripted[0].gestures[0].arm: must be one of ['left', 'right'], got 'up'"),
     ({"people": [{"at": [1, 1], "gestures": [{"arm": "left", "t": [2, 1]}]}]},
      "people.scripted[0].gestures[0].t: need [min, max] with min < max, got [2, 1]"),
     ({"people": [{"at": [1, 1], "gestures": [{"arm": "left"}]}]},
-     "people.scripted[0].gestures[0]: need {arm: left|right, t: [start, end]}"),
+     "people.scripted[0].gestures[0]: missing key 't'"),
+    ({"people": [{"at": [1, 1], "gestures": [{"arm": "left", "t": [0, 1], "kind": "clap"}]}]},
+     "people.scripted[0].gestures[0].kind: must be one of ['raise', 'wave'], got 'clap'"),
 ])
 def test_bad_furniture_walls_gestures_name_key_and_value(keys, named):
     with pytest.raises(ConfigError) as err:
@@ -268,6 +273,10 @@ def test_furniture_and_walls_defaults():
     assert (sc.walls.x, sc.walls.height) == ((-0.5, 5.0), 3.5)
     paper = load_scenario(os.path.join(SCENARIOS, "paper_crowd.yaml"))
     assert (paper.walls.x, paper.walls.y) == ((-0.5, 5.5), (-3.0, 3.0))
+
+
+def test_every_furniture_kind_with_a_size_is_one_a_scenario_may_name():
+    assert sorted(typing.get_args(FurnitureKind)) == sorted(FURNITURE_SIZES)
 
 
 def test_chair_and_table_parts():

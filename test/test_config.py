@@ -8,12 +8,20 @@ from typing import Literal
 import pytest
 
 from where_pkg.config import (ConfigError, parse_settings, refuse_unknown, require, setting,
-                              settings_to_dict)
+                              settings_to_dict, span_setting)
 
 
 @dataclass(frozen=True)
 class Inner:
     radius: float = setting(0.5, above=0.0, unit="m")
+
+
+@dataclass(frozen=True)
+class Walk:
+    speed: tuple[float, float] = span_setting((0.5, 1.5), positive=True)
+    pause: tuple[float, float] = span_setting((0.0, 2.0))
+    at: tuple[float, float] = span_setting((-1.0, 1.0), strict=True)
+    path: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -28,6 +36,7 @@ class Sample:
     limit: float | None = None
     label: str = "a"
     inner: Inner = field(default_factory=Inner)
+    walks: tuple[Walk, ...] = ()
 
     def validate(self, where: str) -> None:
         require(self.frames <= 100 * self.rate, where, "frames", self.frames,
@@ -68,10 +77,26 @@ def test_the_defaults_and_the_stated_values_in_their_types():
     ({"inner": {"radius": -1}}, r"s.inner.radius: must be > 0 m, got -1.0"),
     ({"inner": {"radios": 1}}, r"s.inner: unknown key\(s\) \['radios'\].*'radius'"),
     ({"rate": 0.01, "frames": 2}, r"s.frames: must be at most 100 s of frames, got 2"),
+    ({"walks": {"speed": 1}}, r"s.walks: need a list of mappings, got \{'speed': 1\}"),
+    ({"walks": [{}, {"sped": 1}]}, r"s.walks\[1\]: unknown key\(s\) \['sped'\]"),
+    ({"walks": [{"speed": [1.5, 0.5]}]},
+     r"s.walks\[0\].speed: need \[min, max\] with min <= max, got \[1.5, 0.5\]"),
+    ({"walks": [{"speed": 0}]}, r"s.walks\[0\].speed: must be > 0, got 0"),
+    ({"walks": [{"speed": [1, "x"]}]}, r"s.walks\[0\].speed: must be a finite number, got 'x'"),
+    ({"walks": [{"pause": [-1, 2]}]}, r"s.walks\[0\].pause: must be >= 0, got \[-1, 2\]"),
+    ({"walks": [{"at": 1}]}, r"s.walks\[0\].at: need \[min, max\] with min < max, got 1"),
+    ({"walks": [{"path": [[1, 2], [3]]}]},
+     r"s.walks\[0\].path\[1\]: need a list of 2 numbers, got \[3\]"),
 ])
 def test_a_bad_value_is_refused_naming_key_and_value(raw, message):
     with pytest.raises(ConfigError, match=message):
         parse_settings(Sample, raw, "s")
+
+
+def test_spans_read_a_number_as_min_equal_max_and_allow_negatives_only_when_strict():
+    walk = parse_settings(Walk, {"speed": 1, "pause": [0, 0], "at": [-3, -2]}, "w")
+    assert walk == Walk(speed=(1.0, 1.0), pause=(0.0, 0.0), at=(-3.0, -2.0))
+    assert isinstance(walk.speed[0], float)
 
 
 def test_a_block_that_is_no_mapping_is_refused():

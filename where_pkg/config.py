@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import os
 import sys
@@ -96,6 +97,31 @@ def setting(default: Any = dataclasses.MISSING, *, default_factory: Any = datacl
                              metadata=metadata)
 
 
+def span_setting(default: Any = dataclasses.MISSING, *, positive: bool = False,
+                 strict: bool = False):
+    """A ``[min, max]`` settings field, read by :func:`parse_span`."""
+    return setting(default, parse=functools.partial(parse_span, positive=positive,
+                                                    strict=strict))
+
+
+def parse_span(value: Any, where: str, positive: bool = False,
+               strict: bool = False) -> tuple[float, float]:
+    """A ``[min, max]`` range of finite numbers, min <= max (``strict``: min < max; a
+    single number is min = max, so never strict); both > 0 if ``positive``, else (unless
+    ``strict``, where negatives are fine) >= 0. ConfigError naming ``where``."""
+    lo, hi = ((value, value) if not isinstance(value, (list, tuple))
+              else _setting(tuple[float, float], value, where, None))
+    lo, hi = _setting(float, lo, where, None), _setting(float, hi, where, None)
+    order = "min < max" if strict else "min <= max"
+    if not (lo < hi if strict else lo <= hi):
+        raise ConfigError(f"{where}: need [min, max] with {order}, got {value!r}")
+    if positive and lo <= 0.0:
+        raise ConfigError(f"{where}: must be > 0, got {value!r}")
+    if not positive and not strict and lo < 0.0:
+        raise ConfigError(f"{where}: must be >= 0, got {value!r}")
+    return lo, hi
+
+
 def key_path(where: str, key: str) -> str:
     """How an error names ``key`` inside ``where``: ``layout: fusion.where`` + ``gate`` is
     ``layout: fusion.where.gate``; a node's private namespace ``~`` + ``rate`` is ``~rate``;
@@ -184,10 +210,13 @@ def _setting(kind: Any, value: Any, where: str, bounds: Mapping | None) -> Any:
         any_length = args[-1:] == (Ellipsis,)
         if not isinstance(value, (list, tuple)) or (not any_length and len(value) != len(args)):
             count = "" if any_length else f"{len(args)} "
-            what = "numbers" if all(a in (int, float, Ellipsis) for a in args) else "values"
+            what = ("numbers" if all(a in (int, float, Ellipsis) for a in args)
+                    else "mappings" if dataclasses.is_dataclass(args[0]) else "values")
             raise ConfigError(f"{where}: need a list of {count}{what}, got {value!r}")
         items = args[:1] * len(value) if any_length else args
-        return tuple(_setting(k, v, where, bounds) for k, v in zip(items, value))
+        # An item that is a list or a mapping is named by its index (path[2].x).
+        return tuple(_setting(k, v, where if k in (int, float) else f"{where}[{i}]", bounds)
+                     for i, (k, v) in enumerate(zip(items, value)))
     if kind is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{where}: must be true or false, got {value!r}")

@@ -13,6 +13,7 @@ error grows with range and shows the calibration error through the image.
 from __future__ import annotations
 
 import math
+import typing
 from dataclasses import dataclass
 from typing import Literal, Sequence
 
@@ -44,7 +45,11 @@ MIN_FOOT_RAY_DROP = 1e-6
 
 
 #: Calibration error models: one sigma per axis, or an exact size in a random direction.
-CALIBRATION_MODELS = ("gaussian", "fixed")
+CalibrationModel = Literal["gaussian", "fixed"]
+CALIBRATION_MODELS = typing.get_args(CalibrationModel)
+#: Angle errors (yaw, pitch, roll) stay below this, degrees: beyond it a "calibration" no
+#: longer points the sensor at its room.
+MAX_ANGLE_ERROR = 45.0
 
 
 @dataclass(frozen=True)
@@ -58,11 +63,11 @@ class CalibrationNoise:
     and 2 degrees" as a user would state it, the same for every sensor.
     """
 
-    translation: float = 0.0
-    rotation: float = 0.0
-    pitch: float = 0.0
-    roll: float = 0.0
-    model: str = "gaussian"
+    translation: float = setting(0.0, minimum=0.0, unit="m")
+    rotation: float = setting(0.0, minimum=0.0, below=MAX_ANGLE_ERROR, unit="degrees")
+    pitch: float = setting(0.0, minimum=0.0, below=MAX_ANGLE_ERROR, unit="degrees")
+    roll: float = setting(0.0, minimum=0.0, below=MAX_ANGLE_ERROR, unit="degrees")
+    model: CalibrationModel = "gaussian"
 
     def true_geometries(self, layout: Layout,
                         rng: np.random.Generator) -> dict[str, SensorGeometry]:

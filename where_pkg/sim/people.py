@@ -2,16 +2,19 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import typing
+from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
-from ..config import ConfigError
+from ..config import ConfigError, span_setting
 from .body import BodyPose, body_joints, stride_length
 
 #: Furniture kinds and their default size (width along the local x, depth, height), metres.
 #: A chair's size is fixed: seat 0.45 x 0.45 at 0.45 m, backrest up to 0.9 m.
 FURNITURE_SIZES = {"chair": (0.45, 0.45, 0.9), "table": (1.2, 0.8, 0.75), "box": (0.4, 0.4, 0.4)}
+FurnitureKind = Literal["box", "chair", "table"]
 #: Seat height, seat and backrest thickness, leg side of a chair, metres.
 CHAIR_SEAT, CHAIR_BOARD, CHAIR_LEG = 0.45, 0.05, 0.04
 #: Top thickness and leg side of a table, metres.
@@ -19,7 +22,8 @@ TABLE_TOP, TABLE_LEG = 0.04, 0.05
 #: Seconds an arm takes to go up (and down) in a gesture.
 GESTURE_RAMP = 0.5
 #: Gesture kinds: an arm raised straight up, or raised sideways with the forearm waving.
-GESTURE_KINDS = ("raise", "wave")
+GestureKind = Literal["raise", "wave"]
+GESTURE_KINDS = typing.get_args(GestureKind)
 #: Waving: forearm swings per second, and its swing either side of vertical (radians).
 WAVE_HZ = 2.0
 WAVE_SWING = math.radians(30.0)
@@ -188,9 +192,10 @@ class BodyModel:
     torso centre is at ``torso`` times the height.
     """
 
-    radius: tuple[float, float] = (0.2, 0.25)
-    height: tuple[float, float] = (1.55, 1.95)
-    torso: tuple[float, float] = (0.55, 0.6)
+    radius: tuple[float, float] = span_setting((0.2, 0.25), positive=True)
+    height: tuple[float, float] = span_setting((1.55, 1.95), positive=True)
+    # Not a scenario key: where on the body a depth unit's torso centre is.
+    torso: tuple[float, float] = field(default=(0.55, 0.6), init=False)
 
 
 @dataclass(frozen=True)

@@ -76,19 +76,20 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Literal, Mapping
 
 import numpy as np
 
-from ..config import (ConfigError, parse_settings, read_yaml, refuse_unknown, setting,
-                      setting_value, settings_keys)
+from ..config import (ConfigError, parse_settings, read_yaml, refuse_unknown, require,
+                      setting, setting_value, settings_keys, settings_to_dict,
+                      span_setting)
 from ..layout import Layout, layout_from_dict, resolve_layout
 from ..sensors import CENTRE, SURFACE, Measurement
-from .observe import CALIBRATION_MODELS, CAMERA, CalibrationNoise, ObservationModel
-from .people import (FURNITURE_SIZES, GESTURE_KINDS, BodyModel, Furniture, Gesture,
-                     MotionModel, Room, ScriptedPerson, Walls)
+from .observe import CAMERA, CalibrationNoise, ObservationModel
+from .people import (BodyModel, Furniture, FurnitureKind, Gesture, GestureKind, MotionModel,
+                     Room, ScriptedPerson, Walls)
 from .random_layout import random_layout, random_layout_room
-from .straddle import StraddlingPair, parse_straddling, straddling_pairs
+from .straddle import Straddling, StraddlingPair, straddling_pairs
 
 #: Torso height at which the default room is the union of the sensors' views, metres.
 DEFAULT_ROOM_HEIGHT = 1.0
@@ -102,7 +103,6 @@ WALL_MARGIN, WALL_HEIGHT = 0.5, 2.8
 #: SeedSequence(seed, spawn_key=(key,)), beside Simulation's four (SeedSequence(seed)
 #: .spawn(4)) and the depth renderers' (4, unit), so they change none of those.
 SHIFT_STREAM, STRADDLE_STREAM = 5, 6
-_SCRIPTED_KEYS = {"at", "path", "radius", "height", "heading", "gestures"}
 
 
 @dataclass(frozen=True)
@@ -169,9 +169,10 @@ class Scenario:
         """
         changes: dict[str, Any] = {}
         if seed is not None:
-            changes["seed"] = _whole(seed, "seed", self.source, minimum=0)
+            changes["seed"] = setting_value(int, seed, f"{self.source}: seed", {"minimum": 0})
         if duration is not None:
-            changes["duration"] = _positive(duration, "duration", self.source)
+            changes["duration"] = setting_value(float, duration, f"{self.source}: duration",
+                                                {"above": 0.0})
         if changes and self.data is not None and _drawn_when_validated(self.data):
             return scenario_from_dict({**self.data, **changes}, self.source, self.base_dir)
         return dataclasses.replace(self, **changes)
@@ -185,21 +186,120 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 @dataclass(frozen=True)
+class RoomBlock:
+    """``room``: the floor rectangle walkers keep to, psn metres."""
+
+    x: tuple[float, float] = span_setting(strict=True)
+    y: tuple[float, float] = span_setting(strict=True)
+
+
+@dataclass(frozen=True)
+class WallsBlock:
+    """``walls``: a side or the height left out keeps its default (:func:`default_walls`)."""
+
+    x: tuple[float, float] | None = span_setting(None, strict=True)
+    y: tuple[float, float] | None = span_setting(None, strict=True)
+    height: float | None = setting(None, above=0.0)
+
+
+@dataclass(frozen=True)
+class FurnitureBlock:
+    """A ``furniture`` item: ``yaw`` degrees; ``size`` (width, depth, height, metres) None:
+    the kind's (:data:`~where_pkg.sim.people.FURNITURE_SIZES`)."""
+
+    kind: FurnitureKind = setting()
+    at: tuple[float, float] = setting()
+    yaw: float = 0.0
+    size: tuple[float, float, float] | None = setting(None, above=0.0)
+
+    def validate(self, where: str) -> None:
+        """A chair is drawn to one fixed shape."""
+        require(self.kind != "chair" or self.size is None, where, "size",
+                None if self.size is None else list(self.size),
+                "a chair has a fixed size; leave it out")
+
+
+@dataclass(frozen=True)
+class GestureBlock:
+    """A scripted person's ``gestures`` item: ``arm`` raised (or waving) over ``t``, s."""
+
+    arm: Literal["left", "right"] = setting()
+    t: tuple[float, float] = span_setting(strict=True)
+    kind: GestureKind = "raise"
+
+
+@dataclass(frozen=True)
+class ScriptedBlock:
+    """A ``people.scripted`` item: standing ``at`` a point or walking a ``path`` of
+    ``[t, x, y]``; ``radius`` and ``height`` metres, ``heading`` degrees (None: drawn,
+    and along the path)."""
+
+    at: tuple[float, float] | None = None
+    path: tuple[tuple[float, float, float], ...] | None = None
+    radius: float | None = setting(None, above=0.0)
+    height: float | None = setting(None, above=0.0)
+    heading: float | None = None
+    gestures: tuple[GestureBlock, ...] = ()
+
+    def validate(self, where: str) -> None:
+        """One of ``at`` and ``path``; a path's times increase."""
+        if (self.at is None) == (self.path is None):
+            raise ConfigError(f"{where}: need {{at: [x, y]}} or {{path: [[t, x, y], ...]}}, "
+                              f"not both or neither")
+        if self.path is not None:
+            require(len(self.path) > 0, where, "path", [], "need a non-empty list of [t, x, y]")
+            times = [p[0] for p in self.path]
+            require(all(b > a for a, b in zip(times, times[1:])), where, "path", times,
+                    "times must increase")
+
+    def person(self) -> ScriptedPerson:
+        """The person this item scripts."""
+        path = ((0.0, *self.at),) if self.at is not None else self.path
+        size = {k: v for k, v in (("radius", self.radius), ("height", self.height))
+                if v is not None}
+        return ScriptedPerson(path, heading=self.heading, gestures=tuple(
+            Gesture(g.arm, g.t[0], g.t[1], g.kind) for g in self.gestures), **size)
+
+
+@dataclass(frozen=True)
+class PeopleBlock:
+    """``people`` as a mapping (a count is ``walkers``, a list ``scripted``)."""
+
+    walkers: int = setting(0, minimum=0)
+    scripted: tuple[ScriptedBlock, ...] = ()
+    straddling: Straddling | None = None
+
+
+def _people(value: Any, where: str) -> PeopleBlock:
+    if isinstance(value, list):
+        value = {"scripted": value}
+    elif not isinstance(value, Mapping):
+        return PeopleBlock(walkers=setting_value(int, value, where, {"minimum": 0}))
+    return parse_settings(PeopleBlock, value, where)
+
+
+def _calibration(value: Any, where: str) -> CalibrationNoise:
+    """``calibration_error: 0`` (or left empty) is no error."""
+    return CalibrationNoise() if value == 0 else parse_settings(CalibrationNoise, value, where)
+
+
+@dataclass(frozen=True)
 class ScenarioFile:
     """The keys of a scenario file beside the observation model's (``ObservationModel``,
-    at the same level): types and bounds of the single values; the blocks (layout,
-    people, room, body, furniture, walls, calibration_error, speed and pause spans) are
-    read on by ``scenario_from_dict``, as they depend on each other."""
+    at the same level), with their types and bounds; ``scenario_from_dict`` puts the blocks
+    together, as they depend on each other (the layout's default room, walls around it,
+    straddling pairs on its borders)."""
 
     layout: Any = setting()           # a layout file, a mapping, or {random: ...}
-    people: Any = setting()           # a count, a list of scripted people, or a mapping
-    room: Any = None
-    body: Any = None
-    furniture: Any = None
-    walls: Any = None
-    calibration_error: Any = None
-    speed: Any = MotionModel.speed
-    pause: Any = MotionModel.pause
+    people: PeopleBlock = setting(parse=_people)
+    room: RoomBlock | None = None     # None: the sensors' views (room_from_views)
+    body: BodyModel = setting(default_factory=BodyModel)
+    furniture: tuple[FurnitureBlock, ...] | None = None
+    walls: WallsBlock = setting(default_factory=WallsBlock)
+    calibration_error: CalibrationNoise = setting(default_factory=CalibrationNoise,
+                                                  parse=_calibration)
+    speed: tuple[float, float] = span_setting(MotionModel.speed, positive=True)
+    pause: tuple[float, float] = span_setting(MotionModel.pause)
     min_spacing: float = setting(MotionModel.min_spacing, minimum=0.0, unit="m")
     duration: float = setting(Scenario.duration, above=0.0)     # s
     rate: float = setting(Scenario.rate, above=0.0)             # Hz
@@ -229,27 +329,27 @@ def scenario_from_dict(data: Any, source: str = "<scenario>",
         layout = random_layout(random_spec, seed, f"{source}: layout.random")
     else:
         layout = resolve_layout(top.layout, base_dir, source)
-    body = _body({} if top.body is None else top.body, source)
-    motion = MotionModel(speed=_span(top.speed, "speed", source, positive=True),
-                         pause=_span(top.pause, "pause", source), min_spacing=top.min_spacing)
-    room = (_room(top.room, source) if top.room is not None
+    body, people = top.body, top.people
+    motion = MotionModel(speed=top.speed, pause=top.pause, min_spacing=top.min_spacing)
+    room = (Room(top.room.x, top.room.y) if top.room is not None
             else room_from_views(layout, DEFAULT_ROOM_HEIGHT))
     if random_spec is not None and top.room is None:
         room = _clip_room(room, random_layout_room(random_spec))
-    room = Room(room.x, room.y, _furniture([] if top.furniture is None else top.furniture,
-                                           source))
-    walls = _walls({} if top.walls is None else top.walls, layout, room, source)
-    walkers, scripted, straddle = _people(top.people, source)
+    room = Room(room.x, room.y, tuple(Furniture(f.kind, f.at, f.yaw, f.size)
+                                      for f in top.furniture or ()))
+    walls = _walls(top.walls, layout, room, source)
+    walkers, scripted = people.walkers, tuple(p.person() for p in people.scripted)
     _check_room_fits(room, walkers, body, motion, source)
-    calibration = _calibration(top.calibration_error, source)
+    calibration = top.calibration_error
     duration = top.duration
     pairs: tuple[StraddlingPair, ...] = ()
-    if straddle[0]:
+    if people.straddling is not None and people.straddling.pairs:
         # The borders the units really have: their true poses, as Simulation draws them.
         truth = calibration.true_geometries(
             layout, np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[0]))
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(STRADDLE_STREAM,)))
-        pairs = straddling_pairs(*straddle, truth, room, body, motion, duration, rng, source)
+        pairs = straddling_pairs(people.straddling.pairs, people.straddling.spacing, truth,
+                                 room, body, motion, duration, rng, source)
     scripted += tuple(p for pair in pairs for p in (pair.inside, pair.outside))
     return Scenario(
         layout=declared_layout(layout, observation, body) if top.declare else layout,
@@ -346,150 +446,19 @@ def room_from_views(layout: Layout, height: float) -> Room:
 
 
 # -- parts ----------------------------------------------------------------------------------
-def _room(value: Any, source: str) -> Room:
-    if not isinstance(value, Mapping) or set(value) != {"x", "y"}:
-        raise ConfigError(f"{source}: room: need {{x: [min, max], y: [min, max]}} metres, "
-                          f"got {value!r}")
-    x = _span(value["x"], "room.x", source, strict=True)
-    y = _span(value["y"], "room.y", source, strict=True)
-    return Room(x, y)
-
-
-def _body(value: Any, source: str) -> BodyModel:
-    if not isinstance(value, Mapping) or set(value) - {"radius", "height"}:
-        raise ConfigError(f"{source}: body: need a mapping with radius and/or height "
-                          f"(each [min, max] metres), got {value!r}")
-    return BodyModel(
-        radius=_span(value.get("radius", BodyModel.radius), "body.radius", source,
-                     positive=True),
-        height=_span(value.get("height", BodyModel.height), "body.height", source,
-                     positive=True))
-
-
-def _people(value: Any, source: str
-            ) -> tuple[int, tuple[ScriptedPerson, ...], tuple[int, tuple[float, float]]]:
-    """Walkers, scripted people and the straddling pairs asked for (count, spacing)."""
-    none = (0, (0.0, 0.0))
-    if isinstance(value, list):
-        value = {"scripted": value}
-    elif not isinstance(value, Mapping):
-        return _whole(value, "people", source, minimum=0), (), none
-    unknown = set(value) - {"walkers", "scripted", "straddling"}
-    if unknown:
-        raise ConfigError(f"{source}: people: unknown key(s) {sorted(unknown)} "
-                          f"(known: ['scripted', 'straddling', 'walkers'])")
-    walkers = _whole(value.get("walkers", 0), "people.walkers", source, minimum=0)
-    raw = value.get("scripted", [])
-    if not isinstance(raw, list):
-        raise ConfigError(f"{source}: people.scripted: must be a list, got {raw!r}")
-    straddle = (parse_straddling(value["straddling"], source) if "straddling" in value
-                else none)
-    return walkers, tuple(_scripted(item, f"people.scripted[{i}]", source)
-                          for i, item in enumerate(raw)), straddle
-
-
-def _scripted(item: Any, key: str, source: str) -> ScriptedPerson:
-    if (not isinstance(item, Mapping) or len({"at", "path"} & set(item)) != 1
-            or set(item) - _SCRIPTED_KEYS):
-        raise ConfigError(f"{source}: {key}: need {{at: [x, y]}} or {{path: [[t, x, y], ...]}}"
-                          f", optionally radius, height, heading and gestures, got {item!r}")
-    if "at" in item:
-        x, y = _numbers(item["at"], 2, f"{key}.at", source)
-        path: tuple[tuple[float, float, float], ...] = ((0.0, x, y),)
-    else:
-        raw = item["path"]
-        if not isinstance(raw, list) or not raw:
-            raise ConfigError(f"{source}: {key}.path: need a non-empty list of [t, x, y], "
-                              f"got {raw!r}")
-        path = tuple(_numbers(p, 3, f"{key}.path[{i}]", source) for i, p in enumerate(raw))
-        times = [p[0] for p in path]
-        if any(b <= a for a, b in zip(times, times[1:])):
-            raise ConfigError(f"{source}: {key}.path: times must increase, got {times}")
-    size = {k: _positive(item[k], f"{key}.{k}", source) for k in ("radius", "height")
-            if k in item}
-    heading = _number(item["heading"], f"{key}.heading", source) if "heading" in item else None
-    raw = item.get("gestures", [])
-    _check(isinstance(raw, list), f"{key}.gestures", raw, source,
-           "need a list of {arm: left|right, t: [start, end]}")
-    gestures = tuple(_gesture(g, f"{key}.gestures[{i}]", source) for i, g in enumerate(raw))
-    return ScriptedPerson(path, heading=heading, gestures=gestures, **size)
-
-
-def _gesture(item: Any, key: str, source: str) -> Gesture:
-    _check(isinstance(item, Mapping) and {"arm", "t"} <= set(item)
-           and not set(item) - {"arm", "t", "kind"}, key, item, source,
-           "need {arm: left|right, t: [start, end]}, optionally kind: raise|wave")
-    _check(item["arm"] in ("left", "right"), f"{key}.arm", item["arm"], source,
-           "must be left or right")
-    kind = item.get("kind", "raise")
-    _check(kind in GESTURE_KINDS, f"{key}.kind", kind, source,
-           f"must be one of {'|'.join(GESTURE_KINDS)}")
-    start, end = _span(item["t"], f"{key}.t", source, strict=True)
-    return Gesture(item["arm"], start, end, kind)
-
-
-def _furniture(value: Any, source: str) -> tuple[Furniture, ...]:
-    _check(isinstance(value, list), "furniture", value, source,
-           "need a list of {kind: chair|table|box, at: [x, y], yaw: deg, size: [w, d, h]}")
-    pieces = []
-    for i, item in enumerate(value):
-        key = f"furniture[{i}]"
-        _check(isinstance(item, Mapping) and {"kind", "at"} <= set(item)
-               and not set(item) - {"kind", "at", "yaw", "size"}, key, item, source,
-               "need {kind: chair|table|box, at: [x, y]}, optionally yaw (degrees) and size")
-        kind = item["kind"]
-        _check(kind in FURNITURE_SIZES, f"{key}.kind", kind, source,
-               f"must be one of {sorted(FURNITURE_SIZES)}")
-        at = _numbers(item["at"], 2, f"{key}.at", source)
-        yaw = _number(item.get("yaw", 0.0), f"{key}.yaw", source)
-        size = FURNITURE_SIZES[kind]
-        if "size" in item:
-            _check(kind != "chair", f"{key}.size", item["size"], source,
-                   "a chair has a fixed size; leave it out")
-            size = _numbers(item["size"], 3, f"{key}.size", source)
-            for v in size:
-                _check(v > 0.0, f"{key}.size", item["size"], source, "must all be > 0")
-        pieces.append(Furniture(kind, (at[0], at[1]), yaw, tuple(size)))
-    return tuple(pieces)
-
-
-def _walls(value: Any, layout: Layout, room: Room, source: str) -> Walls:
-    _check(isinstance(value, Mapping) and not set(value) - {"x", "y", "height"}, "walls",
-           value, source, "need {x: [min, max], y: [min, max], height: h} metres")
+def _walls(block: WallsBlock, layout: Layout, room: Room, source: str) -> Walls:
+    """The walls given, sides left out as the defaults, checked to hold sensors and room."""
     default = default_walls(layout, room)
-    walls = Walls(_span(value["x"], "walls.x", source, strict=True) if "x" in value
-                  else default.x,
-                  _span(value["y"], "walls.y", source, strict=True) if "y" in value
-                  else default.y,
-                  _positive(value["height"], "walls.height", source) if "height" in value
-                  else default.height)
+    walls = Walls(block.x or default.x, block.y or default.y, block.height or default.height)
+    given = settings_to_dict(block)
     for sid, point in zip(layout.sensor_ids, layout.stacked_position.tolist()):
-        _check(walls.x[0] < point[0] < walls.x[1] and walls.y[0] < point[1] < walls.y[1]
-               and 0.0 < point[2] < walls.height, "walls", value, source,
-               f"must enclose every sensor; {sid} at {point} is outside")
-    _check(walls.x[0] <= room.x[0] and room.x[1] <= walls.x[1] and walls.y[0] <= room.y[0]
-           and room.y[1] <= walls.y[1], "walls", value, source,
-           f"must enclose the room {room.to_dict()}")
+        require(walls.x[0] < point[0] < walls.x[1] and walls.y[0] < point[1] < walls.y[1]
+                and 0.0 < point[2] < walls.height, f"{source}:", "walls", given,
+                f"must enclose every sensor; {sid} at {point} is outside")
+    require(walls.x[0] <= room.x[0] and room.x[1] <= walls.x[1] and walls.y[0] <= room.y[0]
+            and room.y[1] <= walls.y[1], f"{source}:", "walls", given,
+            f"must enclose the room {room.to_dict()}")
     return walls
-
-
-def _calibration(value: Any, source: str) -> CalibrationNoise:
-    if value is None or value == 0:
-        return CalibrationNoise()
-    known = {f.name for f in dataclasses.fields(CalibrationNoise)}
-    if not isinstance(value, Mapping) or set(value) - known:
-        raise ConfigError(f"{source}: calibration_error: need a mapping with keys from "
-                          f"{sorted(known)}, got {value!r}")
-    model = value.get("model", CalibrationNoise.model)
-    _check(model in CALIBRATION_MODELS, "calibration_error.model", model, source,
-           f"must be one of {list(CALIBRATION_MODELS)}")
-    sizes = {k: _nonnegative(v, f"calibration_error.{k}", source)
-             for k, v in value.items() if k != "model"}
-    for key in ("rotation", "pitch", "roll"):
-        if sizes.get(key, 0.0) >= 45.0:
-            raise ConfigError(f"{source}: calibration_error.{key}: must be below 45 degrees, "
-                              f"got {value[key]!r}")
-    return CalibrationNoise(**sizes, model=model)
 
 
 def _check_room_fits(room: Room, walkers: int, body: BodyModel, motion: MotionModel,
@@ -502,48 +471,3 @@ def _check_room_fits(room: Room, walkers: int, body: BodyModel, motion: MotionMo
     if walkers and coverage > MAX_PLACEMENT_COVERAGE:
         raise ConfigError(f"{source}: people: {walkers} walkers {motion.min_spacing} m apart "
                           f"do not fit in room {room.to_dict()}; use fewer or a bigger room")
-
-
-# -- scalar checks (config.setting_value), each naming the key and the value -----------------
-def _check(condition: bool, key: str, value: Any, source: str, expectation: str) -> None:
-    if not condition:
-        raise ConfigError(f"{source}: {key}: {expectation}, got {value!r}")
-
-
-def _number(value: Any, key: str, source: str) -> float:
-    return setting_value(float, value, f"{source}: {key}")
-
-
-def _flag(value: Any, key: str, source: str) -> bool:
-    return setting_value(bool, value, f"{source}: {key}")
-
-
-def _nonnegative(value: Any, key: str, source: str) -> float:
-    return setting_value(float, value, f"{source}: {key}", {"minimum": 0.0})
-
-
-def _positive(value: Any, key: str, source: str) -> float:
-    return setting_value(float, value, f"{source}: {key}", {"above": 0.0})
-
-
-def _whole(value: Any, key: str, source: str, minimum: int) -> int:
-    return setting_value(int, value, f"{source}: {key}", {"minimum": minimum})
-
-
-def _numbers(value: Any, count: int, key: str, source: str) -> tuple[float, ...]:
-    return setting_value(tuple[(float,) * count], value, f"{source}: {key}")
-
-
-def _span(value: Any, key: str, source: str, positive: bool = False,
-          strict: bool = False) -> tuple[float, float]:
-    """A [min, max] range (a single number means min = max)."""
-    lo, hi = (value, value) if not isinstance(value, (list, tuple)) else (
-        _numbers(value, 2, key, source))
-    lo, hi = _number(lo, key, source), _number(hi, key, source)
-    _check(lo < hi if strict else lo <= hi, key, value, source,
-           "need [min, max] with min < max" if strict else "need [min, max] with min <= max")
-    if positive:
-        _check(lo > 0.0, key, value, source, "must be > 0")
-    else:
-        _check(strict or lo >= 0.0, key, value, source, "must be >= 0")
-    return lo, hi

@@ -17,11 +17,11 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..geometry import SensorGeometry
-from ..config import ConfigError
+from ..config import ConfigError, require, setting, span_setting
 from .people import BodyModel, MotionModel, Room, ScriptedPerson
 
-#: Spacing of the pair, centre to centre on the floor, metres, unless stated.
-DEFAULT_SPACING = (0.3, 0.5)
+#: Spacing of the pair, centre to centre on the floor, metres, unless stated; and the most.
+DEFAULT_SPACING, MAX_SPACING = (0.3, 0.5), 2.0
 #: Step of the samples along a border, metres.
 BORDER_STEP = 0.1
 #: Shortest stretch of border a pair walks along, metres.
@@ -49,26 +49,18 @@ class StraddlingPair:
     witnesses: tuple[str, ...]
 
 
-def parse_straddling(value: object, source: str) -> tuple[int, tuple[float, float]]:
-    """``{pairs: N, spacing: [min, max]}`` (spacing optional, metres) -> (N, spacing)."""
-    def bad(key: str, got: object, expectation: str) -> ConfigError:
-        return ConfigError(f"{source}: people.straddling{key}: {expectation}, got {got!r}")
+@dataclass(frozen=True)
+class Straddling:
+    """The scenario's ``people.straddling`` block: ``pairs`` pairs, each ``spacing`` metres
+    apart (drawn per pair from [min, max])."""
 
-    if not isinstance(value, Mapping) or "pairs" not in value or set(value) - {"pairs",
-                                                                               "spacing"}:
-        raise bad("", value, "need {pairs: N, spacing: [min, max] metres}")
-    pairs = value["pairs"]
-    if isinstance(pairs, bool) or not isinstance(pairs, int) or pairs < 0:
-        raise bad(".pairs", pairs, "must be a whole number >= 0")
-    spacing = value.get("spacing", list(DEFAULT_SPACING))
-    if not isinstance(spacing, (list, tuple)):
-        spacing = [spacing, spacing]
-    if (len(spacing) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                     and math.isfinite(v) for v in spacing)
-            or not 0.0 < spacing[0] <= spacing[1] <= 2.0):
-        raise bad(".spacing", value.get("spacing"),
-                  "need [min, max] metres with 0 < min <= max <= 2")
-    return pairs, (float(spacing[0]), float(spacing[1]))
+    pairs: int = setting(minimum=0)
+    spacing: tuple[float, float] = span_setting(DEFAULT_SPACING, positive=True)
+
+    def validate(self, where: str) -> None:
+        """A pair more than :data:`MAX_SPACING` apart is no longer side by side."""
+        require(self.spacing[1] <= MAX_SPACING, where, "spacing", list(self.spacing),
+                f"must be at most {MAX_SPACING:g} m apart")
 
 
 def straddling_pairs(count: int, spacing: tuple[float, float],
