@@ -257,13 +257,25 @@ def test_builtins_by_name_and_renamed_with_type():
      "'no_such_module_xyz'"),
     ({"x": {"type": "where_pkg.gestures.testing:Nope"}}, "has no 'Nope'"),
     ({"x": {"type": "where_pkg.gestures.builtin.TORSO_RATIO"}}, "not an evaluator class"),
-    ({"raise_hand": {"hieght": 2}}, "evaluators.raise_hand: unknown setting(s) ['hieght']"),
-    ({"raise_hand": {"hold": -1}}, "evaluators.raise_hand: hold: must be >= 0, got -1.0"),
+    ({"raise_hand": {"hieght": 2}},
+     "evaluators.raise_hand: unknown key(s) ['hieght'] (known: ['hands',"),
+    ({"raise_hand": {"hold": -1}}, "evaluators.raise_hand: hold: must be >= 0 s, got -1.0"),
     ({"raise_hand": {"hold": "long"}}, "evaluators.raise_hand: hold: must be a finite number, "
                                        "got 'long'"),
     ({"raise_hand": [1, 2]}, "evaluators.raise_hand: need a mapping of settings"),
     ({"wave": {"min_reversals": 1.5}}, "evaluators.wave: min_reversals: must be a whole"),
-    ({"dwell": {}}, "evaluators.dwell: missing setting(s) ['zone']"),
+    ({"dwell": {}}, "evaluators.dwell: missing key 'zone'"),
+    ({"dwell": {"zone": {"center": [0, 0], "radius": 1, "polygon": [[0, 0], [1, 0], [1, 1]]}}},
+     "evaluators.dwell: zone: need {center: [x, y], radius: r} or {polygon: [[x, y], ...]}"),
+    ({"dwell": {"zone": {"centre": [0, 0], "radius": 1}}},
+     "evaluators.dwell: zone: unknown key(s) ['centre'] (known: ['center', 'polygon', "
+     "'radius']); did you mean 'center'?"),
+    ({"dwell": {"zone": {"polygon": [[0, 0], [1, 0], [1, "x"]]}}},
+     "evaluators.dwell: zone.polygon[2]: need a point [x, y] in psn metres, got [1, 'x']"),
+    ({"wave": {"amplitude": 0}}, "evaluators.wave: amplitude: must be > 0 m, got 0.0"),
+    ({"approach": {"target": [1, 1], "within": -2}},
+     "evaluators.approach: within: must be > 0 m, got -2.0"),
+    ({"raise_hand": {"hands": []}}, "evaluators.raise_hand: hands: need a list of joint names"),
     ({"dwell": {"zone": {"polygon": [[0, 0], [1, 1]]}}},
      "evaluators.dwell: zone.polygon: need 3 or more corners"),
     ({"dwell": {"zone": {"center": [0, 0]}}}, "evaluators.dwell: zone: need {center"),
@@ -334,7 +346,8 @@ def test_simulated_wave_swings_the_hand_above_the_shoulder_below_the_head():
     assert np.all(hand[:, 2] > shoulder[:, 2] + 0.1) and np.all(hand[:, 2] < 1.75)
     assert np.ptp(hand[:, 1]) > 0.25 and np.ptp(hand[:, 0]) < 0.01     # side to side
     assert reversals(hand[:, 1].tolist(), 0.1) >= 3                     # 2 Hz over 1 s
-    with pytest.raises(ConfigError, match=r"gestures\[0\].kind: must be one of raise\|wave"):
+    with pytest.raises(ConfigError,
+                       match=r"gestures\[0\].kind: must be one of \['raise', 'wave'\]"):
         scenario_from_dict({"layout": "paper.yaml", "people": [
             {"at": [2.0, 0.0], "gestures": [{"arm": "right", "t": [0, 1], "kind": "clap"}]}]},
             source="wave", base_dir=CONFIG)

@@ -67,8 +67,14 @@ def refuse_unknown(mapping: Mapping, known, where: str) -> None:
     typo the known key it is closest to."""
     unknown = set(mapping) - set(known)
     if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown, key=str)} "
-                          f"(known: {sorted(known)}){_closest(unknown, known)}")
+        raise ConfigError(_at(where, f"unknown key(s) {sorted(unknown, key=str)} "
+                                     f"(known: {sorted(known)}){_closest(unknown, known)}"))
+
+
+def _at(where: str, problem: str) -> str:
+    """``where: problem``; only ``problem`` for a block read without a name (whoever reads
+    it names it, as the gesture registry names an evaluator)."""
+    return f"{where}: {problem}" if where else problem
 
 
 def _closest(unknown, known) -> str:
@@ -148,7 +154,7 @@ def parse_settings(cls, raw: Any, where: str):
         raw = {}
     block = where.removesuffix(":")
     if not isinstance(raw, Mapping):
-        raise ConfigError(f"{block}: must be a mapping, got {raw!r}")
+        raise ConfigError(_at(block, f"must be a mapping, got {raw!r}"))
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     refuse_unknown(raw, fields, block)
     for name, f in fields.items():
@@ -156,7 +162,7 @@ def parse_settings(cls, raw: Any, where: str):
                 and f.default_factory is dataclasses.MISSING):
             if where.endswith(("~", "/")):       # a node's parameter
                 raise ConfigError(f"{key_path(where, name)}: required, not set")
-            raise ConfigError(f"{block}: missing key {name!r}")
+            raise ConfigError(_at(block, f"missing key {name!r}"))
     hints = typing.get_type_hints(cls)
     values = {}
     for key, value in raw.items():

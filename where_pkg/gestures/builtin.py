@@ -8,11 +8,12 @@ from the body, so a hand that is absent is taken as down.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import ConfigError, setting_value
+from ..config import ConfigError, parse_settings, setting, settings_to_dict
 from .core import GestureEvaluator, GestureEvent, Occurrences, PersonTrack
 
 #: Torso centre over stature (the simulator's bodies: 0.55 to 0.6), for a person whose head
@@ -24,40 +25,101 @@ HANDS = ("left_hand", "right_hand")
 
 
 # -- settings -------------------------------------------------------------------------------
-def _settings(given: Mapping[str, Any], defaults: Mapping[str, Any]) -> dict[str, Any]:
-    """``defaults`` updated with ``given``; ConfigError for a key it does not know."""
-    unknown = set(given) - set(defaults)
-    if unknown:
-        raise ConfigError(f"unknown setting(s) {sorted(unknown)} (known: {sorted(defaults)})")
-    missing = [k for k, v in defaults.items() if v is _REQUIRED and k not in given]
-    if missing:
-        raise ConfigError(f"missing setting(s) {missing}")
-    return {**defaults, **given}
-
-
-_REQUIRED = object()
-
-
-def _number(values: Mapping[str, Any], key: str, low: float = 0.0, strict: bool = False,
-            high: float = math.inf) -> float:
-    bounds = {"above" if strict else "minimum": low,
-              "maximum": high if high < math.inf else None}
-    return setting_value(float, values[key], key, bounds)
-
-
-def _point(value: Any, key: str) -> tuple[float, float]:
+def _point(value: Any, where: str) -> tuple[float, float]:
+    """A floor point [x, y] (a third number, a height, is allowed and dropped)."""
     if (not isinstance(value, (list, tuple)) or len(value) not in (2, 3)
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                        and math.isfinite(v) for v in value)):
-        raise ConfigError(f"{key}: need a point [x, y] in psn metres, got {value!r}")
+        raise ConfigError(f"{where}: need a point [x, y] in psn metres, got {value!r}")
     return float(value[0]), float(value[1])
 
 
-def _hands(value: Any) -> tuple[str, ...]:
+def _corners(value: Any, where: str) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, (list, tuple)) or len(value) < 3:
+        raise ConfigError(f"{where}: need 3 or more corners [[x, y], ...], got {value!r}")
+    return tuple(_point(c, f"{where}[{i}]") for i, c in enumerate(value))
+
+
+def _hands(value: Any, where: str) -> tuple[str, ...]:
     if (not isinstance(value, (list, tuple)) or not value
             or not all(isinstance(v, str) and v for v in value)):
-        raise ConfigError(f"hands: need a list of joint names, got {value!r}")
+        raise ConfigError(f"{where}: need a list of joint names, got {value!r}")
     return tuple(value)
+
+
+def _settings(cls, given: Mapping[str, Any]):
+    """An evaluator's settings block; its messages name the setting, and the registry
+    puts the evaluator's name in front."""
+    return parse_settings(cls, given, "")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OccurrenceSettings:
+    """What every built-in takes: seconds the gesture must last before its event, and
+    seconds without it that end it (:class:`~where_pkg.gestures.core.Occurrences`)."""
+
+    hold: float = setting(0.0, minimum=0.0, unit="s")
+    release: float = setting(0.5, minimum=0.0, unit="s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RaiseHandSettings(OccurrenceSettings):
+    """:class:`RaiseHand`'s settings."""
+
+    margin: float = setting(0.05, minimum=-1.0, unit="m")
+    hold: float = setting(0.3, minimum=0.0, unit="s")
+    torso_ratio: float = setting(TORSO_RATIO, above=0.0, maximum=1.0)
+    hands: tuple[str, ...] = setting(HANDS, parse=_hands)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WaveSettings(OccurrenceSettings):
+    """:class:`Wave`'s settings."""
+
+    window: float = setting(1.5, above=0.0, unit="s")
+    min_reversals: int = setting(2, minimum=1)
+    amplitude: float = setting(0.1, above=0.0, unit="m")
+    shoulder_ratio: float = setting(SHOULDER_RATIO, above=0.0, maximum=1.0)
+    torso_ratio: float = setting(TORSO_RATIO, above=0.0, maximum=1.0)
+    hands: tuple[str, ...] = setting(HANDS, parse=_hands)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ZoneSettings:
+    """A :class:`Zone`: ``center`` and ``radius``, or ``polygon``."""
+
+    center: tuple[float, float] | None = setting(None, parse=_point)
+    radius: float | None = setting(None, above=0.0, unit="m")
+    polygon: tuple[tuple[float, float], ...] | None = setting(None, parse=_corners)
+
+    def validate(self, where: str) -> None:
+        """A circle or a polygon, not both, not half a circle."""
+        circle = self.center is not None and self.radius is not None
+        polygon = self.polygon is not None and self.center is None and self.radius is None
+        if not (circle and self.polygon is None) and not polygon:
+            raise ConfigError(f"{where}: need {{center: [x, y], radius: r}} or {{polygon: "
+                              f"[[x, y], ...]}} in psn metres, got {settings_to_dict(self)!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DwellSettings:
+    """:class:`Dwell`'s settings."""
+
+    zone: ZoneSettings = setting()
+    seconds: float = setting(3.0, above=0.0, unit="s")
+    max_speed: float = setting(0.25, above=0.0, unit="m/s")
+    release: float = setting(0.5, minimum=0.0, unit="s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ApproachSettings(OccurrenceSettings):
+    """:class:`Approach`'s settings (``target`` a point; a sensor id is resolved before)."""
+
+    target: tuple[float, float] = setting(parse=_point)
+    min_speed: float = setting(0.3, above=0.0, unit="m/s")
+    min_alignment: float = setting(0.7, minimum=-1.0, maximum=1.0)
+    window: float = setting(0.8, above=0.0, unit="s")
+    within: float | None = setting(None, above=0.0, unit="m")
 
 
 def stature(track: PersonTrack, torso_ratio: float = TORSO_RATIO) -> np.ndarray:
@@ -104,15 +166,11 @@ class RaiseHand(_Occurring):
     """
 
     name = "raise_hand"
-    DEFAULTS = {"margin": 0.05, "hold": 0.3, "release": 0.5, "torso_ratio": TORSO_RATIO,
-                "hands": list(HANDS)}
 
     def __init__(self, **settings: Any):
-        s = _settings(settings, self.DEFAULTS)
-        super().__init__(_number(s, "hold"), _number(s, "release"))
-        self.margin = _number(s, "margin", low=-1.0)
-        self.torso_ratio = _number(s, "torso_ratio", strict=True, high=1.0)
-        self.hands = _hands(s["hands"])
+        s = _settings(RaiseHandSettings, settings)
+        super().__init__(s.hold, s.release)
+        self.margin, self.torso_ratio, self.hands = s.margin, s.torso_ratio, s.hands
 
     def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
         hands = [h for h in (track.joint(n) for n in self.hands) if h is not None]
@@ -170,20 +228,13 @@ class Wave(_Occurring):
     """
 
     name = "wave"
-    DEFAULTS = {"window": 1.5, "min_reversals": 2, "amplitude": 0.1,
-                "shoulder_ratio": SHOULDER_RATIO, "torso_ratio": TORSO_RATIO, "hold": 0.0,
-                "release": 0.5, "hands": list(HANDS)}
 
     def __init__(self, **settings: Any):
-        s = _settings(settings, self.DEFAULTS)
-        super().__init__(_number(s, "hold"), _number(s, "release"))
-        self.window = _number(s, "window", strict=True)
-        self.min_reversals = float(setting_value(int, s["min_reversals"], "min_reversals",
-                                                 {"minimum": 1}))
-        self.amplitude = _number(s, "amplitude", strict=True)
-        self.shoulder_ratio = _number(s, "shoulder_ratio", strict=True, high=1.0)
-        self.torso_ratio = _number(s, "torso_ratio", strict=True, high=1.0)
-        self.hands = _hands(s["hands"])
+        s = _settings(WaveSettings, settings)
+        super().__init__(s.hold, s.release)
+        self.window, self.min_reversals = s.window, float(s.min_reversals)
+        self.amplitude, self.hands = s.amplitude, s.hands
+        self.shoulder_ratio, self.torso_ratio = s.shoulder_ratio, s.torso_ratio
 
     def _shoulder(self, track: PersonTrack, hand: str, rows: slice) -> np.ndarray:
         """(rows,) shoulder level on the side of joint ``hand``."""
@@ -233,20 +284,12 @@ class Zone:
     """A floor region of the psn frame: a circle ``{center: [x, y], radius: r}`` or a
     polygon ``{polygon: [[x, y], ...]}`` (three or more corners, in order)."""
 
-    def __init__(self, spec: Any):
-        if isinstance(spec, Mapping) and set(spec) == {"center", "radius"}:
-            self.center = _point(spec["center"], "zone.center")
-            self.radius = _number(spec, "radius", strict=True)
-            self.polygon: list[tuple[float, float]] | None = None
-        elif isinstance(spec, Mapping) and set(spec) == {"polygon"}:
-            corners = spec["polygon"]
-            if not isinstance(corners, (list, tuple)) or len(corners) < 3:
-                raise ConfigError(f"zone.polygon: need 3 or more corners [[x, y], ...], got "
-                                  f"{corners!r}")
-            self.polygon = [_point(c, f"zone.polygon[{i}]") for i, c in enumerate(corners)]
-        else:
-            raise ConfigError(f"zone: need {{center: [x, y], radius: r}} or {{polygon: "
-                              f"[[x, y], ...]}} in psn metres, got {spec!r}")
+    def __init__(self, spec: Any, where: str = "zone"):
+        zone = spec if isinstance(spec, ZoneSettings) else parse_settings(ZoneSettings, spec,
+                                                                          where)
+        self.center, self.radius = zone.center, zone.radius
+        self.polygon: list[tuple[float, float]] | None = (
+            None if zone.polygon is None else list(zone.polygon))
 
     def contains(self, x: float, y: float) -> bool:
         """Whether the floor point (x, y) is inside (even-odd rule for a polygon)."""
@@ -272,13 +315,11 @@ class Dwell(_Occurring):
     """
 
     name = "dwell"
-    DEFAULTS = {"zone": _REQUIRED, "seconds": 3.0, "max_speed": 0.25, "release": 0.5}
 
     def __init__(self, **settings: Any):
-        s = _settings(settings, self.DEFAULTS)
-        super().__init__(_number(s, "seconds", strict=True), _number(s, "release"))
-        self.zone = Zone(s["zone"])
-        self.max_speed = _number(s, "max_speed", strict=True)
+        s = _settings(DwellSettings, settings)
+        super().__init__(s.seconds, s.release)
+        self.zone, self.max_speed = Zone(s.zone), s.max_speed
 
     def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
         x, y = track.positions[-1, :2].tolist()
@@ -300,8 +341,6 @@ class Approach(_Occurring):
     """
 
     name = "approach"
-    DEFAULTS = {"target": _REQUIRED, "min_speed": 0.3, "min_alignment": 0.7, "window": 0.8,
-                "within": None, "hold": 0.0, "release": 0.5}
 
     @classmethod
     def from_settings(cls, settings: Mapping[str, Any], layout) -> "Approach":
@@ -319,13 +358,11 @@ class Approach(_Occurring):
         return cls(**settings)
 
     def __init__(self, **settings: Any):
-        s = _settings(settings, self.DEFAULTS)
-        super().__init__(_number(s, "hold"), _number(s, "release"))
-        self.target = _point(s["target"], "target")
-        self.min_speed = _number(s, "min_speed", strict=True)
-        self.min_alignment = _number(s, "min_alignment", low=-1.0, high=1.0)
-        self.window = _number(s, "window", strict=True)
-        self.within = math.inf if s["within"] is None else _number(s, "within", strict=True)
+        s = _settings(ApproachSettings, settings)
+        super().__init__(s.hold, s.release)
+        self.target, self.min_speed, self.min_alignment = s.target, s.min_speed, s.min_alignment
+        self.window = s.window
+        self.within = math.inf if s.within is None else s.within
 
     def _distance(self, track: PersonTrack, row: int) -> float:
         return math.hypot(float(track.positions[row, 0]) - self.target[0],
