@@ -145,11 +145,12 @@ def settings_keys(cls) -> frozenset:
 def parse_settings(cls, raw: Any, where: str):
     """A frozen settings dataclass ``cls`` from a mapping, checked against the fields'
     declared types: bool, int (whole numbers), float (finite), str, ``Literal`` choices,
-    tuples of numbers, ``X | None`` and nested settings dataclasses (from nested mappings);
-    numbers against their ``setting`` bounds. Unknown keys are refused with the closest
-    known one; omitted keys keep their defaults (None, an empty YAML block, is all
-    defaults); ``cls.validate(where)``, if any, checks what spans several fields.
-    ConfigError names the key and the value."""
+    tuples (of numbers, or of blocks named by index), ``dict`` (any mapping), ``X | None``
+    and nested settings dataclasses (from nested mappings); numbers against their
+    ``setting`` bounds. Unknown keys are refused with the closest known one; omitted keys
+    keep their defaults (None, an empty YAML block, is all defaults);
+    ``cls.validate(where)``, if any, checks what spans several fields. ConfigError names
+    the key and the value."""
     if raw is None:
         raw = {}
     block = where.removesuffix(":")
@@ -223,6 +224,10 @@ def _setting(kind: Any, value: Any, where: str, bounds: Mapping | None) -> Any:
         # An item that is a list or a mapping is named by its index (path[2].x).
         return tuple(_setting(k, v, where if k in (int, float) else f"{where}[{i}]", bounds)
                      for i, (k, v) in enumerate(zip(items, value)))
+    if kind is dict or origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: must be a mapping, got {value!r}")
+        return dict(value)
     if kind is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{where}: must be true or false, got {value!r}")

@@ -34,8 +34,7 @@ from typing import Any, Mapping, Sequence
 
 from ..fusion import RULES
 from ..tracking.global_tracker import GlobalTrackerConfig, global_tracker_config
-from ..config import (ConfigError, find_file, parse_settings, read_yaml, refuse_unknown,
-                      setting)
+from ..config import ConfigError, find_file, parse_settings, read_yaml, require, setting
 from ..paths import CONFIG_DIR
 from .scoring import DEFAULT_GATE
 from ..sim import Scenario, scenario_from_dict
@@ -47,9 +46,6 @@ SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
 #: The suite ``where_eval run`` scores when given none.
 DEFAULT_SUITE = os.path.join(EVAL_DIR, "default.yaml")
 
-_CASE_KEYS = {"scenario", "set", "description"}
-_SWEEP_KEYS = {"name", "key", "values", "label", "set", "scenarios", "description"}
-
 
 def _methods(value: Any, key: str) -> tuple[str, ...]:
     known = list(RULES) + list(EVAL_METHODS)
@@ -59,6 +55,35 @@ def _methods(value: Any, key: str) -> tuple[str, ...]:
         if m not in known:
             raise ConfigError(f"{key}: unknown method {m!r} (known: {sorted(known)})")
     return tuple(value)
+
+
+@dataclass(frozen=True)
+class CaseBlock:
+    """A ``scenarios`` entry (a bare string is its ``scenario``): a scenario file or
+    mapping, and overrides of its (dotted) keys."""
+
+    scenario: Any = setting()         # a file name (beside the suite or in config/) or a mapping
+    set: dict | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class SweepBlock:
+    """A ``sweeps`` item: the scenario ``key`` (dotted) set to each of ``values`` in the
+    ``scenarios`` named (default: all), with ``set`` overrides besides."""
+
+    name: str = setting()
+    key: str = setting()
+    values: tuple[Any, ...] = setting()
+    label: str | None = None          # None: the key
+    set: dict | None = None
+    scenarios: tuple[str, ...] | None = None
+    description: str = ""
+
+    def validate(self, where: str) -> None:
+        """Something to sweep, under a name of its own."""
+        require(len(self.values) > 0, where, "values", [], "need at least one value")
+        require(self.name != "base", where, "name", self.name, "'base' names the base cases")
 
 
 @dataclass(frozen=True)
@@ -75,9 +100,9 @@ class SuiteSettings:
     gate: float = setting(DEFAULT_GATE, above=0.0, unit="m")
     tracking: GlobalTrackerConfig = setting(default_factory=GlobalTrackerConfig,
                                             parse=global_tracker_config)
-    set: Any = None           # mappings and lists, checked as the cases are read
-    scenarios: Any = None
-    sweeps: Any = None
+    set: dict | None = None           # overrides of every case
+    scenarios: dict | None = None     # name -> CaseBlock (or a scenario file), read in turn
+    sweeps: tuple[SweepBlock, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -148,23 +173,22 @@ def load_suite(path: str, seeds: Sequence[int] | None = None,
     methods = settings.methods or tuple(default_methods())
     seeds, duration, gate = settings.seeds, settings.duration, settings.gate
     tracking = settings.tracking
-    common = _mapping(settings.set, "set", where)
+    common = settings.set or {}
 
-    raw_cases = _mapping(settings.scenarios, "scenarios", where)
+    raw_cases = settings.scenarios or {}
     if not raw_cases:
         raise ConfigError(f"{where}: scenarios: need at least one scenario")
     bases: dict[str, tuple[dict, str]] = {}
     for name, value in raw_cases.items():
         bases[str(name)] = _case(value, f"{where}: scenarios.{name}", folder, common, duration)
 
-    sweeps = tuple(_sweep(item, i, bases, where) for i, item in
-                   enumerate(_list(settings.sweeps or [], "sweeps", where)))
+    sweeps = tuple(_sweep(block, i, bases, where) for i, block in enumerate(settings.sweeps))
     runs = []
     for name, (scenario, base_dir) in bases.items():
         runs += [Run("base", name, None, seed, {**scenario, "seed": seed}, base_dir)
                  for seed in seeds]
-    for sweep, item in zip(sweeps, settings.sweeps or []):
-        extra = _mapping(item.get("set", {}), f"sweeps[{sweep.name}].set", where)
+    for sweep, block in zip(sweeps, settings.sweeps):
+        extra = block.set or {}
         for name in sweep.cases:
             scenario, base_dir = bases[name]
             for x in sweep.values:
@@ -205,57 +229,29 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
 def _case(value: Any, where: str, folder: str, common: Mapping,
           duration: float | None) -> tuple[dict, str]:
     """A base case's scenario mapping (overrides applied) and the folder it resolves in."""
-    if isinstance(value, str):
-        value = {"scenario": value}
-    value = _mapping(value, "", where)
-    refuse_unknown(value, _CASE_KEYS, where)
-    if "scenario" not in value:
-        raise ConfigError(f"{where}: missing key 'scenario' (a scenario file or mapping)")
-    scenario = value["scenario"]
+    case = parse_settings(CaseBlock, {"scenario": value} if isinstance(value, str) else value,
+                          where)
+    scenario = case.scenario
     base_dir = folder
     if isinstance(scenario, str):
         path = find_file(scenario, [folder, SCENARIO_DIR, CONFIG_DIR], f"{where}.scenario")
         base_dir = os.path.dirname(path)
         scenario = read_yaml(path, "scenario")
-    scenario = _mapping(scenario, "scenario", where)
+    if not isinstance(scenario, Mapping):
+        raise ConfigError(f"{where}.scenario: need a scenario file or mapping, got "
+                          f"{scenario!r}")
     scenario = apply_overrides(scenario, common)
-    scenario = apply_overrides(scenario, _mapping(value.get("set", {}), "set", where))
+    scenario = apply_overrides(scenario, case.set or {})
     if duration is not None:
         scenario["duration"] = duration
     return scenario, base_dir
 
 
-def _sweep(item: Any, index: int, bases: Mapping, where: str) -> Sweep:
-    item = _mapping(item, f"sweeps[{index}]", where)
-    refuse_unknown(item, _SWEEP_KEYS, f"{where}: sweeps[{index}]")
-    for key in ("name", "key", "values"):
-        if key not in item:
-            raise ConfigError(f"{where}: sweeps[{index}]: missing key {key!r}")
-    name = str(item["name"])
-    values = tuple(_list(item["values"], f"sweeps[{name}].values", where))
-    if not values:
-        raise ConfigError(f"{where}: sweeps[{name}].values: need at least one value")
-    cases = tuple(_list(item.get("scenarios", list(bases)), f"sweeps[{name}].scenarios",
-                        where))
+def _sweep(block: SweepBlock, index: int, bases: Mapping, where: str) -> Sweep:
+    cases = block.scenarios if block.scenarios is not None else tuple(bases)
     for case in cases:
         if case not in bases:
-            raise ConfigError(f"{where}: sweeps[{name}].scenarios: no scenario {case!r} "
+            raise ConfigError(f"{where}: sweeps[{index}].scenarios: no scenario {case!r} "
                               f"(the suite has {sorted(bases)})")
-    if name == "base":
-        raise ConfigError(f"{where}: sweeps[{index}].name: 'base' names the base cases")
-    return Sweep(name, str(item["key"]), values, str(item.get("label", item["key"])), cases,
-                 str(item.get("description", "")))
-
-
-def _mapping(value: Any, key: str, where: str) -> dict:
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{where}: {key + ': ' if key else ''}need a mapping, got {value!r}")
-    return dict(value)
-
-
-def _list(value: Any, key: str, where: str) -> list:
-    if not isinstance(value, (list, tuple)):
-        raise ConfigError(f"{where}: {key}: need a list, got {value!r}")
-    return list(value)
+    return Sweep(block.name, block.key, block.values,
+                 block.key if block.label is None else block.label, cases, block.description)
