@@ -13,16 +13,14 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .config import ConfigError, find_file, read_yaml, refuse_unknown
+from .config import ConfigError, find_file, parse_settings, read_yaml, setting
 from .fusion.settings import FusionConfig, parse_fusion
 from .geometry import SensorGeometry
 #: The package's config/ folder (checkout or install space), where layout file names are
 #: also looked up.
 from .paths import CONFIG_DIR
-from .sensors import (FACING, PAIR_CONFIGURATIONS, PARALLEL, PARALLEL_MAX_HEADING_DIFF_DEG,
+from .sensors import (FACING, PARALLEL, PARALLEL_MAX_HEADING_DIFF_DEG, PairConfiguration,
                       SensorConfig, parse_sensors)
-
-_TOP_KEYS = {"frame_id", "sensors", "pairs", "fusion"}
 
 
 @dataclass
@@ -96,48 +94,58 @@ def named_layout(value: str, where: str) -> Layout:
     return resolve_layout(value, None, where)
 
 
+@dataclass(frozen=True)
+class PairBlock:
+    """A ``pairs`` item: how two units are mounted to each other, stated."""
+
+    sensors: tuple[str, str] = setting()
+    configuration: PairConfiguration = setting()
+
+
+def _frame_id(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{where}: must be a non-empty string, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class LayoutFile:
+    """The keys of a layout mapping; ``sensors`` and ``fusion`` are read by their own
+    modules' parsers (sensors.py, fusion/settings.py)."""
+
+    sensors: Any = setting()
+    frame_id: str = setting("psn", parse=_frame_id)
+    pairs: tuple[PairBlock, ...] | None = None
+    fusion: Any = None
+
+
 def layout_from_dict(data: Any, source: str = "<layout>") -> Layout:
     """Validate a layout mapping (from YAML or the parameter server)."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: a layout must be a mapping with a 'sensors' key, "
                           f"got {type(data).__name__}")
-    refuse_unknown(data, _TOP_KEYS, source)
-    frame_id = data.get("frame_id", "psn")
-    if not isinstance(frame_id, str) or not frame_id:
-        raise ConfigError(f"{source}: frame_id must be a non-empty string, got {frame_id!r}")
-    raw_sensors = data.get("sensors")
-    if raw_sensors is None:
-        raise ConfigError(f"{source}: missing key 'sensors'")
-    sensors = parse_sensors(raw_sensors, source)
-    pairs = _parse_pairs(data.get("pairs") or [], sensors, source)
-    fusion = parse_fusion(data.get("fusion") or {}, source)
-    return Layout(sensors, fusion, frame_id, pairs, source)
+    top = parse_settings(LayoutFile, data, f"{source}:")
+    sensors = parse_sensors(top.sensors, source)
+    pairs = _pairs(top.pairs or (), sensors, source)
+    fusion = parse_fusion(top.fusion or {}, source)
+    return Layout(sensors, fusion, top.frame_id, pairs, source)
 
 
-def _parse_pairs(raw: Any, sensors: Mapping[str, SensorConfig], source: str) -> dict:
-    if not isinstance(raw, list):
-        raise ConfigError(f"{source}: pairs must be a list of "
-                          f"{{sensors: [a, b], configuration: parallel|facing}}, got {raw!r}")
+def _pairs(blocks: tuple[PairBlock, ...], sensors: Mapping[str, SensorConfig],
+           source: str) -> dict:
+    """The stated configurations by pair; each pair of two known, different units, once."""
     pairs: dict[frozenset, str] = {}
-    for i, item in enumerate(raw):
+    for i, block in enumerate(blocks):
         where = f"{source}: pairs[{i}]"
-        if not isinstance(item, Mapping) or set(item) != {"sensors", "configuration"}:
-            raise ConfigError(f"{where}: need exactly the keys 'sensors' and 'configuration', "
-                              f"got {item!r}")
-        ids = item["sensors"]
-        if (not isinstance(ids, list) or len(ids) != 2 or ids[0] == ids[1]
-                or not all(isinstance(s, str) for s in ids)):
+        ids = list(block.sensors)
+        if ids[0] == ids[1]:
             raise ConfigError(f"{where}.sensors: need two different sensor ids, got {ids!r}")
         for sid in ids:
             if sid not in sensors:
                 raise ConfigError(f"{where}.sensors: unknown sensor {sid!r} "
                                   f"(known: {sorted(sensors)})")
-        conf = item["configuration"]
-        if conf not in PAIR_CONFIGURATIONS:
-            raise ConfigError(f"{where}.configuration: must be one of {list(PAIR_CONFIGURATIONS)}, "
-                              f"got {conf!r}")
         key = frozenset(ids)
         if key in pairs:
             raise ConfigError(f"{where}: pair {ids} stated twice")
-        pairs[key] = conf
+        pairs[key] = block.configuration
     return pairs

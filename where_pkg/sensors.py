@@ -23,7 +23,7 @@ DEFAULT_IMAGE_SIZE = (640, 480)
 
 PARALLEL = "parallel"
 FACING = "facing"
-PAIR_CONFIGURATIONS = (PARALLEL, FACING)
+PairConfiguration = Literal["parallel", "facing"]
 #: Pairs whose floor-plane headings differ by at most this are parallel, the rest facing.
 PARALLEL_MAX_HEADING_DIFF_DEG = 45.0
 
