@@ -8,10 +8,14 @@ staggered) to a real where_fusion node and listens to /where. Reported:
 - /where rate, and the share of /where messages whose stamp is not later than the one
   before (a repeat of frames already fused); CPU of the node and of the driver (share of
   one core).
+``--flood HZ``: each unit count is run again with a flood besides: a process of its own
+publishing the first unit's frame (fresh stamps) on its topic at HZ, beyond the node's
+~max_rate; the flood's cost is the node's CPU with it less without it.
 Every figure is the median over --repeats runs, each with a roscore (on a free port) and a
 where_fusion of its own.
 
 Run: tools/env.sh python3 bench/ros_latency.py [--seconds 20] [--units 4 16] [--repeats 3]
+     [--flood 1000]
 """
 from __future__ import annotations
 
@@ -55,7 +59,32 @@ def inside_image(roi, size):
     return (x, y, min(w, size[0] - x), min(h, size[1] - y))
 
 
-def run(units: int, seconds: float, people: int) -> dict:
+def flood(topic: str, sensor: str, hz: float, seconds: float, people: int) -> None:
+    """Publish one unit's frame on ``topic`` at ``hz`` for ``seconds`` (a node of its own)."""
+    import rospy
+    from where_pkg.msg import DetectionArray
+    from where_pkg.ros.convert import detections_to_msg
+
+    layout, xs, ys = layout_for(4)
+    rng = np.random.default_rng(5)
+    frame = [replace(d, roi=inside_image(d.roi, layout.sensors[d.sensor].image_size))
+             for d in synthetic_detections(layout, spaced_points(rng, people, xs, ys), rng)
+             if d.sensor == "id1"]
+    rospy.init_node("flood", anonymous=True, disable_signals=True)
+    pub = rospy.Publisher(topic, DetectionArray, queue_size=100, tcp_nodelay=True)
+    wait_for(lambda: pub.get_num_connections() > 0, f"a subscriber of {topic}")
+    start, k = time.time(), 0
+    while time.time() - start < seconds:
+        pause = start + k / hz - time.time()
+        if pause > 0:
+            time.sleep(pause)
+        pub.publish(detections_to_msg(sensor, f"{sensor}_optical_frame",
+                                      rospy.Time.from_sec(time.time()), frame))
+        k += 1
+    print(json.dumps({"flood_sent": k, "flood_rate": k / (time.time() - start)}))
+
+
+def run(units: int, seconds: float, people: int, flood_hz: float = 0.0) -> dict:
     import rospy
     from diagnostic_msgs.msg import DiagnosticArray
     from where_pkg.msg import DetectionArray, WhereArray
@@ -104,6 +133,14 @@ def run(units: int, seconds: float, people: int) -> dict:
             "where_fusion's connections")
         if node.poll() is not None:
             raise RuntimeError(f"where_fusion exited with {node.returncode}")
+        flooder = None
+        if flood_hz > 0:
+            first = layout.sensor_ids[0]
+            flooder = subprocess.Popen(
+                [sys.executable, __file__, "--flood-process", f"/{first}/detector", first,
+                 str(flood_hz), str(seconds + 1.0), str(people)], env=env,
+                stdout=subprocess.PIPE, text=True)
+            wait_for(lambda: pubs[first].get_num_connections() > 0, "the flood's connection")
         time.sleep(0.5)
         slot = 1.0 / (RATE_HZ * units)
         order = list(layout.sensor_ids)
@@ -124,6 +161,10 @@ def run(units: int, seconds: float, people: int) -> dict:
         cpu_node = (cpu_seconds(node.pid) - cpu_node0) / elapsed
         cpu_self = (cpu_seconds(os.getpid()) - cpu_self0) / elapsed
         time.sleep(0.5)   # the last /where messages in flight
+        flooded = {}
+        if flooder is not None:
+            out, _ = flooder.communicate(timeout=30)
+            flooded = json.loads(out.strip().splitlines()[-1])
         rospy.signal_shutdown("done")
         e2e = np.array(end_to_end) * 1000.0
         repeats = float(np.mean(np.diff(stamps) <= 0.0)) if len(stamps) > 1 else float("nan")
@@ -132,7 +173,16 @@ def run(units: int, seconds: float, people: int) -> dict:
                 "node_p50": float(np.median(node_p50)) if node_p50 else float("nan"),
                 "node_p99": float(np.median(node_p99)) if node_p99 else float("nan"),
                 "e2e_p50": float(np.median(e2e)), "e2e_p99": float(np.percentile(e2e, 99)),
-                "cpu_node": cpu_node, "cpu_driver": cpu_self}
+                "cpu_node": cpu_node, "cpu_driver": cpu_self, **flooded}
+
+
+def one_run(units: int, seconds: float, people: int, flood_hz: float) -> dict:
+    """A run in a process of its own: rospy allows one init_node per process."""
+    out = subprocess.run([sys.executable, __file__, "--one", str(units), str(seconds),
+                          str(people), str(flood_hz)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(out.stderr[-3000:])
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None) -> int:
@@ -141,37 +191,57 @@ def main(argv=None) -> int:
     parser.add_argument("--units", type=int, nargs="+", default=[4, 16],
                         help="unit counts (4 = the paper's layout, more = a hall)")
     parser.add_argument("--people", type=int, default=8, help="people per four units")
+    parser.add_argument("--flood", type=float, default=0.0, metavar="HZ",
+                        help="also run each unit count with a flood at HZ on the first "
+                             "unit's topic, and report its cost (default: no flood)")
     add_repeats(parser, "runs (roscore and node started afresh each time)")
     args = parser.parse_args(argv)
     if args.seconds <= 0 or min(args.units) < 2 or any(u % 2 for u in args.units if u != 4):
         parser.error("need --seconds > 0 and --units 4 or even numbers (a hall of pairs)")
+    if args.flood < 0:
+        parser.error(f"--flood: must be >= 0 Hz, got {args.flood:g}")
     print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:g} s per run, "
           f"{RATE_HZ:.0f} Hz per unit; median of {args.repeats} run(s)\n")
-    print("| units | people | /where Hz | repeated stamps | node latency p50 ms | node p99 ms "
-          "| end-to-end p50 ms | e2e p99 ms | node CPU | driver CPU |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| units | people | flood Hz | /where Hz | repeated stamps | node latency p50 ms "
+          "| node p99 ms | end-to-end p50 ms | e2e p99 ms | node CPU | driver CPU |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    costs = []
+    floods = [0.0] + ([args.flood] if args.flood > 0 else [])
     for units in args.units:
-        runs = []
-        for _ in range(args.repeats):
-            # Each run in its own process: rospy allows one init_node per process.
-            out = subprocess.run([sys.executable, __file__, "--one", str(units),
-                                  str(args.seconds), str(args.people)], capture_output=True,
-                                 text=True)
-            if out.returncode != 0:
-                print(out.stderr, file=sys.stderr)
-                return 1
-            runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-        r = {**runs[0], **median_runs([{k: run[k] for k in COLUMNS} for run in runs])}
-        print(f"| {r['units']} | {r['people']} | {r['where_rate']:.1f} | "
-              f"{100 * r['repeats']:.0f} % | {r['node_p50']:.2f} | "
-              f"{r['node_p99']:.2f} | {r['e2e_p50']:.2f} | {r['e2e_p99']:.2f} | "
-              f"{100 * r['cpu_node']:.0f} % | {100 * r['cpu_driver']:.0f} % |", flush=True)
+        runs: dict[float, list] = {hz: [] for hz in floods}
+        try:
+            for _ in range(args.repeats):
+                for hz in floods:     # in turn: a flood run and its plain twin see one machine
+                    runs[hz].append(one_run(units, args.seconds, args.people, hz))
+        except RuntimeError as err:
+            print(err, file=sys.stderr)
+            return 1
+        for hz in floods:
+            figures = [{k: run[k] for k in COLUMNS} for run in runs[hz]]
+            r = {**runs[hz][0], **median_runs(figures)}
+            sent = f"{r['flood_rate']:.0f}" if hz else "-"
+            print(f"| {r['units']} | {r['people']} | {sent} | {r['where_rate']:.1f} | "
+                  f"{100 * r['repeats']:.0f} % | {r['node_p50']:.2f} | "
+                  f"{r['node_p99']:.2f} | {r['e2e_p50']:.2f} | {r['e2e_p99']:.2f} | "
+                  f"{100 * r['cpu_node']:.0f} % | {100 * r['cpu_driver']:.0f} % |", flush=True)
+        if args.flood > 0:
+            extra = [f["cpu_node"] - p["cpu_node"] for p, f in zip(runs[0.0], runs[args.flood])]
+            costs.append((units, float(np.median(extra)), min(extra), max(extra)))
+    for units, median, low, high in costs:
+        print(f"\nflood of {args.flood:g} Hz beside {units} units: the node's CPU "
+              f"{100 * median:+.1f} % of a core (median of {args.repeats} pairs; "
+              f"{100 * low:+.1f} to {100 * high:+.1f})")
     return 0
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 5 and sys.argv[1] == "--one":
-        result = run(int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]))
+    if len(sys.argv) == 6 and sys.argv[1] == "--one":
+        result = run(int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]),
+                     float(sys.argv[5]))
         print(json.dumps(result))
+        sys.exit(0)
+    if len(sys.argv) == 7 and sys.argv[1] == "--flood-process":
+        flood(sys.argv[2], sys.argv[3], float(sys.argv[4]), float(sys.argv[5]),
+              int(sys.argv[6]))
         sys.exit(0)
     sys.exit(main())

@@ -16,14 +16,14 @@ import genpy
 import numpy as np
 import pytest
 import rospy
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from where_pkg.config import ConfigError, read_yaml
 from where_pkg.layout import layout_from_dict
 from where_pkg.live.admission import REASONS, LiveConfig, optical_frame
-from where_pkg.msg import DetectionArray
-from where_pkg.ros.convert import MAX_HUMANS, detections_to_msg, human_to_msg
+from where_pkg.ros.convert import (MAX_HUMANS, detection_array_from_bytes, detections_to_msg,
+                                   frame_of, human_to_msg)
 from where_pkg.live.core import FusionCore
 from where_pkg.ros.fusion_node import params_from_dict, take_message, where_message
 from where_pkg.detections import Detection
@@ -61,16 +61,16 @@ def good_msg(sensor, stamp, count=1):
 
 
 def wire(msg):
-    """``msg`` as where_fusion receives it (serialized and read back); as it is if it cannot
-    be sent at all (rospy would refuse it at the publisher)."""
+    """``msg`` as where_fusion receives it: its bytes, in a rospy.AnyMsg; None if it cannot
+    be sent at all (rospy refuses it at the publisher, so no node ever receives it)."""
     buffer = io.BytesIO()
     try:
         msg.serialize(buffer)
     except (genpy.SerializationError, struct.error, ArithmeticError, ValueError, TypeError):
-        return msg
-    out = DetectionArray()
-    out.deserialize(buffer.getvalue())
-    return out
+        return None
+    raw = rospy.AnyMsg()
+    raw._buff = buffer.getvalue()
+    return raw
 
 
 def warmed_core(config=None):
@@ -79,7 +79,7 @@ def warmed_core(config=None):
     for k in range(15):
         for unit in UNITS:
             stamp = NOW - 0.5 + k * PERIOD
-            msg = good_msg(unit, stamp)
+            msg = wire(good_msg(unit, stamp))
             msg._connection_header = {"callerid": ALLOWED.format(sensor=unit)}
             assert take_message(core, unit, msg, stamp + 0.005) is None
     return core
@@ -196,6 +196,7 @@ def fuzzed_messages(draw):
     if publisher != ALLOWED.format(sensor=unit):
         expected.add("publisher")
     msg = wire(msg)
+    assume(msg is not None)      # what rospy cannot send, no node receives
     if publisher is not None:
         msg._connection_header = {"callerid": publisher}
     first = min(expected, key=REASONS.index) if expected else None
@@ -363,3 +364,54 @@ def test_one_bad_field_is_named():
         "bad_detection: humans[0] ('p01').position.x: nan")
     with pytest.raises(ConfigError, match="~image_width"):
         params_from_dict({"image_width": 10})
+
+
+# -- the raw message: what admission reads before decoding ----------------------------------
+@settings(FUZZ)
+@given(st.integers(0, 2 ** 32 - 1), st.integers(0, 999_999_999), any_text, any_text,
+       st.integers(0, 3))
+def test_stamp_frame_and_sensor_read_off_the_bytes_are_the_decoded_ones(
+        secs, nsecs, frame_id, sensor, count):
+    msg = good_msg("id1", NOW, count)
+    msg.header.stamp, msg.header.frame_id, msg.sensor = rospy.Time(secs, nsecs), frame_id, sensor
+    raw = wire(msg)
+    assume(raw is not None)
+    decoded = detection_array_from_bytes(raw._buff)
+    assert frame_of(raw._buff) == (decoded.header.stamp.to_sec(), decoded.header.frame_id,
+                                   decoded.sensor)
+
+
+def test_bytes_that_are_no_detection_array_are_refused_and_counted():
+    core = warmed_core()
+    good = wire(good_msg("id1", NOW - 0.02))._buff
+    for cut in (b"", good[:5], good[:14], good[:60], good[:12] + struct.pack("<I", 10 ** 6)):
+        raw = rospy.AnyMsg()
+        raw._buff, raw._connection_header = cut, {"callerid": "/id1/where_unit"}
+        assert take_message(core, "id1", raw, NOW).startswith(
+            "bad_detection: not a DetectionArray"), len(cut)
+    assert core.live.units["id1"].dropped["bad_detection"] == 5
+
+
+def test_a_message_of_another_type_is_refused_naming_it():
+    raw = wire(good_msg("id1", NOW - 0.02))
+    raw._connection_header = {"callerid": "/id1/where_unit", "type": "std_msgs/String",
+                              "md5sum": "992ce8a1687cec8c8bd883ec73ca41d1"}
+    assert take_message(warmed_core(), "id1", raw, NOW) == (
+        "bad_detection: a std_msgs/String message on the topic, not a where_pkg/DetectionArray")
+
+
+def test_a_flood_is_refused_before_its_humans_are_decoded():
+    """Humans that cannot be decoded: an admitted message says so, a flooding or a
+    disallowed one is refused for that first (its humans were never read)."""
+    good = wire(good_msg("id1", NOW - 0.02))._buff
+    start = 12 + 4 + len("id1_optical_frame") + 4 + len("id1")
+    broken = good[:start] + struct.pack("<I", 50)       # 50 humans announced, none there
+    core = warmed_core()        # ~max_rate 120: a bucket of 120 messages
+    reasons = []
+    for k in range(200):
+        raw = rospy.AnyMsg()
+        raw._buff = broken
+        raw._connection_header = {"callerid": "/intruder" if k == 199 else "/id1/where_unit"}
+        reasons.append(take_message(core, "id1", raw, NOW + 0.001 * k).split(":", 1)[0])
+    assert reasons[0] == "bad_detection" and reasons[198] == "flood"
+    assert reasons[199] == "publisher"

@@ -4,9 +4,11 @@ No master is needed: these are pure functions over message objects.
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import replace
 from typing import Mapping, Sequence
 
+import genpy
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point, Vector3
@@ -81,6 +83,42 @@ def detections_to_msg(sensor: str, frame_id: str, stamp, detections: Sequence[De
 
 #: Most humans one DetectionArray may hold: more is a corrupt or hostile message, not a crowd.
 MAX_HUMANS = 1000
+#: A serialised DetectionArray starts with its header's seq, stamp secs and nsecs (uint32),
+#: then frame_id and sensor, each a uint32 length and UTF-8 bytes.
+_HEADER_START = struct.Struct("<3I")
+_LENGTH = struct.Struct("<I")
+
+
+def frame_of(buff: bytes) -> tuple[float, str, str]:
+    """(stamp, s; frame_id; sensor) of a serialised DetectionArray, read off its first bytes
+    without decoding its humans: what admission checks before anything is decoded (a flood
+    or a message of another unit costs no more). DetectionError if they are no
+    DetectionArray's."""
+    try:
+        _, secs, nsecs = _HEADER_START.unpack_from(buff, 0)
+        frame_id, at = _string_at(buff, _HEADER_START.size)
+        sensor, _ = _string_at(buff, at)
+    except (struct.error, ValueError) as err:
+        raise DetectionError(f"not a DetectionArray ({len(buff)} bytes): {err}") from err
+    # As genpy's Time.to_sec(), so that a stamp reads the same decoded either way.
+    return float(secs) + float(nsecs) / 1e9, frame_id, sensor
+
+
+def _string_at(buff: bytes, at: int) -> tuple[str, int]:
+    (length,) = _LENGTH.unpack_from(buff, at)
+    start = at + _LENGTH.size
+    if start + length > len(buff):
+        raise ValueError(f"a string of {length} bytes at byte {at} runs past the end")
+    # genpy's decoding ('rosmsg' replaces what is not UTF-8), as the full decode gives.
+    return bytes(buff[start:start + length]).decode("utf-8", "rosmsg"), start + length
+
+
+def detection_array_from_bytes(buff: bytes) -> DetectionArray:
+    """A serialised DetectionArray decoded; DetectionError if it is none."""
+    try:
+        return DetectionArray().deserialize(buff)
+    except (genpy.DeserializationError, struct.error, ValueError) as err:
+        raise DetectionError(f"not a DetectionArray ({len(buff)} bytes): {err}") from err
 
 
 def detections_from_msg(msg: DetectionArray) -> list[Detection]:

@@ -48,15 +48,16 @@
     starts afresh (what ``where`` learnt of the units is learnt again). Tuning lasts for
     the run: the node starts from its parameters and layout, not from an earlier tuning.
 :ROS Subscribers:
-    each unit's ``detector`` (where_pkg/DetectionArray). A message is used whole or dropped
-    whole: from a publisher not allowed, beyond ``~max_rate``, naming another or an unknown
-    sensor or another frame, later than the unit's frames usually are by more than
-    ``~max_age`` (a backlog after an outage: ``stale``), with a bad or future stamp, or with
-    a malformed human (a NaN,
-    infinite or huge coordinate, a confidence outside 0..1, joints without names, an empty or
-    repeated name, a box outside the image, a point behind the sensor). Drops are counted per
-    unit and reason and logged (at most once per 5 s per unit and reason, naming the field
-    and value).
+    each unit's ``detector`` (where_pkg/DetectionArray, taken raw: its stamp, frame and
+    sensor are read off its first bytes, its humans decoded only once it is admitted). A
+    message is used whole or dropped whole: from a publisher not allowed, beyond
+    ``~max_rate``, naming another or an unknown sensor or another frame, later than the
+    unit's frames usually are by more than ``~max_age`` (a backlog after an outage:
+    ``stale``), with a bad or future stamp, of another message type, or with a malformed
+    human (a NaN, infinite or huge coordinate, a confidence outside 0..1, joints without
+    names, an empty or repeated name, a box outside the image, a point behind the sensor).
+    Drops are counted per unit and reason and logged (at most once per 5 s per unit and
+    reason, naming the field and value).
 :ROS Publishers:
     ``where`` (where_pkg/WhereArray; fused once per set of new frames: when every live
     unit has delivered one since the last /where, or ~max_wait after the first (a flooding
@@ -108,7 +109,9 @@ from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
                                   refuse_unknown_params)
-from where_pkg.ros.convert import detections_from_msg, where_to_msg
+from where_pkg.detections import DetectionError
+from where_pkg.ros.convert import (detection_array_from_bytes, detections_from_msg, frame_of,
+                                   where_to_msg)
 from where_pkg.ros.markers import where_markers
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
@@ -133,13 +136,30 @@ def calibration_transforms(layout, stamp) -> list[TransformStamped]:
     return out
 
 
-def take_message(core: FusionCore, unit: str, msg: DetectionArray, now: float) -> str | None:
-    """Hand a message that came on ``unit``'s topic at ``now`` to the core; the refusal
-    (counted) or None. Its humans are converted only if it is admitted."""
+def take_message(core: FusionCore, unit: str, msg, now: float) -> str | None:
+    """Hand a message that came on ``unit``'s topic at ``now``, as it came (a rospy.AnyMsg:
+    its bytes and connection header), to the core; the refusal (counted) or None. Its
+    stamp, frame and sensor are read off its first bytes; its humans are decoded only if
+    it is admitted (a flood is refused before anything of it is decoded)."""
     header = getattr(msg, "_connection_header", None) or {}
-    return core.take(unit, msg.sensor, msg.header.frame_id, msg.header.stamp.to_sec(),
-                     lambda: detections_from_msg(msg), now, header.get("callerid"),
-                     lambda: {(unit, h.name): h for h in msg.humans})
+    md5sum = header.get("md5sum", DetectionArray._md5sum)
+    if md5sum not in ("*", DetectionArray._md5sum):
+        return core.live.drop(unit, f"bad_detection: a {header.get('type', '?')} message on "
+                                    f"the topic, not a {DetectionArray._type}")
+    buff = msg._buff
+    try:
+        stamp, frame_id, sensor = frame_of(buff)
+    except DetectionError as err:
+        return core.live.drop(unit, f"bad_detection: {err}")
+    decoded: list[DetectionArray] = []
+
+    def array() -> DetectionArray:
+        if not decoded:
+            decoded.append(detection_array_from_bytes(buff))
+        return decoded[0]
+
+    return core.take(unit, sensor, frame_id, stamp, lambda: detections_from_msg(array()), now,
+                     header.get("callerid"), lambda: {(unit, h.name): h for h in array().humans})
 
 
 def where_message(core: FusionCore, humans, stamp: float, received) -> WhereArray:
@@ -179,8 +199,9 @@ class FusionNode:
         self.tf = tf2_ros.StaticTransformBroadcaster()
         self.tf.sendTransform(calibration_transforms(layout, rospy.Time.now()))
         # One small queue per unit: a unit that floods fills its own, not the others'.
+        # Raw messages (rospy.AnyMsg): take_message decodes only what admission takes.
         self.subs = [rospy.Subscriber(params.detector_topic.format(sensor=sid),
-                                      DetectionArray, self.on_detections, callback_args=sid,
+                                      rospy.AnyMsg, self.on_detections, callback_args=sid,
                                       queue_size=5, tcp_nodelay=True)
                      for sid in layout.sensor_ids]
         self.diag_timer = rospy.Timer(rospy.Duration(1.0), self.publish_diagnostics)
@@ -212,7 +233,7 @@ class FusionNode:
             config[key] = value
         return config
 
-    def on_detections(self, msg: DetectionArray, unit: str) -> None:
+    def on_detections(self, msg: rospy.AnyMsg, unit: str) -> None:
         """Check and keep a unit's frame, and wake the fusion thread."""
         arrived = time.perf_counter()
         with self.changed:
