@@ -68,6 +68,17 @@ def test_one_real_section_end_to_end(tmp_path):
     assert "**Failed" not in page
 
 
+def test_the_hand_written_part_of_the_page_is_kept(bench, tmp_path):
+    page_file = tmp_path / "bench.md"
+    kept = f"{bench.KEPT_MARK}\n\n## Before and after\n\n| x | before | after |\n"
+    page_file.write_text("# Benchmarks\n\nold figures\n\n" + kept)
+    out = run_bench("--only", "oni", "--quick", "--out", str(page_file))
+    assert out.returncode == 0, out.stderr
+    page = page_file.read_text()
+    assert "old figures" not in page and "\n## OpenNI2 recordings\n" in page
+    assert page.endswith(kept) and page.count(bench.KEPT_MARK) == 1
+
+
 def test_a_failing_section_is_reported_and_the_others_still_run(bench, tmp_path, monkeypatch):
     failing = tmp_path / "fails.py"
     failing.write_text("import sys\nprint('| partial |')\n"

@@ -26,6 +26,9 @@ STEP_TIMEOUT_S = 300.0      # one script; the ROS ones could hang on a broken wo
 STDERR_LINES = 15           # of a failed script, in the page
 HEARTBEAT_S = 15.0          # progress line while a script runs
 MAKE_BENCH = ("tools/env.sh", "python3", "tools/bench.py")
+#: From this line on, the page is written by hand (measured changes: before and after, with
+#: their commands) and every run keeps it as it is.
+KEPT_MARK = "<!-- Before and after: written by hand below this line; make bench keeps it. -->"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,18 +93,21 @@ time ~ n^k over the whole range.""",
         (Step("bench/fusion_speed.py", ("--repeats", "5"),
               ("--repeats", "1", "--columns", "2", "4")),),
         """\
-Targets: `where` at 5,000 frames/s on the 20-detection frame, and 1,000 detections in one
-frame in ≤ 20 ms. How to read it:
+Targets (issue 13): `where` at ≥ 10,000 frames/s on the 20-detection frame in the core and
+≥ 5,000 with conversion; 1,000 detections in one frame in ≤ 10 ms, time ~ n^k with
+k ≤ 1.1. How to read it:
+- The bench fuses one frame again and again, so `where` runs its warm-up all along: every
+  frame teaches its error model and offsets and is judged in full (false reports), which a
+  stream only does every few frames once warmed up (`bench/where_learning.py` times a
+  stream).
 - **Scaling.** `where` grows about linearly with the detections in a frame; `paper` a
   little faster than linearly (its overlap pairing has no distance bound); `distance` is a
   k-d tree and connected components.
-- **Small frames** are `where`'s weak side: each frame costs on the order of 150 small numpy
-  operations of a few µs each (the stream evidence, the offset learning and the association
-  memory each add their share), so the cost is numpy's per-call overhead, not the
-  arithmetic. Reaching 5,000 frames/s would need the per-pair work out of that overhead (a
-  compiled kernel, or a scalar path for small frames kept equal to the vector path by a
-  property test). At the rate a PSN produces frames (4 units × 30 Hz = 120 fusions/s) a few
-  thousand frames/s is a few per cent of one core."""),
+- **Small frames** are `where`'s weak side: each frame costs a few hundred small numpy
+  operations of a few µs each (association, the learning, the judging of false reports),
+  so the cost is numpy's per-call overhead, not the arithmetic. At the rate a PSN produces
+  sets of frames (30 a second, README "When /where comes") it is a few per cent of one
+  core."""),
     Section(
         "where_fuse", "`where_fuse` end to end",
         """\
@@ -122,20 +128,31 @@ A driver publishes synthetic detections for each unit at 30 Hz (phases staggered
 `where_fusion` (the WHERE rule and the global tracker), with a roscore of its own on a free
 port, started afresh for every run; 4 units = the paper's layout with 8 people, 16 units =
 a hall of two facing rows with 32 people. *Node latency* is the node's own figure in
-`/diagnostics`: from the arrival of a unit's message to the publish of `/where` (median of
-the per-second p50/p99 over the run, each over the last 300 fusions); *end to end* is the
-capture stamp to `/where` received by the driver; CPU is the share of one core.""",
-        (Step("bench/ros_latency.py", ("--seconds", "8", "--repeats", "3"),
-              ("--seconds", "2", "--repeats", "1", "--units", "4")),),
+`/diagnostics`: from the arrival of the newest frame fused to the publish of `/where`
+(median of the per-second p50/p99 over the run, each over the last 300 fusions); *end to
+end* is the newest capture stamp to `/where` received by the driver; *repeated stamps* the
+share of `/where` not stamped later than the one before; CPU is the share of one core. The
+*flood* rows add a process publishing the first unit's frame on its topic at 1 kHz, far
+beyond `~max_rate` (120 Hz); its cost is the node's CPU with it less without, run in turn.
+
+*Admission*: what a refused message costs in the node's receive thread, without a master
+(the node's `take_message` on a fusion core whose unit is over its rate): decoding the
+message as the typed subscriber did, then refusing it, against reading the stamp, frame
+and sensor off the bytes as the raw subscriber does now.""",
+        (Step("bench/ros_latency.py", ("--seconds", "8", "--repeats", "3", "--flood", "1000"),
+              ("--seconds", "2", "--repeats", "1", "--units", "4")),
+         Step("bench/admission_speed.py", ("--repeats", "5"),
+              ("--messages", "200", "--repeats", "1"))),
         """\
-Targets (4 units): node latency p50 ≤ 2 ms, p99 ≤ 10 ms.
-- With 4 units the node fuses on every arrival: `/where` at 4 × 30 = 120 Hz.
-- With 16 units (480 messages/s) one fusion takes every frame that arrived during the
-  previous one, so `/where` runs below the arrival rate and nothing queues up.
-- Most of the node's CPU is rospy receiving and deserialising messages in its connection
-  threads (py-spy on the 4-unit run: `tcpros_base.recv_buff` is the largest share); CPU
-  above 100 % is those threads together. The 16-unit figures are the first to suffer when
-  the machine is busy: the node then competes with the driver for the 2 cores."""),
+Targets (issue 13, 16 units × 30 Hz × 20 people): ≤ 50 % of one core; frame → `/where` p99
+≤ 10 ms; a 1 kHz flood ≤ 10 % of a core.
+- `/where` comes once per set of new frames (README, "When /where comes"): at the units'
+  30 Hz, whatever their number.
+- What the node spends on a flood is mostly rospy's own work per message (reading the
+  socket and framing it, in its connection thread) and the frames admitted within
+  `~max_rate`, which are fused; a refused message itself is no longer decoded.
+- The 16-unit figures are the first to suffer when the machine is busy: the node then
+  competes with the driver (and the flood) for the 2 cores."""),
     Section(
         "psn_cpu", "`psn.launch` on the simulated paper PSN",
         """\
@@ -340,8 +357,10 @@ def duration(seconds: float) -> str:
 
 def render_page(sections: Sequence[Section], outcomes: dict[str, list[Outcome]],
                 machine: Sequence[str], started: datetime.datetime, seconds: float,
-                loads: tuple[str, str], invocation: str, quick: bool = False) -> str:
-    """The Markdown page: header, machine, then each section's text, commands and output."""
+                loads: tuple[str, str], invocation: str, quick: bool = False,
+                kept: str = "") -> str:
+    """The Markdown page: header, machine, then each section's text, commands and output,
+    then ``kept`` (the hand-written part of the page it replaces, from KEPT_MARK on)."""
     lines = ["# Benchmarks", "",
              "<!-- Generated by tools/bench.py (make bench): edit the text there, not here. -->",
              "", INTRO, "",
@@ -371,7 +390,20 @@ def render_page(sections: Sequence[Section], outcomes: dict[str, list[Outcome]],
                           *tail, "```", ""]
         if section.notes:
             lines += [section.notes, ""]
+    if kept:
+        lines += [kept.rstrip()]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def kept_part(path: str) -> str:
+    """The hand-written part of the page at ``path`` (KEPT_MARK and after), "" if none."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            page = handle.read()
+    except FileNotFoundError:
+        return ""
+    at = page.find(KEPT_MARK)
+    return page[at:] if at >= 0 else ""
 
 
 def load_average() -> str:
@@ -429,8 +461,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                   file=sys.stderr)
     total = time.monotonic() - clock
     invocation = shlex.join([*MAKE_BENCH, *(argv if argv is not None else sys.argv[1:])])
+    kept = kept_part(out if out != "-" else os.path.join(ROOT, DEFAULT_OUT))
     page = render_page(sections, outcomes, machine_lines(), started, total,
-                       (load_start, load_average()), invocation, args.quick)
+                       (load_start, load_average()), invocation, args.quick, kept)
     if out == "-":
         sys.stdout.write(page)
     else:
