@@ -1,9 +1,15 @@
-"""psn.launch on a simulated PSN: CPU of each node, /where rate and end-to-end latency.
+"""psn.launch on a simulated PSN: CPU of each node, /where rate and end-to-end latency,
+and the latency budget: the time of each stage from capture to /where.
 
 Starts ``roslaunch where_pkg psn.launch`` (own master on a free port) with a scenario,
 lets it settle, then for ``--seconds``: samples every node's CPU (from /proc, through the
 pid each node reports to the master) and measures, for each /where message received here,
-the time since its capture stamp.
+the time since its capture stamp. The budget comes from the nodes' own stage times in
+/diagnostics at the end of each window (each over its last 300 frames or fusions; for
+the units the median over the units): a unit's capture age, grab (render), detect
+(detection and tracking) and publish; the transport to the fusion node (its median
+arrival less stamp, less the unit's stages); the fusion's set wait, queue, fuse and
+publish; and the capture-to-/where time measured here.
 
 Also counts each unit's ``detector`` messages: a unit that falls behind its 30 Hz shows
 here first.
@@ -17,6 +23,7 @@ Run: tools/env.sh python3 bench/psn_cpu.py [--seconds 20] [--scenario FILE]
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import subprocess
@@ -34,6 +41,7 @@ from bench_common import add_repeats, master_up, median_runs, wait_for  # noqa: 
 from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
 SETTLE_S = 3.0      # after the first messages: the nodes' start-up transients pass
+FUSION = "where_fusion: fusion"
 
 
 def node_pids() -> dict[str, int]:
@@ -51,9 +59,57 @@ def node_pids() -> dict[str, int]:
     return out
 
 
+#: The budget's rows: (name, label, status name or "units", key), in pipeline order.
+BUDGET = (("capture_age", "capture age (the world frame's age when the unit takes it)",
+           "units", "capture_age"),
+          ("grab", "grab (render the depth frame)", "units", "grab"),
+          ("detect", "detect (detection and tracking)", "units", "detect"),
+          ("unit_publish", "publish (the unit's message)", "units", "publish"),
+          ("transport", "transport to where_fusion", "", ""),
+          ("set_wait", "set wait (the set's first frame to its last)", FUSION, "set_wait"),
+          ("queue", "queue (to the fusion thread)", FUSION, "queue"),
+          ("fuse", "fuse (rule and global tracker)", FUSION, "fuse"),
+          ("where_publish", "publish /where", FUSION, "publish"))
+#: The stages a frame that completes a set goes through (the set wait is its first
+#: frame's): their p50s add up to about the capture-to-/where time measured here.
+NEWEST_FRAME = ("capture_age", "grab", "detect", "unit_publish", "transport", "queue",
+                "fuse", "where_publish")
+
+
+def budget(diagnostics: dict[str, dict[str, str]], sensors) -> dict[str, float]:
+    """The budget's figures (``<key> p50`` / ``p99``, ms) from the latest status of each
+    node; NaN where a node has not reported the stage."""
+    def number(status: str, key: str) -> float:
+        try:
+            return float(diagnostics.get(status, {})[key])
+        except (KeyError, ValueError):
+            return math.nan
+
+    out = {}
+    for name, _, source, key in BUDGET:
+        for q in ("p50", "p99"):
+            if source == "units":
+                value = float(np.nanmedian([number(f"where_unit {sid}", f"{key}_{q}_ms")
+                                            for sid in sensors]))
+            elif source == FUSION:
+                value = number(FUSION, f"{key}_{q}_ms")
+            else:
+                continue
+            out[f"{name} {q}"] = value
+    # Median arrival less stamp at the fusion node, less the unit's own stages (p50s).
+    delay = np.nanmedian([number(f"where_fusion: unit {sid}", "stamp_delay_s") * 1000.0
+                          for sid in sensors])
+    unit_part = sum(out[f"{k} p50"] for k in ("capture_age", "grab", "detect", "unit_publish"))
+    out["transport p50"] = float(delay - unit_part)
+    out["transport p99"] = math.nan
+    return out
+
+
 def measure(seconds: float, pids: dict[str, int], latency: list[float],
-            unit_frames: dict[str, int]) -> dict[str, float]:
-    """One window of ``seconds``: each node's CPU share, each unit's rate, /where figures."""
+            unit_frames: dict[str, int], diagnostics: dict, sensors
+            ) -> dict[str, float]:
+    """One window of ``seconds``: each node's CPU share, each unit's rate, /where figures,
+    and the budget at its end."""
     before = {n: cpu_seconds(p) for n, p in pids.items()}
     latency.clear()
     unit_frames.update({sid: 0 for sid in unit_frames})
@@ -67,6 +123,7 @@ def measure(seconds: float, pids: dict[str, int], latency: list[float],
     out.update({"where_rate": len(ms) / elapsed,
                 "p50": float(np.median(ms)) if len(ms) else float("nan"),
                 "p99": float(np.percentile(ms, 99)) if len(ms) else float("nan")})
+    out.update(budget(diagnostics, sensors))
     return out
 
 
@@ -93,6 +150,7 @@ def main(argv=None) -> int:
                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         import rospy
+        from diagnostic_msgs.msg import DiagnosticArray
         from where_pkg.msg import DetectionArray, WhereArray
         from where_pkg.sim.single import load_named_scenario
 
@@ -111,6 +169,13 @@ def main(argv=None) -> int:
 
         for sid in sensors:
             rospy.Subscriber(f"/{sid}/detector", DetectionArray, count, sid, queue_size=100)
+        diagnostics: dict[str, dict[str, str]] = {}
+
+        def keep(msg):
+            for status in msg.status:
+                diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+        rospy.Subscriber("/diagnostics", DiagnosticArray, keep, queue_size=50)
         # Up when every unit and the fusion publish; then a few seconds to settle.
         wait_for(lambda: launch.poll() is not None or (
             latency and all(unit_frames.values())), "psn.launch's units and /where", 60.0)
@@ -118,7 +183,7 @@ def main(argv=None) -> int:
             raise RuntimeError(f"roslaunch psn.launch exited with {launch.returncode}")
         time.sleep(SETTLE_S)
         pids = node_pids()
-        windows = [measure(args.seconds, pids, latency, unit_frames)
+        windows = [measure(args.seconds, pids, latency, unit_frames, diagnostics, sensors)
                    for _ in range(args.repeats)]
         r = median_runs(windows)
         print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; psn.launch with "
@@ -134,6 +199,17 @@ def main(argv=None) -> int:
         for name in sorted(pids):
             if name not in ("/psn_cpu", "/rosout"):
                 print(f"| {name} | {100 * r[f'cpu {name}']:.0f} % |")
+        print("\nLatency budget, capture to /where (the nodes' own stage times):\n")
+        print("| stage | p50 ms | p99 ms |")
+        print("|---|---:|---:|")
+        for name, label, _, _ in BUDGET:
+            p99 = r[f"{name} p99"]
+            print(f"| {label} | {r[f'{name} p50']:.2f} | "
+                  f"{'-' if math.isnan(p99) else f'{p99:.2f}'} |")
+        total = sum(r[f"{name} p50"] for name in NEWEST_FRAME)
+        print(f"| the newest frame of a set: its stages' p50s added (all but the set "
+              f"wait) | {total:.2f} | |")
+        print(f"| capture stamp to /where received here | {r['p50']:.2f} | {r['p99']:.2f} |")
         return 0
     finally:
         os.killpg(launch.pid, signal.SIGINT)

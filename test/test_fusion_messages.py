@@ -81,3 +81,16 @@ def test_where_is_built_from_the_core_and_can_be_sent(paper_layout):
     assert out.header.frame_id == "psn" and out.header.stamp.to_sec() == pytest.approx(9.98)
     assert len(out.humans) == 1
     out.serialize(io.BytesIO())
+
+
+def test_the_fusion_status_gives_each_stage_time():
+    from where_pkg.live.stages import StageTimes
+    from where_pkg.ros.fusion_node import FUSION_STAGES
+
+    stages = StageTimes(FUSION_STAGES)
+    stages.record(set_wait=0.012, queue=0.0002)
+    stages.record(fuse=0.003, publish=0.0005)
+    got = values(fusion_status("where", 0, 0.02, [0.004], None, stages.diagnostic_values()))
+    assert (got["set_wait_p50_ms"], got["queue_p99_ms"]) == ("12.000", "0.200")
+    assert (got["fuse_p50_ms"], got["publish_p50_ms"]) == ("3.000", "0.500")
+    assert got["latency_p50_ms"] == "4.000"

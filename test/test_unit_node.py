@@ -12,7 +12,8 @@ from where_pkg.layout import layout_from_dict
 from where_pkg.ros.convert import detections_from_msg, detections_to_msg
 from where_pkg.ros.sim_world_node import world_config
 from where_pkg.ros.common import layout_from_param
-from where_pkg.ros.unit_node import openni_target, unit_config
+from where_pkg.ros.unit_node import (is_next_world_frame, openni_target, unit_config,
+                                     unit_node_status)
 from where_pkg.ros.units_launcher import launcher_config, unit_nodes
 from where_pkg.sim import Simulation, load_scenario
 from where_pkg.sim.body import JOINT_NAMES
@@ -267,3 +268,32 @@ def test_a_sensor_id_that_cannot_be_a_namespace_is_refused_everywhere(psn_param,
         launcher_config({}, bad, WALK)
     with pytest.raises(ConfigError, match=match):
         layout_from_param(bad, "/psn")
+
+
+def test_the_units_diagnostics_give_frames_and_stage_times():
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from where_pkg.live.stages import StageTimes
+    from where_pkg.ros.unit_node import UNIT_STAGES
+
+    stages = StageTimes(UNIT_STAGES)
+    stages.record(capture_age=0.016, grab=0.002, detect=0.004, publish=0.0003)
+    status = unit_node_status("id2", 31, 0, stages.diagnostic_values())
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.name == "where_unit id2" and status.level == DiagnosticStatus.OK
+    assert values["frames"] == "31" and values["detect_p50_ms"] == "4.000"
+    assert values["capture_age_p99_ms"] == "16.000" and values["publish_p50_ms"] == "0.300"
+    idle = unit_node_status("id2", 0, 0, {})
+    assert idle.level == DiagnosticStatus.WARN and idle.message == "no frame published yet"
+    bad = unit_node_status("id2", 5, 2, {})
+    assert bad.level == DiagnosticStatus.WARN and "2 bad frames dropped" in bad.message
+
+
+def test_a_sim_unit_takes_each_new_world_frame_once_at_most_at_its_rate():
+    step = 0.9 / 30.0
+    assert is_next_world_frame(10.0, None, step)
+    assert not is_next_world_frame(10.0, 10.0, step)              # the same frame again
+    assert is_next_world_frame(10.0 + 1 / 30, 10.0, step)         # the world's next frame
+    assert not is_next_world_frame(10.0 + 1 / 30, 10.0, 0.9 / 15.0)   # ~rate 15: skipped
+    assert is_next_world_frame(10.0 + 2 / 30, 10.0, 0.9 / 15.0)
+    assert is_next_world_frame(3.0, 10.0, step)                   # the world started again

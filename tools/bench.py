@@ -161,8 +161,12 @@ Targets (issue 13, 16 units × 30 Hz × 20 people): ≤ 50 % of one core; frame 
 master of its own on a free port. Once every unit and `/where` publish, and a few seconds
 more, the script measures over consecutive windows the CPU of every node (from /proc,
 through the pid each node reports to the master), each unit's `detector` rate and, for each
-`/where` received, the time since its capture stamp. Other settings: `--depth-size 640x480`,
-`--sim-mode detections` (the light detection-level units, no images).""",
+`/where` received, the time since its capture stamp. The latency budget comes from the
+nodes' own stage times in `/diagnostics` (`where_unit <id>` and `where_fusion: fusion`, each
+over its last 300 frames or fusions, the units' the median over the units); the transport
+is the fusion node's median arrival less stamp less the unit's stages. Other settings:
+`--depth-size 640x480`, `--sim-mode detections` (the light detection-level units, no
+images).""",
         (Step("bench/psn_cpu.py", ("--seconds", "10", "--repeats", "3"),
               ("--seconds", "2", "--repeats", "1")),),
         """\
@@ -171,8 +175,10 @@ through the pid each node reports to the master), each unit's `detector` rate an
   resolutions on the same 80-column grid, so it finds the same people at either, and at
   320x240 a unit spends less on rendering (see the renderer's figures below), headroom for a
   fifth unit or a gesture node.
-- The end-to-end latency is mostly the simulation's sampling: a capture stamp is the world
-  frame the unit rendered, up to one unit period (33 ms) before the unit's tick."""),
+- A simulated unit takes each world frame as it comes, so the capture age is the world's
+  message reaching the four units (which share the 2 cores with it); the set wait is how
+  far apart the units' frames of one instant arrive. Target (issue 13): capture to
+  `/where` p50 ≤ 20 ms, p99 ≤ 40 ms."""),
     Section(
         "depth", "Depth rendering and detection",
         """\

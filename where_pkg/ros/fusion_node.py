@@ -76,7 +76,10 @@
     in all and by reason (``dropped_<reason>``), clock skew estimate ``clock_skew_s`` (its
     clock ahead of the others', s) and ``stamp_delay_s`` (median arrival - stamp); level
     ERROR never heard from, WARN stale, flooding or skewed; and for the fusion: latency,
-    fusions, ``stamp_delay_s`` of the PSN, fusion errors), and the calibration on tf
+    fusions, ``stamp_delay_s`` of the PSN, fusion errors, and the p50/p99 of each stage,
+    ms: ``set_wait`` (a set's first frame to its last), ``queue`` (to the fusion thread),
+    ``fuse`` (rule and global tracker), ``publish`` (building and sending /where)), and the
+    calibration on tf
     (static: psn -> <id>_link -> <id>_optical_frame).
 """
 from __future__ import annotations
@@ -101,6 +104,7 @@ from visualization_msgs.msg import MarkerArray
 from where_pkg.cfg import FusionConfig
 from where_pkg.fusion import RULES
 from where_pkg.live.core import FusionCore
+from where_pkg.live.stages import StageTimes
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
 from where_pkg.tracking.global_tracker import GlobalTrackerConfig, global_tracker_config
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
@@ -115,6 +119,10 @@ from where_pkg.ros.convert import (detection_array_from_bytes, detections_from_m
 from where_pkg.ros.markers import where_markers
 
 LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
+#: The stages of a fusion, timed and reported in /diagnostics: the set's wait for its last
+#: frame (from the first), its wait for the fusion thread, the fusion (rule and global
+#: tracker), building and publishing /where.
+FUSION_STAGES = ("set_wait", "queue", "fuse", "publish")
 LOG_PERIOD = 5.0       # s: most one log line per unit and refusal reason in this time
 
 
@@ -178,6 +186,7 @@ class FusionNode:
         self.core = core
         self.live = core.live
         self.latencies: list[float] = []
+        self.stages = StageTimes(FUSION_STAGES)
         self.changed = threading.Condition()   # guards core's units, newest_arrival, logged
         self.newest_arrival = 0.0    # perf_counter of the newest frame taken
         #: A complete set, taken by the callback that completed it: (arrival, now, frames).
@@ -244,10 +253,11 @@ class FusionNode:
                 # The set is taken as its last frame completes it: a frame of the next round
                 # arriving before the fusion thread wakes belongs to the next set.
                 if self.live.due(now):
+                    waited = now - self.live.pending_since
                     frames = self.core.take_set(now)
                     if frames is not None:
                         self.superseded += self.ready is not None
-                        self.ready = (arrived, now, frames)
+                        self.ready = (arrived, now, frames, waited, time.perf_counter())
                         self.changed.notify()
                 return
             report = self.refusal_report(unit, reason, arrived)
@@ -278,11 +288,12 @@ class FusionNode:
                 taken = self._wait_for_set()
                 if taken is None:
                     return
-                arrived, now, frames = taken
+                arrived, now, frames, waited, taken_at = taken
             try:
                 if frames is None:
                     self.publish_idle(now)
                     continue
+                self.stages.record(set_wait=waited, queue=time.perf_counter() - taken_at)
                 self.fuse_and_publish(arrived, now, *frames)
             except Exception:   # noqa: BLE001 (reported, counted, shown as ERROR)
                 if self._closing():   # Ctrl-C closed the topics under this fusion
@@ -295,23 +306,25 @@ class FusionNode:
                                       self.fusion_errors, traceback.format_exc())
 
     def _wait_for_set(self):
-        """(arrival of the newest frame, now, the set's frames or None for an idle /where),
-        under the lock; None at shutdown."""
+        """(arrival of the newest frame, now, the set's frames or None for an idle /where,
+        seconds the set waited for its last frame, perf_counter when it was taken), under
+        the lock; None at shutdown."""
         while not rospy.is_shutdown():
             if self.ready is not None:
                 ready, self.ready = self.ready, None
                 return ready
             now = rospy.get_time()
             if self.live.due(now):          # by ~max_wait: a unit is late
+                waited = now - self.live.pending_since
                 frames = self.core.take_set(now)
                 if frames is not None:
-                    return self.newest_arrival, now, frames
+                    return self.newest_arrival, now, frames, waited, time.perf_counter()
                 continue
             timeout = 0.5
             if not self.live.live_units(now):
                 idle_left = self.last_where + self.idle_period - now
                 if idle_left <= 0.0:
-                    return self.newest_arrival, now, None
+                    return self.newest_arrival, now, None, 0.0, time.perf_counter()
                 timeout = min(timeout, idle_left)
             wait = self.live.wait_left(now)
             if wait is not None:
@@ -338,11 +351,15 @@ class FusionNode:
                          used) -> None:
         """One fusion of the frames taken under the lock: /where, and markers and the top
         view when due."""
+        started = time.perf_counter()
         humans, stamp = self.core.fuse(now, stamp, detections, used)
+        fused = time.perf_counter()
         out = where_message(self.core, humans, stamp, received)
         self.where_pub.publish(out)
         self.last_where = now
-        self.latencies.append(time.perf_counter() - arrived)
+        published = time.perf_counter()
+        self.stages.record(fuse=fused - started, publish=published - fused)
+        self.latencies.append(published - arrived)
         del self.latencies[:-LATENCY_WINDOW]
         if now - self.last_markers >= self.markers_period:
             self.last_markers = now
@@ -375,22 +392,23 @@ class FusionNode:
                       for unit in health]
         sets = {"sets_superseded": self.superseded, "sets_not_newer": self.live.not_newer}
         out.status.append(fusion_status(self.core.method, self.fusion_errors, delay,
-                                        self.latencies, sets))
+                                        self.latencies, sets, self.stages.diagnostic_values()))
         self.diag_pub.publish(out)
 
 
 def fusion_status(method: str, fusion_errors: int, stamp_delay: float | None,
-                  latencies: Sequence[float], counts: Mapping[str, int] | None = None
-                  ) -> DiagnosticStatus:
+                  latencies: Sequence[float], counts: Mapping[str, int] | None = None,
+                  stage_values: Mapping[str, str] | None = None) -> DiagnosticStatus:
     """The fusion's /diagnostics entry: the method, fusions that failed (ERROR if any), the
-    PSN's median stamp delay, the latency of the last fusions (seconds each) and ``counts``
-    (such as sets of frames not fused)."""
+    PSN's median stamp delay, the latency of the last fusions (seconds each), ``counts``
+    (such as sets of frames not fused) and the stage times (``StageTimes`` values)."""
     latency = np.array(latencies, dtype=float) * 1000.0
     fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
                               message=f"method {method}")
     values = {"fusion_errors": str(fusion_errors),
               "stamp_delay_s": "unknown" if stamp_delay is None else f"{stamp_delay:.4f}"}
     values.update({k: str(v) for k, v in (counts or {}).items()})
+    values.update(stage_values or {})
     if len(latency):
         values.update({"latency_p50_ms": f"{np.median(latency):.3f}",
                        "latency_p99_ms": f"{np.percentile(latency, 99):.3f}",

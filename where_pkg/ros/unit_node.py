@@ -25,8 +25,10 @@ Sources (``~source``):
     ~sensor (str, required): the unit's id in the calibration.
     ~source (str, default ``sim``): ``sim`` or ``openni2``.
     ~sim_mode (str, default ``depth``): source sim: ``depth`` or ``detections``.
-    ~rate (float, Hz): frames per second. Default 30 for sim; the recording's frame rate for
-        ``~oni``; a device publishes every frame it delivers (``~rate`` not allowed).
+    ~rate (float, Hz): frames per second. Source sim: at most this many (default 30); the
+        unit takes each new world frame as it comes, so every unit sees the same instants
+        and none is a frame period old when taken. The recording's frame rate for ``~oni``;
+        a device publishes every frame it delivers (``~rate`` not allowed).
     ~layout_ns (str, default ``/psn``): where the layout (calibration) is on the parameter
         server, e.g. ``rosparam load config/paper.yaml /psn``.
     ~scenario (str, source sim): the scenario file (people, room, furniture, error model,
@@ -59,16 +61,23 @@ Sources (``~source``):
         the latest one is more than 1 s old (the world is gone).
     depth/image_raw (sensor_msgs/Image, ``16UC1``, millimetres, 0 = no reading) and
         depth/camera_info (sensor_msgs/CameraInfo): with ``~publish_depth``.
+    /diagnostics (diagnostic_msgs/DiagnosticArray, 1 Hz): ``where_unit <sensor>``: frames
+        published, bad frames dropped, and the p50/p99 of each stage of a frame, ms:
+        ``capture_age`` (the frame's age when the unit takes it: source sim, since the
+        world published it), ``grab`` (render or read), ``detect`` (detection and
+        tracking), ``publish``.
 """
 from __future__ import annotations
 
 import os
 import sys
 import threading
+import time
 from dataclasses import dataclass
 from typing import Any, Callable, Literal, Mapping
 
 import rospy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import CameraInfo, Image
 
 from where_pkg.depth.camera import Intrinsics
@@ -76,6 +85,7 @@ from where_pkg.depth.detector import DetectorConfig, detector_config
 from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.config import ConfigError, find_file, parse_settings, refused, setting, settings_keys
 from where_pkg.layout import Layout
+from where_pkg.live.stages import StageTimes
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
@@ -96,8 +106,12 @@ PEOPLE_TOPIC = "/sim/people"
 SCENARIO_PARAM = "/sim/scenario"
 #: A world frame older than this is not observed any more, seconds.
 STALE_S = 1.0
+#: Longest wait for the next world frame before a unit looks again (and sees shutdown), s.
+WORLD_WAIT_S = 0.5
 #: Source sim's default rate, Hz.
 SIM_RATE = 30.0
+#: The stages of a unit's frame, timed and reported in /diagnostics (unit_node_status).
+UNIT_STAGES = ("capture_age", "grab", "detect", "publish")
 #: Source sim depth's default capture resolution: the Kinect v1's QVGA depth mode.
 SIM_DEPTH_SIZE = (320, 240)
 
@@ -195,19 +209,26 @@ def openni_target(config: UnitConfig, layout: Layout) -> tuple[str, str | None, 
 class UnitNode:
     """Publishes a unit's detections (and, if asked, its depth frames) frame by frame.
 
-    ``grab`` returns the next (stamp, frame) or None when there is none this time;
-    ``detect(frame, stamp seconds)`` turns the frame into detections: a depth image, or for
-    source sim detections the world's people, observed without an image.
+    ``take`` returns the next (stamp, capture) or None when there is none this time (a
+    device or recording: it reads the frame; source sim: it waits for the next world frame);
+    ``render(capture)``, if given, makes the frame of it (source sim depth: the depth image;
+    None: the capture is the frame, and the take is the grab); ``detect(frame, stamp
+    seconds)`` turns the frame into detections: a depth image, or for source sim detections
+    the world's people, observed without an image.
     """
 
-    def __init__(self, config: UnitConfig, grab: Callable[[], tuple[Any, Any] | None],
-                 detect: Callable[[Any, float], list], intrinsics: Intrinsics | None = None):
+    def __init__(self, config: UnitConfig, take: Callable[[], tuple[Any, Any] | None],
+                 detect: Callable[[Any, float], list], intrinsics: Intrinsics | None = None,
+                 render: Callable[[Any], Any] | None = None):
         self.config = config
-        self.grab = grab
+        self.take = take
+        self.render = render
         self.detect = detect
         self.intrinsics = intrinsics
-        self.bad_frames = 0
+        self.bad_frames = self.frames = 0
+        self.stages = StageTimes(UNIT_STAGES)
         self.pub = rospy.Publisher("detector", DetectionArray, queue_size=5)
+        self.diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         self.image_pub = self.info_pub = None
         if config.publish_depth and intrinsics is not None:
             self.image_pub = rospy.Publisher("depth/image_raw", Image, queue_size=2)
@@ -216,15 +237,21 @@ class UnitNode:
             self.info = camera_info_to_msg(intrinsics, rospy.Time(), config.frame_id)
 
     def tick(self) -> None:
-        """Grab a frame, publish what the unit sees in it."""
-        got = self.grab()
+        """Take a frame, publish what the unit sees in it; time each stage."""
+        began = time.perf_counter()
+        got = self.take()
         if got is None:
             return
         stamp, frame = got
+        taken, taken_at = time.perf_counter(), rospy.get_time()
+        if self.render is not None:
+            frame = self.render(frame)
+        grabbed = time.perf_counter()
         if self.image_pub is not None:
             self.image_pub.publish(depth_to_image_msg(frame, stamp, self.config.frame_id))
             self.info.header.stamp = stamp
             self.info_pub.publish(self.info)
+        shown = time.perf_counter()
         try:
             detections = self.detect(frame, stamp.to_sec())
         except ValueError as err:
@@ -232,18 +259,56 @@ class UnitNode:
             rospy.logwarn_throttle(5.0, "where_unit %s: dropped a bad frame (%d so far): %s",
                                    self.config.sensor, self.bad_frames, err)
             return
+        detected = time.perf_counter()
         self.pub.publish(detections_to_msg(self.config.sensor, self.config.frame_id, stamp,
                                            detections))
+        self.frames += 1
+        # A recorded or live frame is stamped as it is read: no age when taken.
+        self.stages.record(capture_age=max(taken_at - stamp.to_sec(), 0.0),
+                           grab=grabbed - (began if self.render is None else taken),
+                           detect=detected - shown, publish=time.perf_counter() - detected)
+
+    def publish_diagnostics(self, _event=None) -> None:
+        """The unit's /diagnostics entry: frames published and each stage's time."""
+        out = DiagnosticArray()
+        out.header.stamp = rospy.Time.now()
+        out.status = [unit_node_status(self.config.sensor, self.frames, self.bad_frames,
+                                       self.stages.diagnostic_values())]
+        self.diag_pub.publish(out)
+
+
+def unit_node_status(sensor: str, frames: int, bad_frames: int,
+                     stage_values: Mapping[str, str]) -> DiagnosticStatus:
+    """``where_unit <sensor>``: OK while frames are published (WARN before the first, and
+    once a bad frame was dropped), with the stage times (``capture_age``: the frame's age
+    when the unit took it; ``grab``: render or read; ``detect``: detection and tracking;
+    ``publish``: building and sending the message; ``{stage}_p50_ms``/``_p99_ms``)."""
+    status = DiagnosticStatus(name=f"where_unit {sensor}", hardware_id=sensor,
+                              level=DiagnosticStatus.OK, message=f"{frames} frames published")
+    if not frames:
+        status.level, status.message = DiagnosticStatus.WARN, "no frame published yet"
+    if bad_frames:
+        status.level = DiagnosticStatus.WARN
+        status.message += f"; {bad_frames} bad frames dropped (see the log)"
+    values = {"frames": str(frames), "bad_frames": str(bad_frames), **stage_values}
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return status
 
 
 class WorldFollower:
-    """Source sim: keeps the latest /sim/people frame, hands it out while it is fresh."""
+    """Source sim: keeps the latest /sim/people frame and hands each new one out as it
+    comes (a unit renders the world as it is, not up to a frame period later), at most
+    ``rate`` a second, while it is fresh."""
 
-    def __init__(self, sensor: str, convert: Callable[[list], Any]):
+    def __init__(self, sensor: str, convert: Callable[[list], Any], rate: float = SIM_RATE):
         self.sensor = sensor
         self.convert = convert
-        self._lock = threading.Lock()
+        #: Least stamp step between frames taken: a little under 1/rate, so that a world at
+        #: that rate has every frame taken despite its jitter.
+        self.min_step = 0.9 / (rate or SIM_RATE)
+        self._new = threading.Condition()
         self._latest: tuple[Any, Any] | None = None
+        self._taken: float | None = None      # stamp of the frame last handed out
         self.dropped = 0
         self.sub = rospy.Subscriber(PEOPLE_TOPIC, DetectionArray, self._on_people, queue_size=2)
 
@@ -255,13 +320,26 @@ class WorldFollower:
             rospy.logwarn_throttle(5.0, "where_unit %s: dropped a %s message (%d so far): %s",
                                    self.sensor, PEOPLE_TOPIC, self.dropped, err)
             return
-        with self._lock:
+        with self._new:
             self._latest = (msg.header.stamp, people)
+            self._new.notify_all()
 
-    def latest(self) -> tuple[Any, Any] | None:
-        """(stamp, people) of the latest world frame, None before one or when it is stale."""
-        with self._lock:
-            latest = self._latest
+    def next(self, timeout: float = WORLD_WAIT_S) -> tuple[Any, Any] | None:
+        """(stamp, people) of the next world frame (``min_step`` after the last handed out),
+        waiting up to ``timeout`` seconds for it; None if none came or it is stale."""
+        deadline = time.monotonic() + timeout
+        with self._new:
+            while True:
+                latest = self._latest
+                if latest is not None and self._is_next(latest[0].to_sec()):
+                    break
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    break
+                self._new.wait(left)
+            fresh = latest is not None and self._is_next(latest[0].to_sec())
+            if fresh:
+                self._taken = latest[0].to_sec()
         if latest is None:
             rospy.loginfo_throttle(5.0, "where_unit %s: waiting for %s", self.sensor,
                                    PEOPLE_TOPIC)
@@ -271,18 +349,28 @@ class WorldFollower:
             rospy.logwarn_throttle(5.0, "where_unit %s: latest %s frame is %.1f s old; not "
                                    "publishing", self.sensor, PEOPLE_TOPIC, age)
             return None
-        return latest
+        return latest if fresh else None
+
+    def _is_next(self, stamp: float) -> bool:
+        return is_next_world_frame(stamp, self._taken, self.min_step)
+
+
+def is_next_world_frame(stamp: float, taken: float | None, min_step: float) -> bool:
+    """Whether a world frame stamped ``stamp`` is the next to take, ``taken`` being the stamp
+    of the last taken (None: none yet): at least ``min_step`` after it, or earlier than it
+    (the world started again); never the same frame twice."""
+    return taken is None or stamp >= taken + min_step or stamp < taken
 
 
 def sim_detections_unit(config: UnitConfig, layout: Layout, scenario: Scenario) -> UnitNode:
     """Source sim, mode detections: the light observer of the world's torso points."""
     observer = UnitObserver(scenario, config.sensor, layout)
-    world = WorldFollower(config.sensor, people_from_detections)
+    world = WorldFollower(config.sensor, people_from_detections, config.rate)
 
     def detect(people, _stamp):
         return observer.observe(*people)[0]
 
-    return UnitNode(config, world.latest, detect)
+    return UnitNode(config, world.next, detect, render=lambda people: people)
 
 
 def sim_depth_unit(config: UnitConfig, layout: Layout, scenario: Scenario) -> UnitNode:
@@ -292,13 +380,8 @@ def sim_depth_unit(config: UnitConfig, layout: Layout, scenario: Scenario) -> Un
                      config.detector)
     if config.background_frames:
         unit.learn_background([camera.render([]) for _ in range(config.background_frames)])
-    world = WorldFollower(config.sensor, bodies_from_detections)
-
-    def grab():
-        latest = world.latest()
-        return None if latest is None else (latest[0], camera.render(latest[1]))
-
-    return UnitNode(config, grab, unit.process, camera.intrinsics)
+    world = WorldFollower(config.sensor, bodies_from_detections, config.rate)
+    return UnitNode(config, world.next, unit.process, camera.intrinsics, camera.render)
 
 
 def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | None]:
@@ -313,7 +396,7 @@ def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | N
                      config.detector)
     ended = []
 
-    def grab():
+    def take():
         frame = source.read()
         if frame is None:
             if not ended:
@@ -325,14 +408,15 @@ def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | N
 
     rospy.loginfo("where_unit %s: %s %s, %dx%d at %.1f fps", config.sensor, kind,
                   source.uri, source.intrinsics.width, source.intrinsics.height, source.fps)
-    node = UnitNode(config, grab, unit.process, source.intrinsics)
+    node = UnitNode(config, take, unit.process, source.intrinsics)
     if kind == "device":
         return node, None
     return node, rate or source.fps
 
 
 def build_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | None]:
-    """The unit node for the configured source and the rate it ticks at."""
+    """The unit node for the configured source and the rate it ticks at (None: as its
+    frames come: a device, or source sim following the world)."""
     if config.source == "openni2":
         return openni_unit(config, layout)
     scenario = load_named_scenario(config.scenario, "~scenario")
@@ -342,8 +426,8 @@ def build_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | No
                       "%s (%s); true poses are drawn from the calibration", config.sensor,
                       config.layout_ns, "; ".join(differences))
     if config.sim_mode == "detections":
-        return sim_detections_unit(config, layout, scenario), config.rate
-    return sim_depth_unit(config, layout, scenario), config.rate
+        return sim_detections_unit(config, layout, scenario), None
+    return sim_depth_unit(config, layout, scenario), None
 
 
 def main() -> int:
@@ -360,9 +444,11 @@ def main() -> int:
         node, rate = build_unit(config, layout)
     except (ConfigError, OpenNIError) as err:
         return refused(f"where_unit {rospy.get_name()}", err, rospy.logfatal)
+    rospy.Timer(rospy.Duration(1.0), node.publish_diagnostics)
     rospy.loginfo("where_unit %s: source %s%s, %s, publishing %s", config.sensor, config.source,
                   f" ({config.sim_mode})" if config.source == "sim" else "",
-                  "device-paced" if rate is None else f"{rate:.1f} Hz",
+                  (f"each world frame, at most {config.rate:.1f} Hz" if config.source == "sim"
+                   else "device-paced" if rate is None else f"{rate:.1f} Hz"),
                   rospy.resolve_name("detector"))
     if rate is None:
         while not rospy.is_shutdown():
