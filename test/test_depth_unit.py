@@ -69,3 +69,60 @@ def test_rois_are_in_the_calibrations_image(walk):
     assert len(small) == len(large)
     assert np.allclose(small, large, atol=12.0)
     assert all(x + w <= 640 and y + h <= 480 for x, y, w, h in small)
+
+
+def test_the_unit_says_which_field_of_view_it_uses_and_when_the_calibration_differs(
+        paper_layout):
+    from where_pkg.depth.camera import Intrinsics
+
+    geometry = paper_layout.geometry("id1")            # calibrated 57 x 43 deg
+    same = DepthUnit("id1", geometry, Intrinsics.from_fov((57.0, 43.0), (320, 240)))
+    text, differs = same.field_of_view("the recording's")
+    assert not differs and text == ("field of view 57.0 x 43.0 deg, the recording's (the "
+                                    "calibration says 57.0 x 43.0 deg)")
+    wider = DepthUnit("id1", geometry, Intrinsics.from_fov((58.5, 45.6), (640, 480)))
+    text, differs = wider.field_of_view("the device's")
+    assert differs and text.startswith("field of view 58.5 x 45.6 deg, the device's (the "
+                                       "calibration says 57.0 x 43.0 deg); they differ by "
+                                       "more than 1 deg")
+    slightly = DepthUnit("id1", geometry, Intrinsics.from_fov((57.8, 43.5), (640, 480)))
+    assert not slightly.field_of_view("the recording's")[1]
+
+
+def test_an_empty_room_recording_gives_the_unit_its_background(walk, tmp_path):
+    """An openni2 unit learns the empty room from a recording of it: people standing in
+    its view from the first frame are then found, as by a unit that learnt the room from
+    renderings; a unit that learns the room as frames come takes them for the room."""
+    from where_pkg.openni.source import OpenNIError, empty_room_frames
+    from where_pkg.sim.scenario import scenario_from_dict
+
+    empty = scenario_from_dict({**walk.data, "people": 0, "duration": 0.5}, walk.source,
+                               walk.base_dir)
+    standing = scenario_from_dict({**walk.data, "people": [{"at": [3.0, 1.5]},
+                                                           {"at": [2.3, 0.5]}],
+                                   "duration": 1.0}, walk.source, walk.base_dir)
+    record_scenario(empty, str(tmp_path / "empty"), (320, 240))
+    record_scenario(standing, str(tmp_path / "standing"), (320, 240))
+    room = empty_room_frames(tmp_path / "empty" / "id3.oni", (320, 240))
+    assert len(room) == empty.n_frames and room[0].shape == (240, 320)
+    assert len(empty_room_frames(tmp_path / "empty" / "id3.oni", (320, 240), limit=4)) == 4
+    with pytest.raises(OpenNIError, match=r"id3.oni: an empty room of 320x240, but the unit "
+                                          r"captures 640x480"):
+        empty_room_frames(tmp_path / "empty" / "id3.oni", (640, 480))
+    camera = SimDepthCamera(standing, "id3", standing.layout, (320, 240))
+    units = {"rendered room": DepthUnit("id3", standing.layout.geometry("id3"),
+                                        camera.intrinsics)}
+    units["rendered room"].learn_background([camera.render([]) for _ in range(len(room))])
+    with open_oni(str(tmp_path / "standing" / "id3.oni")) as source:
+        units["recorded room"] = DepthUnit("id3", standing.layout.geometry("id3"),
+                                           source.intrinsics)
+        units["recorded room"].learn_background(room)
+        units["no room"] = DepthUnit("id3", standing.layout.geometry("id3"), source.intrinsics)
+        found = {name: [] for name in units}
+        while (frame := source.read()) is not None:
+            for name, unit in units.items():
+                found[name].append(len(unit.process(frame.depth, frame.timestamp)))
+    assert sum(found["rendered room"]) >= len(found["rendered room"])   # both, mostly
+    agree = np.mean(np.equal(found["recorded room"], found["rendered room"]))
+    assert agree >= 0.95, found
+    assert sum(found["no room"]) < 0.5 * sum(found["recorded room"]), found

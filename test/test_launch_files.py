@@ -114,6 +114,17 @@ def output(out):
     return out.read()
 
 
+def ended(proc, out, after: str) -> str:
+    """The launch's output once it has ended by itself; a failure if it is still running
+    EXIT_S seconds ``after`` what should have ended it."""
+    try:
+        proc.wait(timeout=EXIT_S)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"roslaunch still running {EXIT_S:.0f} s after {after}:\n"
+                    f"{output(out)[-3000:]}")
+    return output(out)
+
+
 @pytest.mark.parametrize("arg, named", [
     ("method:=nonsense", "method"),                          # where_fusion refuses it
     ("scenario:=/nonexistent/walk.yaml", "walk.yaml"),       # the world and where_units
@@ -122,16 +133,27 @@ def test_fatal_configuration_error_ends_the_launch(master, arg, named):
     """A node that stops at start on a bad setting is required: roslaunch ends, and the
     output says what was wrong (the message's wording is the node's)."""
     with launch(master, arg) as (proc, out):
-        try:
-            proc.wait(timeout=EXIT_S)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f"roslaunch still running {EXIT_S:.0f} s after {arg}:\n"
-                        f"{output(out)[-3000:]}")
-        text = output(out)
+        text = ended(proc, out, arg)
     # Not roslaunch's own listing of the parameters (" * /where_fusion/method: nonsense").
     said = [line for line in text.splitlines()
             if named in line and not line.lstrip().startswith("* /")]
     assert said, f"no message names {named!r}:\n{text[-3000:]}"
+
+
+def test_a_unit_that_cannot_open_its_recording_ends_the_launch(master, tmp_path):
+    """A unit that refuses to run (exit code 2: here a .oni that is no recording) is not
+    restarted for ever: where_units stops, and psn.launch with it, the unit's message in
+    the output."""
+    (tmp_path / "broken.oni").write_bytes(b"not an OpenNI recording" * 40)
+    layout = {"sensors": {"id1": {"position": [0.0, 0.0, 1.0], "orientation": [0, 0, 0],
+                                  "oni": "broken.oni"}}}
+    config = tmp_path / "one.yaml"
+    config.write_text(yaml.safe_dump(layout))
+    with launch(master, "source:=openni2", f"config:={config}") as (proc, out):
+        text = ended(proc, out, "a broken recording")
+    assert "where_units: /id1/where_unit refused to run (exit code 2" in text, text[-3000:]
+    assert [line for line in text.splitlines()
+            if "broken.oni" in line and "where_unit" in line], text[-3000:]
 
 
 def psn_param(env):

@@ -12,8 +12,8 @@ from where_pkg.layout import layout_from_dict
 from where_pkg.ros.convert import detections_from_msg, detections_to_msg
 from where_pkg.ros.sim_world_node import world_config
 from where_pkg.ros.common import layout_from_param
-from where_pkg.ros.unit_node import (is_next_world_frame, openni_target, unit_config,
-                                     unit_node_status)
+from where_pkg.ros.unit_node import (empty_room_target, is_next_world_frame, openni_target,
+                                     unit_config, unit_node_status)
 from where_pkg.ros.units_launcher import launcher_config, unit_nodes
 from where_pkg.sim import Simulation, load_scenario
 from where_pkg.sim.body import JOINT_NAMES
@@ -184,6 +184,32 @@ def test_openni_target_from_parameters_or_the_layout(psn_param, tmp_path):
         openni_target(unit_config({**openni, "sensor": "id1", "oni": "gone.oni"}), layout)
 
 
+def test_the_empty_room_from_a_parameter_or_the_layout(psn_param, tmp_path):
+    room = tmp_path / "room2.oni"
+    room.write_bytes(b"NI10")
+    param = {**psn_param, "sensors": {**psn_param["sensors"]}}
+    param["sensors"]["id2"] = {**param["sensors"]["id2"], "background_oni": "room2.oni"}
+    param["sensors"]["id3"] = {**param["sensors"]["id3"], "background_oni": 7}
+    layout = layout_from_param(param, "/psn")
+    openni = {"source": "openni2", "oni_dir": str(tmp_path)}
+    assert empty_room_target(unit_config({**openni, "sensor": "id2"}), layout) == str(room)
+    assert empty_room_target(unit_config({**openni, "sensor": "id1"}), layout) is None
+    given = unit_config({**openni, "sensor": "id1", "background_oni": str(room)})
+    assert empty_room_target(given, layout) == str(room)
+    with pytest.raises(ConfigError, match="~background_oni: no empty-room recording file "
+                                          "'gone.oni'"):
+        empty_room_target(unit_config({**openni, "sensor": "id1", "background_oni": "gone.oni"}),
+                          layout)
+    with pytest.raises(ConfigError, match="/psn/sensors/id3/background_oni: must be a file "
+                                          "name, got 7"):
+        empty_room_target(unit_config({**openni, "sensor": "id3"}), layout)
+    # An openni2 unit takes no lead-in as the empty room unless asked; sim renders 30.
+    assert unit_config({**openni, "sensor": "id1"}).background_frames == 0
+    assert unit_config({**openni, "sensor": "id1", "background_frames": 15}
+                       ).background_frames == 15
+    assert unit_config({"sensor": "id1", "scenario": "s.yaml"}).background_frames == 30
+
+
 @pytest.mark.parametrize("params, match", [
     ({}, "~sensor: required"),
     ({"sensor": ""}, "~sensor"),
@@ -240,7 +266,9 @@ def test_launcher_starts_one_unit_per_sensor(psn_param):
     nodes = unit_nodes(config, "/")
     assert [n.namespace for n, _ in nodes] == ["/id1/", "/id2/", "/id3/", "/id4/"]
     node, params = nodes[2]
-    assert node.type == "where_unit" and node.name == "where_unit" and node.respawn
+    # where_units restarts the units itself (supervise), not roslaunch's respawn: a unit
+    # that refuses to run must end the PSN, not be started again for ever.
+    assert node.type == "where_unit" and node.name == "where_unit" and not node.respawn
     assert params == {"/id3/where_unit/sensor": "id3", "/id3/where_unit/rate": 15.0,
                       "/id3/where_unit/source": "sim", "/id3/where_unit/layout_ns": "/psn"}
 
@@ -297,3 +325,10 @@ def test_a_sim_unit_takes_each_new_world_frame_once_at_most_at_its_rate():
     assert not is_next_world_frame(10.0 + 1 / 30, 10.0, 0.9 / 15.0)   # ~rate 15: skipped
     assert is_next_world_frame(10.0 + 2 / 30, 10.0, 0.9 / 15.0)
     assert is_next_world_frame(3.0, 10.0, step)                   # the world started again
+
+
+def test_a_unit_that_refused_is_not_restarted_one_that_crashed_is():
+    from where_pkg.ros.units_launcher import unit_verdict
+
+    assert unit_verdict(2) == "refused"
+    assert [unit_verdict(c) for c in (1, -9, -15, 0, None)] == ["restart"] * 5

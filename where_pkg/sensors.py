@@ -132,8 +132,9 @@ def _sensor_range(value: Any, key: str) -> tuple[float, float]:
 @dataclass(frozen=True)
 class _SensorEntry:
     """A ``sensors`` entry as written: the pose of the body frame (metres, degrees roll,
-    pitch, yaw) is required; the sensor model defaults to a Kinect v1; ``device``, ``oni``
-    and ``rate`` are the openni2 unit's, checked when it opens them."""
+    pitch, yaw) is required; the sensor model defaults to a Kinect v1; ``device``, ``oni``,
+    ``rate`` and ``background_oni`` (a recording of the empty room) are the openni2 unit's,
+    checked when it opens them."""
 
     position: tuple[float, float, float] = setting()
     orientation: tuple[float, float, float] = setting()
@@ -144,10 +145,11 @@ class _SensorEntry:
     device: Any = None
     oni: Any = None
     rate: Any = None
+    background_oni: Any = None
 
 
 #: The keys of an entry kept as given, for the unit that reads them.
-_UNIT_KEYS = ("device", "oni", "rate")
+_UNIT_KEYS = ("device", "oni", "rate", "background_oni")
 
 
 def _parse_sensor(sid: str, body: Any, where: str) -> SensorConfig:

@@ -25,6 +25,11 @@ from .detector import DetectorConfig, HumanDetector
 from ..sim.kinect import DepthRenderer, KinectModel, StaticScene
 
 
+#: A unit's frames and its calibration this far apart in field of view (degrees, on either
+#: axis) are worth a warning.
+FOV_TOLERANCE_DEG = 1.0
+
+
 class DepthUnit:
     """Depth frames in, this unit's named detections out (optical frame, calibration ROIs).
 
@@ -46,6 +51,21 @@ class DepthUnit:
         scale = np.array([width / capture.width, height / capture.height] * 2)
         #: Capture ROI -> calibration ROI factors; None when the two images are the same.
         self.roi_scale = None if np.allclose(scale, 1.0) else scale
+
+    def field_of_view(self, source: str) -> tuple[str, bool]:
+        """What the unit says of the field of view it works with: the frames' (``source``
+        names where they come from, e.g. "the recording's"), which places people, against
+        the calibration's; and whether the two differ by more than FOV_TOLERANCE_DEG on an
+        axis (worth a warning: one of them is wrong, and positions follow the frames')."""
+        used = self.capture.fov
+        stated = tuple(float(v) for v in self.geometry.fov)
+        differs = max(abs(a - b) for a, b in zip(used, stated)) > FOV_TOLERANCE_DEG
+        text = (f"field of view {used[0]:.1f} x {used[1]:.1f} deg, {source} (the calibration "
+                f"says {stated[0]:.1f} x {stated[1]:.1f} deg)")
+        if differs:
+            text += (f"; they differ by more than {FOV_TOLERANCE_DEG:g} deg: people are placed "
+                     f"with {source}, boxes scaled to the calibration's image")
+        return text, differs
 
     def learn_background(self, frames: Sequence[np.ndarray]) -> None:
         """Frames of the empty room (the scene the unit watches, nobody in it)."""

@@ -414,3 +414,25 @@ def open_device(uri: str | None = None, fov_deg: Sequence[float] | None = None,
                               f"driver in {drivers}?")
         uri = found[0]
     return DepthSource(uri, is_file=False, fov_deg=fov_deg, timeout_s=timeout_s)
+
+
+#: Most frames of an empty-room recording a unit learns its background from (10 s at 30 Hz).
+EMPTY_ROOM_MAX_FRAMES = 300
+
+
+def empty_room_frames(path: str | os.PathLike, size: Sequence[int],
+                      limit: int = EMPTY_ROOM_MAX_FRAMES) -> list[np.ndarray]:
+    """The depth frames (uint16 mm) of a recording of the empty room, at most ``limit``,
+    for a unit capturing at ``size`` (width, height); OpenNIError naming the file if it
+    cannot be played, holds no frame, or is of another size."""
+    frames = []
+    with open_oni(path) as source:
+        if tuple(source.intrinsics.size) != tuple(size):
+            raise OpenNIError(f"{os.fspath(path)}: an empty room of "
+                              f"{source.intrinsics.width}x{source.intrinsics.height}, but the "
+                              f"unit captures {size[0]}x{size[1]}")
+        while len(frames) < limit and (frame := source.read()) is not None:
+            frames.append(frame.depth.copy())
+    if not frames:
+        raise OpenNIError(f"{os.fspath(path)}: no frame of the empty room in it")
+    return frames

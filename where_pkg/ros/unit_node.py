@@ -18,8 +18,10 @@ Sources (``~source``):
   found) or a recording (``~oni``: a ``.oni`` file, played frame by frame at ``~rate``,
   ``~loop`` to start it again at its end). When neither parameter is set the unit takes its
   sensor's ``device`` or ``oni`` entry from the calibration. No device, a bad URI, a missing
-  or corrupt file: the unit exits with code 2 and says which (respawning is the launch
-  file's business).
+  or corrupt file: the unit exits with code 2 and says which (where_units then ends the
+  PSN; a unit that crashes is restarted). The unit places people with the device's or
+  recording's field of view, says so at start, and warns when the calibration's differs by
+  more than 1 degree on an axis.
 
 :ROS Parameters:
     ~sensor (str, required): the unit's id in the calibration.
@@ -36,7 +38,15 @@ Sources (``~source``):
     ~depth_size (list [w, h], source sim depth, default [320, 240]): the resolution the unit
         captures at (the Kinect v1's 320x240 depth mode: four units, their renderer and
         detector fit on a 2-core machine at 30 Hz; 640x480 also works, for fewer units).
-    ~background_frames (int, source sim depth, default 30): empty-room frames learned first.
+    ~background_frames (int): empty-room frames learned before the first frame. Source sim
+        depth: renderings of the empty room (default 30). Source openni2: the first frames
+        of the device or recording, taken as the empty room and not published (default 0:
+        none; without ``~background_oni`` either, the detector learns the background as
+        the frames come, the farther stable reading at each pixel).
+    ~background_oni (str, source openni2): a recording of the empty room, at the unit's
+        resolution; the unit learns its background from it (up to 300 frames) before the
+        first frame. Default: the sensor's ``background_oni`` in the calibration, if any.
+        Looked up as ``~oni`` is.
     ~device (str, source openni2): the device URI; "" = the first device found.
     ~oni (str, source openni2): a ``.oni`` recording; relative names are looked up in
         ``~oni_dir``, then the working directory, then the package's ``config/``.
@@ -143,7 +153,8 @@ class UnitConfig:
     scenario: str | None = setting(None, parse=_name)
     sim_mode: Literal["depth", "detections"] = "depth"
     depth_size: tuple[int, int] = setting(SIM_DEPTH_SIZE, minimum=1, unit="pixels")
-    background_frames: int = setting(30, minimum=0)
+    background_frames: int = setting(30, minimum=0)   # openni2: 0 unless given
+    background_oni: str | None = setting(None, parse=_name)
     device: str | None = None                    # "": the first device found
     oni: str | None = setting(None, parse=_name)
     oni_dir: str = ""
@@ -176,6 +187,8 @@ def unit_config(params: Mapping[str, Any], default_scenario: Any = None) -> Unit
     values = {"scenario": default_scenario, **params}
     if "rate" not in params and params.get("source") == "openni2":
         values["rate"] = None
+    if "background_frames" not in params and params.get("source") == "openni2":
+        values["background_frames"] = 0      # no lead-in taken for the empty room unless asked
     config = parse_settings(UnitConfig, values, "~")
     if config.source == "openni2" and config.device is not None and "rate" in params:
         raise ConfigError(f"~rate: a device delivers frames at its own rate; ~rate "
@@ -204,6 +217,23 @@ def openni_target(config: UnitConfig, layout: Layout) -> tuple[str, str | None, 
     folders = [config.oni_dir] if config.oni_dir else []
     path = find_file(oni, folders + ["", CONFIG_DIR], "~oni", "recording")
     return "oni", os.path.abspath(path), rate
+
+
+def empty_room_target(config: UnitConfig, layout: Layout) -> str | None:
+    """The recording of the empty room an openni2 unit learns its background from:
+    ``~background_oni``, else its sensor's ``background_oni`` in the layout (None: none),
+    looked up as ``~oni`` is; ConfigError naming the value if it is missing."""
+    name, key = config.background_oni, "~background_oni"
+    if name is None:
+        name = layout.sensors[config.sensor].extra.get("background_oni")
+        key = f"{config.layout_ns}/sensors/{config.sensor}/background_oni"
+        if name is not None and (not isinstance(name, str) or not name):
+            raise ConfigError(f"{key}: must be a file name, got {name!r}")
+    if name is None:
+        return None
+    folders = [config.oni_dir] if config.oni_dir else []
+    return os.path.abspath(find_file(name, folders + ["", CONFIG_DIR], key,
+                                     "empty-room recording"))
 
 
 class UnitNode:
@@ -390,10 +420,12 @@ def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | N
     from where_pkg.openni.source import open_device, open_oni
 
     kind, target, rate = openni_target(config, layout)
+    empty_room = empty_room_target(config, layout)
     source = open_oni(target, loop=config.loop) if kind == "oni" else open_device(target)
     rospy.on_shutdown(source.close)
     unit = DepthUnit(config.sensor, layout.geometry(config.sensor), source.intrinsics,
                      config.detector)
+    learn_empty_room(unit, source, empty_room, config)
     ended = []
 
     def take():
@@ -408,10 +440,39 @@ def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | N
 
     rospy.loginfo("where_unit %s: %s %s, %dx%d at %.1f fps", config.sensor, kind,
                   source.uri, source.intrinsics.width, source.intrinsics.height, source.fps)
+    fov, differs = unit.field_of_view("the recording's" if kind == "oni" else "the device's")
+    (rospy.logwarn if differs else rospy.loginfo)("where_unit %s: %s", config.sensor, fov)
     node = UnitNode(config, take, unit.process, source.intrinsics)
     if kind == "device":
         return node, None
     return node, rate or source.fps
+
+
+def learn_empty_room(unit: DepthUnit, source, empty_room: str | None,
+                     config: UnitConfig) -> None:
+    """An openni2 unit's background before its first frame: from the empty-room
+    recording, else from the source's first ``~background_frames`` frames (taken as the
+    empty room, not published), else none (the detector learns it as frames come: the
+    farther stable reading at each pixel)."""
+    from where_pkg.openni.source import OpenNIError, empty_room_frames
+
+    if empty_room is not None:
+        frames = empty_room_frames(empty_room, source.intrinsics.size)
+        what = f"{len(frames)} frames of {empty_room}"
+    elif config.background_frames:
+        frames = []
+        while len(frames) < config.background_frames and (frame := source.read()) is not None:
+            frames.append(frame.depth.copy())
+        if not frames:
+            raise OpenNIError(f"{source.uri}: no frame to learn the empty room from")
+        what = f"the first {len(frames)} frames of {source.uri} (not published)"
+    else:
+        rospy.loginfo("where_unit %s: no empty room given (~background_oni or "
+                      "~background_frames): the background is learnt as the frames come",
+                      config.sensor)
+        return
+    unit.learn_background(frames)
+    rospy.loginfo("where_unit %s: learnt the empty room from %s", config.sensor, what)
 
 
 def build_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | None]:

@@ -4,8 +4,11 @@ roslaunch XML cannot loop over a parameter, so a PSN of any size would otherwise
 ``<node>`` per sensor in the launch file. This node reads the layout from the parameter
 server, checks it, and starts ``where_unit`` as ``<ns>/<id>/where_unit`` for every sensor id
 (``<ns>`` this node's namespace, ``/`` in psn.launch), through roslaunch's Python API
-(``roslaunch.scriptapi.ROSLaunch`` with ``roslaunch.core.Node``), each with ``respawn``: a
-unit that dies is started again after ``~respawn_delay``. Each unit's private parameters
+(``roslaunch.scriptapi.ROSLaunch`` with ``roslaunch.core.Node``), and watches them: a unit
+that dies is started again after ``~respawn_delay``, but a unit that refuses to run (exit
+code 2: a device or recording it cannot open, a bad parameter) stops this node with exit
+code 2, and so ends psn.launch (where_units is required there), the unit's message above
+in the output: a fatal problem is not respawned for ever. Each unit's private parameters
 (``sensor`` and those forwarded below) are set on the parameter server before it starts.
 When this node shuts down (Ctrl-C, roslaunch or rostest ending) it stops every unit.
 
@@ -15,7 +18,8 @@ started, so that a configuration error is reported once and not respawned for ev
 :ROS Parameters:
     ~layout_ns (str, default ``/psn``): where the layout is; its ``sensors`` give the ids.
     ~source (str, default ``sim``), ~sim_mode, ~rate, ~scenario, ~depth_size,
-        ~background_frames, ~oni_dir, ~loop, ~publish_depth, ~detector: when set, forwarded
+        ~background_frames, ~background_oni, ~oni_dir, ~loop, ~publish_depth, ~detector:
+        when set, forwarded
         to every unit as its parameter of the same name (see ``where_pkg.ros.unit_node``);
         ``~layout_ns`` is forwarded too. Each openni2 unit takes its ``device`` or ``oni``
         from its sensor's entry in the layout.
@@ -31,6 +35,7 @@ started, so that a configuration error is reported once and not respawned for ev
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 from typing import Any, Literal, Mapping
 
@@ -42,14 +47,20 @@ import rospy
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
                                   refuse_unknown_params)
-from where_pkg.ros.unit_node import SCENARIO_PARAM, openni_target, unit_config
+from where_pkg.ros.unit_node import (SCENARIO_PARAM, empty_room_target, openni_target,
+                                     unit_config)
 from where_pkg.sim.single import load_named_scenario
 
+#: A unit's exit code when it refuses to run (config.refused): not restarted.
+REFUSED_EXIT = 2
+#: How often the units' processes are looked at, seconds.
+SUPERVISE_PERIOD_S = 0.2
 #: The node each sensor gets, and its name inside the sensor's namespace.
 PACKAGE, UNIT_TYPE, UNIT_NAME = "where_pkg", "where_unit", "where_unit"
 #: Unit parameters this node passes on to every unit when they are set here.
 _FORWARDED = ("source", "sim_mode", "rate", "layout_ns", "scenario", "depth_size",
-              "background_frames", "oni_dir", "loop", "publish_depth", "detector")
+              "background_frames", "background_oni", "oni_dir", "loop", "publish_depth",
+              "detector")
 
 
 @dataclass(frozen=True)
@@ -91,6 +102,7 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
         unit = unit_config({**unit_params, "sensor": sid}, default_scenario)
         if unit.source == "openni2":
             openni_target(unit, layout)    # a missing recording is named once, here
+            empty_room_target(unit, layout)
     if unit.source == "sim":
         load_named_scenario(unit.scenario, "~scenario")
     return LauncherConfig(tuple(layout.sensor_ids), unit_params, own.respawn_delay, own.output)
@@ -102,8 +114,8 @@ def unit_nodes(config: LauncherConfig, namespace: str
     out = []
     for sid in config.sensors:
         ns = rosgraph.names.ns_join(namespace, sid)
+        # Not roslaunch's respawn: supervise() restarts a unit, unless it refused to run.
         node = roslaunch.core.Node(PACKAGE, UNIT_TYPE, name=UNIT_NAME, namespace=ns,
-                                   respawn=True, respawn_delay=config.respawn_delay,
                                    output=config.output)
         private = rosgraph.names.ns_join(ns, UNIT_NAME)
         params = {**config.unit_params, "sensor": sid}
@@ -126,6 +138,7 @@ def main() -> int:
         return refused("where_units", err, rospy.logfatal)
     launch = roslaunch.scriptapi.ROSLaunch()
     launch.start()
+    processes: list[list] = []
     try:
         for node, unit_params in unit_nodes(config, rospy.get_namespace()):
             # A unit's parameters are exactly these: an earlier launch's (a device, a rate)
@@ -135,13 +148,49 @@ def main() -> int:
                 rospy.delete_param(private)
             for name, value in unit_params.items():
                 rospy.set_param(name, value)
-            launch.launch(node)
+            processes.append([node, launch.launch(node), None])
             rospy.loginfo("where_units: started %s", rosgraph.names.ns_join(node.namespace,
                                                                             node.name))
-        rospy.spin()
+        return supervise(launch, processes, config.respawn_delay)
     finally:
         rospy.loginfo("where_units: stopping %d units", len(config.sensors))
         launch.stop()
+
+
+def unit_verdict(exit_code: int | None) -> str:
+    """What to do with a unit that ended with ``exit_code``: ``refused`` (2: it cannot run
+    with what it was given, and would refuse again) or ``restart`` (a crash, a kill)."""
+    return "refused" if exit_code == REFUSED_EXIT else "restart"
+
+
+def supervise(launch, processes: list[list], respawn_delay: float) -> int:
+    """Until shutdown: restart a unit that died ``respawn_delay`` s after it died; 2 (and a
+    fatal message) when one refused to run. ``processes``: [node, process, died at]."""
+    while not rospy.is_shutdown():
+        for entry in processes:
+            node, process, died = entry
+            if process.is_alive():
+                continue
+            name = rosgraph.names.ns_join(node.namespace, node.name)
+            if unit_verdict(process.exit_code) == "refused":
+                rospy.logfatal("where_units: %s refused to run (exit code %d; its message is "
+                               "above); stopping the PSN", name, process.exit_code)
+                return REFUSED_EXIT
+            now = time.monotonic()
+            if died is None:
+                entry[2] = now
+                rospy.logwarn("where_units: %s died (%s); restarting it in %g s", name,
+                              process.get_exit_description(), respawn_delay)
+            elif now - died >= respawn_delay:
+                try:
+                    entry[1:] = [launch.launch(node), None]
+                except roslaunch.core.RLException:   # the old one not yet forgotten: again
+                    continue
+                rospy.loginfo("where_units: restarted %s", name)
+        try:
+            rospy.sleep(SUPERVISE_PERIOD_S)
+        except rospy.ROSInterruptException:
+            break
     return 0
 
 
