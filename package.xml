@@ -29,6 +29,7 @@
   <!-- Running: the nodes, the launch files, where_eval, where_record_oni. -->
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>
+  <exec_depend>genpy</exec_depend>
   <exec_depend>rosgraph</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-rospkg</exec_depend>
   <exec_depend>roslaunch</exec_depend>
@@ -52,7 +53,6 @@
   <test_depend>rostopic</test_depend>
   <test_depend>rosbash</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
-  <test_depend>genpy</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-pytest</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-hypothesis</test_depend>
 </package>

@@ -8,11 +8,16 @@
                         human detector; sim_mode:=detections: the light detection-level model.
        source:=openni2  each unit opens its sensor's `device` (URI) or `oni` (recording) entry
                         of the config; relative .oni names are looked up in oni_dir first
-                        (default: the config file's folder).
+                        (default: the config file's folder). Recordings play on one clock:
+                        every unit shows the frame recorded at the same instant (stamped
+                        with the time it plays at), skipping frames it is late for;
+                        playback_speed:=0.5 or 2 plays slower or faster, start_offset:=S
+                        starts S seconds into the recordings.
 
        roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim|openni2]
                  [sim_mode:=depth|detections] [depth_size:="[W, H]"] [oni_dir:=DIR]
-                 [loop:=true] [publish_depth:=true] [method:=where|paper|distance]
+                 [loop:=true] [playback_speed:=X] [start_offset:=S]
+                 [publish_depth:=true] [method:=where|paper|distance]
                  [rviz:=true] [gestures:=true] [gestures_config:=FILE]
        gestures:=true   where_gestures evaluates /where and publishes /where/gestures.
        roslaunch's ros-args option lists the arguments, each with its doc (below).
@@ -37,6 +42,10 @@
        doc="source openni2: folder searched first for relative .oni names of the config"/>
   <arg name="loop" default="false"
        doc="source openni2: true plays each .oni recording again when it ends"/>
+  <arg name="playback_speed" default="1.0"
+       doc="source openni2, .oni: times the recorded pace (0.5 half speed, 2 double)"/>
+  <arg name="start_offset" default="0.0"
+       doc="source openni2, .oni: seconds into the recordings to start at"/>
   <arg name="publish_depth" default="false"
        doc="true: each unit also publishes its depth image and camera info"/>
   <arg name="method" default="where"
@@ -73,6 +82,10 @@
               if="$(eval arg('source') == 'sim')">$(arg depth_size)</rosparam>
     <param name="oni_dir" value="$(arg oni_dir)" if="$(eval arg('source') == 'openni2')"/>
     <param name="loop" value="$(arg loop)" if="$(eval arg('source') == 'openni2')"/>
+    <param name="playback_speed" value="$(arg playback_speed)"
+           if="$(eval arg('source') == 'openni2')"/>
+    <param name="start_offset" value="$(arg start_offset)"
+           if="$(eval arg('source') == 'openni2')"/>
   </node>
 
   <node pkg="where_pkg" type="where_fusion" name="where_fusion" output="screen"

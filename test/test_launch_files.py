@@ -140,20 +140,19 @@ def test_fatal_configuration_error_ends_the_launch(master, arg, named):
     assert said, f"no message names {named!r}:\n{text[-3000:]}"
 
 
-def test_a_unit_that_cannot_open_its_recording_ends_the_launch(master, tmp_path):
-    """A unit that refuses to run (exit code 2: here a .oni that is no recording) is not
+def test_a_unit_that_cannot_open_its_device_ends_the_launch(master, tmp_path):
+    """A unit that refuses to run (exit code 2: here a device URI no device answers) is not
     restarted for ever: where_units stops, and psn.launch with it, the unit's message in
     the output."""
-    (tmp_path / "broken.oni").write_bytes(b"not an OpenNI recording" * 40)
     layout = {"sensors": {"id1": {"position": [0.0, 0.0, 1.0], "orientation": [0, 0, 0],
-                                  "oni": "broken.oni"}}}
+                                  "device": "no/such@device"}}}
     config = tmp_path / "one.yaml"
     config.write_text(yaml.safe_dump(layout))
     with launch(master, "source:=openni2", f"config:={config}") as (proc, out):
-        text = ended(proc, out, "a broken recording")
+        text = ended(proc, out, "a device that cannot be opened")
     assert "where_units: /id1/where_unit refused to run (exit code 2" in text, text[-3000:]
     assert [line for line in text.splitlines()
-            if "broken.oni" in line and "where_unit" in line], text[-3000:]
+            if "no/such@device" in line and "where_unit" in line], text[-3000:]
 
 
 def psn_param(env):

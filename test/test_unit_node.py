@@ -332,3 +332,27 @@ def test_a_unit_that_refused_is_not_restarted_one_that_crashed_is():
 
     assert unit_verdict(2) == "refused"
     assert [unit_verdict(c) for c in (1, -9, -15, 0, None)] == ["restart"] * 5
+
+
+def test_a_recorded_psn_is_given_one_clock(tmp_path):
+    from where_pkg.depth.recording import record_scenario
+
+    walk = load_named_scenario(WALK).with_overrides(duration=1.0)
+    record_scenario(walk, str(tmp_path), (160, 120))
+    with open(tmp_path / "layout.yaml", encoding="utf-8") as handle:
+        layout_value = yaml.safe_load(handle)
+    params = {"source": "openni2", "oni_dir": str(tmp_path), "start_offset": 0.2,
+              "playback_speed": 0.5, "start_lead": 2.0}
+    config = launcher_config(params, layout_value).started_at(100.0)
+    shared = config.unit_params
+    assert (shared["playback_start"], shared["playback_speed"]) == (102.0, 0.5)
+    assert shared["playback_length"] == pytest.approx(1.0)
+    origins = [params[f"/{sid}/where_unit/playback_origin"]
+               for sid, (_, params) in zip(walk.layout.sensor_ids, unit_nodes(config, "/"))]
+    assert origins == [pytest.approx(0.2)] * 4    # one time base: all start at 0.2 s
+    unit = unit_config({**shared, "sensor": "id1", "playback_origin": 0.2})
+    assert (unit.playback_start, unit.playback_origin) == (102.0, 0.2)
+    with pytest.raises(ConfigError, match=r"start_offset: must be in \[0, 1.000\) s"):
+        launcher_config({**params, "start_offset": 5.0}, layout_value)
+    with pytest.raises(ConfigError, match=r"~playback_speed: must be in \(0, 100\], got 0.0"):
+        launcher_config({**params, "playback_speed": 0}, layout_value)

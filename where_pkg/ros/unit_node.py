@@ -53,6 +53,12 @@ Sources (``~source``):
     ~oni_dir (str, default ""): where relative ``~oni`` names are looked up first.
     ~loop (bool, default false): ``~oni``: start again at the end of the recording;
         otherwise the unit reports the end once and publishes nothing more.
+    ~playback_start, ~playback_origin, ~playback_speed, ~playback_length (floats, set by
+        where_units for a recorded PSN): play ``~oni`` on the PSN's clock
+        (``where_pkg.openni.playback.PlaybackClock``) instead of at ``~rate``: the frame
+        recorded at time t plays, and is stamped, at ``playback_start + (t -
+        playback_origin) / playback_speed``; one the unit is more than a frame late for is
+        skipped and counted (``skipped_late`` in /diagnostics).
     ~publish_depth (bool, default false): also publish the depth frames (for viewing and
         rosbag).
     ~detector (dict, default {}): depth detector settings
@@ -96,6 +102,7 @@ from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.config import ConfigError, find_file, parse_settings, refused, setting, settings_keys
 from where_pkg.layout import Layout
 from where_pkg.live.stages import StageTimes
+from where_pkg.openni.playback import PlaybackClock, pace
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
@@ -155,6 +162,12 @@ class UnitConfig:
     depth_size: tuple[int, int] = setting(SIM_DEPTH_SIZE, minimum=1, unit="pixels")
     background_frames: int = setting(30, minimum=0)   # openni2: 0 unless given
     background_oni: str | None = setting(None, parse=_name)
+    # Set by where_units for a recorded PSN (openni.playback.PlaybackClock): recording
+    # time playback_origin plays at wall time playback_start, at playback_speed.
+    playback_start: float | None = None
+    playback_origin: float = 0.0
+    playback_speed: float = setting(1.0, above=0.0)
+    playback_length: float | None = setting(None, above=0.0, unit="s")
     device: str | None = None                    # "": the first device found
     oni: str | None = setting(None, parse=_name)
     oni_dir: str = ""
@@ -249,8 +262,12 @@ class UnitNode:
 
     def __init__(self, config: UnitConfig, take: Callable[[], tuple[Any, Any] | None],
                  detect: Callable[[Any, float], list], intrinsics: Intrinsics | None = None,
-                 render: Callable[[Any], Any] | None = None):
+                 render: Callable[[Any], Any] | None = None,
+                 counts: Mapping[str, int] | None = None):
         self.config = config
+        #: Counters of the source's, reported as they are (skipped_late: a recording's
+        #: frames the unit was too late for on the PSN's clock).
+        self.counts = counts if counts is not None else {}
         self.take = take
         self.render = render
         self.detect = detect
@@ -303,7 +320,8 @@ class UnitNode:
         out = DiagnosticArray()
         out.header.stamp = rospy.Time.now()
         out.status = [unit_node_status(self.config.sensor, self.frames, self.bad_frames,
-                                       self.stages.diagnostic_values())]
+                                       {**{k: str(v) for k, v in self.counts.items()},
+                                        **self.stages.diagnostic_values()})]
         self.diag_pub.publish(out)
 
 
@@ -427,25 +445,62 @@ def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | N
                      config.detector)
     learn_empty_room(unit, source, empty_room, config)
     ended = []
+    counts = {"skipped_late": 0}
+    clock = playback_clock_of(config) if kind == "oni" else None
+    period = 1.0 / (rate or source.fps or SIM_RATE)
+
+    def read():
+        frame = source.read()
+        if frame is None and not ended:
+            ended.append(True)
+            rospy.loginfo("where_unit %s: end of recording %s (~loop false); nothing more "
+                          "to publish", config.sensor, source.uri)
+        return frame
 
     def take():
-        frame = source.read()
-        if frame is None:
-            if not ended:
-                ended.append(True)
-                rospy.loginfo("where_unit %s: end of recording %s (~loop false); nothing more "
-                              "to publish", config.sensor, source.uri)
-            return None
-        return rospy.Time.now(), frame.depth
+        frame = read()
+        return None if frame is None else (rospy.Time.now(), frame.depth)
+
+    def take_on_clock():
+        # Each frame at its recorded time on the common clock, stamped with it; one the
+        # unit is too late for is skipped (counted), not shown late.
+        while (frame := read()) is not None:
+            due = clock.due(frame.timestamp, frame.loop)
+            if due is None:
+                continue                              # before the start offset
+            wait = pace(due, time.time(), period)
+            if wait is None:
+                counts["skipped_late"] += 1
+                continue
+            if wait > 0.0:
+                time.sleep(wait)
+            return rospy.Time.from_sec(due), frame.depth
+        return None
 
     rospy.loginfo("where_unit %s: %s %s, %dx%d at %.1f fps", config.sensor, kind,
                   source.uri, source.intrinsics.width, source.intrinsics.height, source.fps)
     fov, differs = unit.field_of_view("the recording's" if kind == "oni" else "the device's")
     (rospy.logwarn if differs else rospy.loginfo)("where_unit %s: %s", config.sensor, fov)
-    node = UnitNode(config, take, unit.process, source.intrinsics)
+    node = UnitNode(config, take if clock is None else take_on_clock, unit.process,
+                    source.intrinsics, counts=counts)
+    if clock is not None:
+        rospy.loginfo("where_unit %s: playing on the PSN's clock: recording time %.3f s at "
+                      "%.3f, %g x", config.sensor, clock.origin, clock.start, clock.speed)
+        return node, None
     if kind == "device":
         return node, None
     return node, rate or source.fps
+
+
+def playback_clock_of(config: UnitConfig) -> PlaybackClock | None:
+    """The recorded PSN's clock, when where_units gave one (``~playback_start``...)."""
+    if config.playback_start is None:
+        return None
+    try:
+        return PlaybackClock(config.playback_start, config.playback_origin,
+                             config.playback_speed, config.playback_length)
+    except ValueError as err:
+        raise ConfigError(f"~playback: {err}") from err
 
 
 def learn_empty_room(unit: DepthUnit, source, empty_room: str | None,

@@ -24,6 +24,14 @@ started, so that a configuration error is reported once and not respawned for ev
         ``~layout_ns`` is forwarded too. Each openni2 unit takes its ``device`` or ``oni``
         from its sensor's entry in the layout.
     ~respawn_delay (float, s, default 1.0): wait before restarting a unit that died.
+    ~playback_speed (float, default 1.0), ~start_offset (float, s, default 0),
+        ~start_lead (float, s, default 3): openni2 units playing ``.oni`` recordings play
+        them on one clock (``where_pkg.openni.playback``): the recordings' earliest frame
+        plus ``~start_offset`` plays ``~start_lead`` seconds after this node starts them,
+        at ``~playback_speed`` times the recorded pace; each unit stamps a frame with the
+        time it plays at, and skips (and counts, ``skipped_late`` in its /diagnostics) a
+        frame it is too late for. Recordings made together (``where_record_oni``) share
+        one time base.
     ~output (str, default ``screen``): where the units' output goes, ``screen`` or ``log``.
 
 :ROS Subscribers:
@@ -34,6 +42,7 @@ started, so that a configuration error is reported once and not respawned for ev
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass
@@ -45,6 +54,9 @@ import roslaunch.scriptapi
 import rospy
 
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
+from where_pkg.openni.oni_file import OniFormatError, read_oni_header
+from where_pkg.openni.playback import (SHARED_CLOCK_SPREAD_S, PlaybackClock, origins,
+                                       playback_clock, shared_clock)
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
                                   refuse_unknown_params)
 from where_pkg.ros.unit_node import (SCENARIO_PARAM, empty_room_target, openni_target,
@@ -70,6 +82,10 @@ class LauncherParams:
     layout_ns: str = "/psn"
     respawn_delay: float = setting(1.0, minimum=0.0, unit="s")
     output: Literal["screen", "log"] = "screen"
+    # A recorded PSN (openni2 units playing .oni files) plays on one clock:
+    playback_speed: float = setting(1.0, above=0.0, maximum=100.0)   # x the recorded pace
+    start_offset: float = setting(0.0, minimum=0.0, unit="s")       # into the recordings
+    start_lead: float = setting(3.0, minimum=0.0, maximum=60.0, unit="s")   # to open them
 
 
 _KEYS = settings_keys(LauncherParams) | set(_FORWARDED)
@@ -83,6 +99,23 @@ class LauncherConfig:
     unit_params: Mapping[str, Any]
     respawn_delay: float = 1.0
     output: str = "screen"
+    #: The recorded PSN's clock, its start to be set when the units start (None: no
+    #: recording is played), and each recorded unit's origin on it.
+    playback: PlaybackClock | None = None
+    start_lead: float = 3.0
+    origins: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    shared_clock: bool = True       # False: each recording on its device's own clock
+
+    def started_at(self, now: float) -> "LauncherConfig":
+        """The units' parameters with the recordings' clock starting ``start_lead`` s after
+        ``now`` (wall seconds), every unit told the same start."""
+        if self.playback is None:
+            return self
+        clock = self.playback
+        params = {**self.unit_params, "playback_start": now + self.start_lead,
+                  "playback_origin": clock.origin, "playback_speed": clock.speed,
+                  "playback_length": clock.length}
+        return dataclasses.replace(self, unit_params=params)
 
 
 def launcher_config(params: Mapping[str, Any], layout_value: Any,
@@ -97,15 +130,24 @@ def launcher_config(params: Mapping[str, Any], layout_value: Any,
     unit_params = {"layout_ns": own.layout_ns, "source": "sim",
                    **{k: params[k] for k in _FORWARDED if k in params}}
     layout = layout_from_param(layout_value, own.layout_ns)
+    recordings, recorded = [], []
     for sid in layout.sensor_ids:
         # Each unit would check this too; doing it here reports a bad value once.
         unit = unit_config({**unit_params, "sensor": sid}, default_scenario)
         if unit.source == "openni2":
-            openni_target(unit, layout)    # a missing recording is named once, here
+            kind, target, _ = openni_target(unit, layout)  # a missing recording: named here
             empty_room_target(unit, layout)
+            if kind == "oni":
+                recordings.append(read_oni_header(target))
+                recorded.append(sid)
     if unit.source == "sim":
         load_named_scenario(unit.scenario, "~scenario")
-    return LauncherConfig(tuple(layout.sensor_ids), unit_params, own.respawn_delay, own.output)
+    playback = (playback_clock(recordings, 0.0, own.start_offset, own.playback_speed)
+                if recordings else None)
+    starts = dict(zip(recorded, origins(recordings, own.start_offset)))
+    return LauncherConfig(tuple(layout.sensor_ids), unit_params, own.respawn_delay, own.output,
+                          playback, own.start_lead, starts,
+                          not recordings or shared_clock(recordings))
 
 
 def unit_nodes(config: LauncherConfig, namespace: str
@@ -119,6 +161,8 @@ def unit_nodes(config: LauncherConfig, namespace: str
                                    output=config.output)
         private = rosgraph.names.ns_join(ns, UNIT_NAME)
         params = {**config.unit_params, "sensor": sid}
+        if sid in config.origins:
+            params["playback_origin"] = config.origins[sid]
         out.append((node, {rosgraph.names.ns_join(private, k): v for k, v in params.items()}))
     return out
 
@@ -133,9 +177,13 @@ def main() -> int:
         if not isinstance(layout_ns, str) or not layout_ns:
             raise ConfigError(f"~layout_ns: must be a parameter namespace, got {layout_ns!r}")
         config = launcher_config(params, rospy.get_param(layout_ns, None),
-                                 rospy.get_param(SCENARIO_PARAM, None))
-    except ConfigError as err:
+                                 rospy.get_param(SCENARIO_PARAM, None)).started_at(time.time())
+    except (ConfigError, OniFormatError) as err:
         return refused("where_units", err, rospy.logfatal)
+    if not config.shared_clock:
+        rospy.logwarn("where_units: the recordings' first frames are more than %g s apart "
+                      "(each on its device's own clock): they start together, aligned at "
+                      "their first frames", SHARED_CLOCK_SPREAD_S)
     launch = roslaunch.scriptapi.ROSLaunch()
     launch.start()
     processes: list[list] = []

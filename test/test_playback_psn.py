@@ -1,0 +1,71 @@
+"""A recorded PSN plays on one clock (a real roscore, psn.launch, libOpenNI2 playback): every
+unit shows the frame recorded at the same instant at the same time, stamped with it, at the
+recorded pace, however the units started."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from where_pkg.depth.recording import record_scenario
+from where_pkg.sim.single import load_named_scenario
+
+from conftest import CONFIG, stop_group
+
+WALK = os.path.join(CONFIG, "scenarios", "paper_walk.yaml")
+LISTEN_S = 4.0
+#: Listens to every unit's detector and prints their stamps (a node of its own).
+LISTENER = textwrap.dedent("""
+    import json, sys, time
+    import rospy
+    from where_pkg.msg import DetectionArray
+    units, seconds = sys.argv[1].split(","), float(sys.argv[2])
+    rospy.init_node("stamps", anonymous=True, disable_signals=True)
+    stamps = {u: [] for u in units}
+    for u in units:
+        rospy.Subscriber(f"/{u}/detector", DetectionArray,
+                         lambda m, u=u: stamps[u].append(m.header.stamp.to_sec()),
+                         queue_size=200)
+    deadline = time.time() + 60
+    while time.time() < deadline and not all(stamps.values()):
+        time.sleep(0.05)
+    start = time.time()
+    while time.time() - start < seconds:
+        time.sleep(0.05)
+    print(json.dumps(stamps))
+""")
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    walk = load_named_scenario(WALK).with_overrides(duration=8.0)
+    folder = tmp_path_factory.mktemp("psn")
+    record_scenario(walk, str(folder), (160, 120))
+    return folder, walk.layout.sensor_ids
+
+
+def test_every_unit_plays_the_same_recorded_instant_at_the_same_time(master, recorded):
+    folder, units = recorded
+    launch = subprocess.Popen(
+        ["roslaunch", "where_pkg", "psn.launch", "source:=openni2",
+         f"config:={folder / 'layout.yaml'}"], env=master, stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        out = subprocess.run([sys.executable, "-c", LISTENER, ",".join(units), str(LISTEN_S)],
+                             env=master, capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr[-3000:]
+        stamps = {u: np.array(v) for u, v in json.loads(out.stdout).items()}
+    finally:
+        stop_group(launch)
+    first = stamps[units[0]]
+    assert len(first) >= 0.8 * 30 * LISTEN_S, {u: len(v) for u, v in stamps.items()}
+    # The recorded pace: one frame every 1/30 s of the clock.
+    assert np.median(np.diff(first)) == pytest.approx(1 / 30, abs=1e-3)
+    for unit in units[1:]:
+        # Each stamp of one unit is a stamp of every other: the same instants, on one clock.
+        nearest = np.min(np.abs(first[:, None] - stamps[unit][None, :]), axis=1)
+        inside = (first > stamps[unit].min()) & (first < stamps[unit].max())
+        assert np.mean(nearest[inside] < 1e-3) >= 0.95, (unit, np.percentile(nearest, 90))
