@@ -6,13 +6,16 @@ import os
 import numpy as np
 import pytest
 import rospy
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import yaml
 from visualization_msgs.msg import Marker
 
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.tracking.global_tracker import Trails
 from where_pkg.visualisation.top_view import (KEPT, LEGEND_TEXT, MERGED, SENSOR, TopView,
-                                              label_levels, sensor_colour, text_size)
+                                              draw_text, label_levels, sensor_colour,
+                                              text_size)
 from where_pkg.ros.markers import NAME_M, label_width, where_markers
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -210,3 +213,52 @@ def test_top_view_labels_people_by_name_and_ties_merged_to_kept(paper_layout):
     row, col = view.pixel((2.0, 0.0))
     above = image[max(row - 60, 0):row - 20, col - 25:col + 25]
     assert colour_mask(above, KEPT).sum() > 20
+
+
+def _levels_pair_by_pair(centres, half_widths, half_height, step, gap=0.0):
+    """label_levels as first written, one pair of labels at a time: the reference."""
+    levels = []
+    if not half_widths:
+        return levels
+    centres = np.asarray(centres, dtype=float).reshape(len(half_widths), -1)
+    for i in range(len(centres)):
+        level = 0
+        while any(np.linalg.norm(centres[i, :-1] - centres[j, :-1])
+                  < half_widths[i] + half_widths[j] + gap
+                  and abs(centres[i, -1] + level * step - centres[j, -1] - levels[j] * step)
+                  < 2 * half_height + gap for j in range(i)):
+            level += 1
+        levels.append(level)
+    return levels
+
+
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(st.integers(0, 25), st.integers(1, 2), st.integers(0, 2 ** 32 - 1))
+def test_label_levels_are_the_pair_by_pair_ones(count, horizontal, seed):
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(0, 8, (count, horizontal + 1)).round(1)   # ties and touching
+    widths = rng.uniform(0.2, 1.5, count).round(1).tolist()
+    assert (label_levels(centres, widths, 0.2, 0.5, gap=0.1)
+            == _levels_pair_by_pair(centres, widths, 0.2, 0.5, gap=0.1))
+
+
+def _text_pixel_by_pixel(image, text, row, col, colour, scale):
+    """draw_text's glyphs as first written, one glyph pixel at a time: the reference."""
+    from where_pkg.visualisation.top_view import _GLYPHS, GLYPH_COLS
+
+    for k, char in enumerate(text.lower()):
+        for r, bits in enumerate(_GLYPHS.get(char, _GLYPHS["?"])):
+            for c in range(GLYPH_COLS):
+                if bits & (16 >> c):
+                    r0, c0 = row + r * scale, col + ((GLYPH_COLS + 1) * k + c) * scale
+                    image[max(r0, 0):max(r0 + scale, 0), max(c0, 0):max(c0 + scale, 0)] = colour
+
+
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(st.text(alphabet="abw0179 ?%Z-", max_size=6), st.integers(-30, 45),
+       st.integers(-40, 65), st.integers(1, 3))
+def test_text_is_drawn_as_glyph_pixel_by_glyph_pixel(text, row, col, scale):
+    fast, slow = np.zeros((40, 60, 3), np.uint8), np.zeros((40, 60, 3), np.uint8)
+    draw_text(fast, text, row, col, (200, 10, 30), scale)
+    _text_pixel_by_pixel(slow, text, row, col, (200, 10, 30), scale)
+    assert np.array_equal(fast, slow)

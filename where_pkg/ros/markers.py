@@ -5,7 +5,7 @@ What is drawn, by marker namespace:
 - ``sensors``: each sensor's id, once, above it, in the sensor's colour; ``views``: its view
   at maximum depth, in that colour; ``view_names``: "<id> view" inside the view.
 - ``people``: a cylinder per fused human; ``names``: only their global name (``?`` while
-  unconfirmed), lifted clear of close neighbours' (``render.label_levels``), with a
+  unconfirmed), lifted clear of close neighbours' (``top_view.label_levels``), with a
   ``name_leaders`` line down to the head when lifted.
 - ``provenance``: one text panel past the PSN's far (+x) side, a line per person: the kept
   unit/track and, after ``+``, the ones merged into it (it would not fit above close people).

@@ -8,6 +8,7 @@ replaced yellow boxes tied to them by a line; below the map, a legend and a scal
 """
 from __future__ import annotations
 
+import functools
 from typing import Sequence
 
 import numpy as np
@@ -111,19 +112,19 @@ def label_levels(centres, half_widths, half_height: float, step: float,
         return levels
     centres = np.asarray(centres, dtype=float).reshape(len(half_widths), -1)
     half_widths = np.asarray(half_widths, dtype=float)
+    # Which labels are close enough horizontally to clash, all pairs at once.
+    apart = centres[:, None, :-1] - centres[None, :, :-1]
+    near = (np.sqrt((apart * apart).sum(axis=-1))
+            < half_widths[:, None] + half_widths[None, :] + gap)
+    lifted = np.zeros(len(centres))          # the levels of the labels placed so far
     for i in range(len(centres)):
+        heights, lifts = centres[:i, -1][near[i, :i]], lifted[:i][near[i, :i]]
         level = 0
-        while True:
-            height = centres[i, -1] + level * step
-            clash = any(
-                np.linalg.norm(centres[i, :-1] - centres[j, :-1])
-                < half_widths[i] + half_widths[j] + gap
-                and abs(height - centres[j, -1] - levels[j] * step) < 2 * half_height + gap
-                for j in range(i))
-            if not clash:
-                break
+        while np.any(np.abs(centres[i, -1] + level * step - heights - lifts * step)
+                     < 2 * half_height + gap):
             level += 1
         levels.append(level)
+        lifted[i] = level
     return levels
 
 
@@ -141,12 +142,24 @@ def draw_text(image: np.ndarray, text: str, row: int, col: int, colour,
         rows, cols = text_size(text, scale)
         image[max(row - scale, 0):max(row + rows + scale, 0),
               max(col - scale, 0):max(col + cols + scale, 0)] = backdrop
+    height, width = image.shape[:2]
     for k, char in enumerate(text.lower()):
-        for r, bits in enumerate(_GLYPHS.get(char, _GLYPHS["?"])):
-            for c in range(GLYPH_COLS):
-                if bits & (16 >> c):
-                    r0, c0 = row + r * scale, col + ((GLYPH_COLS + 1) * k + c) * scale
-                    image[max(r0, 0):max(r0 + scale, 0), max(c0, 0):max(c0 + scale, 0)] = colour
+        # One masked copy per character (a label is drawn for every person, 10 times a
+        # second, in the fusion node's thread), not one per glyph pixel.
+        mask = _glyph_mask(char, scale)
+        c0 = col + (GLYPH_COLS + 1) * k * scale
+        r_lo, r_hi = max(row, 0), min(row + mask.shape[0], height)
+        c_lo, c_hi = max(c0, 0), min(c0 + mask.shape[1], width)
+        if r_lo < r_hi and c_lo < c_hi:
+            image[r_lo:r_hi, c_lo:c_hi][mask[r_lo - row:r_hi - row, c_lo - c0:c_hi - c0]] = colour
+
+
+@functools.lru_cache(maxsize=512)
+def _glyph_mask(char: str, scale: int) -> np.ndarray:
+    """(GLYPH_ROWS * scale, GLYPH_COLS * scale) bool: the glyph's pixels, each scale x scale."""
+    bits = _GLYPHS.get(char, _GLYPHS["?"])
+    small = np.array([[bool(b & (16 >> c)) for c in range(GLYPH_COLS)] for b in bits])
+    return np.repeat(np.repeat(small, scale, axis=0), scale, axis=1)
 
 
 class TopView:
