@@ -99,6 +99,10 @@ def test_an_id_switch():
     assert r.switches == 2
     assert r.moda == 1.0 and r.mota == pytest.approx(1 - 2 / 40)
     assert r.idf1 == pytest.approx(0.5)
+    # Two people for 20 frames of 1/30 s: 40/30 s of people, 1/45 person-minute.
+    assert r.person_minutes == pytest.approx(40 / 30 / 60)
+    assert r.switches_per_person_min == pytest.approx(2 / (40 / 30 / 60))
+    assert math.isnan(score(frames[:1]).switches_per_person_min)      # no time to count
 
 
 def test_unnamed_humans_are_new_each_frame():
@@ -212,12 +216,12 @@ def test_where_eval_bad_suite_exits_2(tmp_path):
 
 
 def test_tables_aggregate_over_seeds():
-    values = [0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 1, 0.05, 3]     # all but count exact
+    values = [0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 1, 0.05, 3, 0.25]     # all but count exact
     rows = [{"group": "base", "case": "c", "x": None, "seed": s, "method": "where",
              **dict(zip([m for m, _ in METRICS], [exact] + values)), "frames": 10}
             for s, exact in ((1, 0.5), (2, 1.0))]
     table = base_table(rows)
-    assert "| c | where | 50.0 % / 75.0 % |" in table and "| 4 | 2 | 0.050 | 6 |" in table
+    assert "| c | where | 50.0 % / 75.0 % |" in table and "| 4 | 2 | 0.050 | 6 | 0.250 |" in table
     sweep = [{**r, "group": "s", "x": 0.1} for r in rows]
     assert "| c | 0.1 | 75.0 % | 1.0000 |" in sweep_table(sweep, "s", "x")
 

@@ -22,7 +22,8 @@ from ..records import TruthFrame
 METRICS = (("count_exact_rate", "count exact"), ("count_mae", "count MAE"), ("moda", "MODA"),
            ("mota", "MOTA"), ("idf1", "IDF1"), ("precision", "precision"),
            ("recall", "recall"), ("false_merges", "false merges"),
-           ("duplicates", "duplicates"), ("rmse", "RMSE m"), ("switches", "ID switches"))
+           ("duplicates", "duplicates"), ("rmse", "RMSE m"), ("switches", "ID switches"),
+           ("switches_per_person_min", "switches per person-min"))
 
 
 def _motmetrics():
@@ -50,6 +51,10 @@ class RunResult:
     switches: int
     misses: int
     false_positives: int
+    #: Minutes of people seen, summed over them (the frames' seen people times the frame
+    #: period, the median step of the truth's stamps); and ID switches per such minute.
+    person_minutes: float = math.nan
+    switches_per_person_min: float = math.nan
 
     def to_dict(self) -> dict:
         """Every field, for CSV rows and tables."""
@@ -71,11 +76,15 @@ class RunScorer:
         # motmetrics 1.4 keeps ids as floats: names are numbered in order of appearance.
         self._truth_ids: dict[str, int] = {}
         self._track_ids: dict[object, int] = {}
+        self._stamps: list[float] = []
+        self._seen = 0                   # seen people, summed over the frames
 
     def add(self, fused: Sequence[FusedHuman], truth: TruthFrame) -> None:
         """Score one frame."""
         self.counts.add(fused, truth)
         seen = truth.seen()
+        self._stamps.append(truth.stamp)
+        self._seen += len(seen)
         truth_ids = [self._truth_ids.setdefault(p.id, len(self._truth_ids)) for p in seen]
         hypotheses = []
         for human in fused:
@@ -102,6 +111,9 @@ class RunScorer:
         else:
             row = dict.fromkeys(names, math.nan)
         objects, misses, fps = row["num_objects"], row["num_misses"], row["num_false_positives"]
+        steps = np.diff(self._stamps)
+        steps = steps[steps > 0]
+        minutes = self._seen * float(np.median(steps)) / 60.0 if len(steps) else math.nan
         moda = 1.0 - (misses + fps) / objects if objects else math.nan
         return RunResult(
             frames=counts.frames, truth=counts.truth,
@@ -110,7 +122,9 @@ class RunScorer:
             precision=row["precision"], recall=row["recall"],
             false_merges=counts.false_merges, duplicates=counts.duplicates, rmse=counts.rmse,
             switches=_whole(row["num_switches"]), misses=_whole(misses),
-            false_positives=_whole(fps))
+            false_positives=_whole(fps), person_minutes=minutes,
+            switches_per_person_min=(_whole(row["num_switches"]) / minutes if minutes > 0
+                                     else math.nan))
 
 
 def _whole(value: float) -> int:

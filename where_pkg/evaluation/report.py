@@ -18,7 +18,8 @@ from .suite import Suite
 #: Columns of the CSV, in order.
 CSV_FIELDS = ("group", "case", "x", "seed", "method", "sensors", "people", "frames", "truth",
               "count_exact_rate", "count_mae", "moda", "mota", "idf1", "precision", "recall",
-              "false_merges", "duplicates", "rmse", "switches", "misses", "false_positives")
+              "false_merges", "duplicates", "rmse", "switches", "switches_per_person_min",
+              "person_minutes", "misses", "false_positives")
 #: Metrics summed over seeds in tables (the rest are averaged).
 SUMMED = {"false_merges", "duplicates", "switches", "frames"}
 
@@ -71,7 +72,7 @@ def _cell(metric: str, value) -> str:
         return f"{100 * value:.1f} %"
     if metric in SUMMED:
         return str(int(value))
-    if metric in ("rmse", "count_mae"):
+    if metric in ("rmse", "count_mae", "switches_per_person_min"):
         return f"{value:.3f}"
     return f"{value:.4f}"
 
