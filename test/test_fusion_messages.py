@@ -51,11 +51,21 @@ def test_a_units_status_carries_what_the_rule_learnt_and_the_drops_by_reason():
     assert got["clock_skew_s"] == "unknown" and got["stamp_delay_s"] == "unknown"
 
 
+def fusion_times(latencies=()):
+    from where_pkg.live.stages import StageTimes
+    from where_pkg.ros.fusion_node import FUSION_STAGES
+
+    times = StageTimes(FUSION_STAGES)
+    for latency in latencies:
+        times.record(latency=latency)
+    return times
+
+
 def test_the_fusion_status_is_an_error_once_a_fusion_failed():
-    quiet = fusion_status("where", 0, None, [])
+    quiet = fusion_status("where", 0, None, fusion_times())
     assert quiet.level == DiagnosticStatus.OK and quiet.message == "method where"
     assert values(quiet) == {"fusion_errors": "0", "stamp_delay_s": "unknown"}
-    failed = fusion_status("paper", 2, 0.031, [0.001, 0.002, 0.003])
+    failed = fusion_status("paper", 2, 0.031, fusion_times([0.001, 0.002, 0.003]))
     assert failed.level == DiagnosticStatus.ERROR and "2 fusions failed" in failed.message
     got = values(failed)
     figures = (got["latency_p50_ms"], got["fusions"], got["stamp_delay_s"])
@@ -84,13 +94,10 @@ def test_where_is_built_from_the_core_and_can_be_sent(paper_layout):
 
 
 def test_the_fusion_status_gives_each_stage_time():
-    from where_pkg.live.stages import StageTimes
-    from where_pkg.ros.fusion_node import FUSION_STAGES
-
-    stages = StageTimes(FUSION_STAGES)
+    stages = fusion_times([0.004])
     stages.record(set_wait=0.012, queue=0.0002)
     stages.record(fuse=0.003, publish=0.0005)
-    got = values(fusion_status("where", 0, 0.02, [0.004], None, stages.diagnostic_values()))
+    got = values(fusion_status("where", 0, 0.02, stages))
     assert (got["set_wait_p50_ms"], got["queue_p99_ms"]) == ("12.000", "0.200")
     assert (got["fuse_p50_ms"], got["publish_p50_ms"]) == ("3.000", "0.500")
     assert got["latency_p50_ms"] == "4.000"

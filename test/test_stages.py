@@ -20,6 +20,7 @@ def test_only_the_window_is_kept_and_a_stage_left_out_has_no_figure():
     for value in (1.0, 1.0, 1.0, 0.001, 0.001, 0.001):
         stages.record(fuse=value)
     assert stages.percentiles() == {"fuse": pytest.approx((1.0, 1.0))}
+    assert (stages.count("fuse"), stages.count("wait")) == (3, 0)
     assert "wait_p50_ms" not in stages.diagnostic_values()
 
 

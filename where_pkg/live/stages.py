@@ -32,6 +32,10 @@ class StageTimes:
         for stage, value in seconds.items():
             self._times[stage].append(float(value))
 
+    def count(self, stage: str) -> int:
+        """How many times of ``stage`` are kept (at most the window)."""
+        return len(self._times[stage])
+
     def percentiles(self) -> dict[str, tuple[float, float]]:
         """Per stage with a time: (median, 99th percentile), milliseconds."""
         out = {}

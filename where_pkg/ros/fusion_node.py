@@ -90,7 +90,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 import rospy
@@ -118,11 +118,11 @@ from where_pkg.ros.convert import (detection_array_from_bytes, detections_from_m
                                    where_to_msg)
 from where_pkg.ros.markers import where_markers
 
-LATENCY_WINDOW = 300   # fusions kept for the latency figures in diagnostics
 #: The stages of a fusion, timed and reported in /diagnostics: the set's wait for its last
 #: frame (from the first), its wait for the fusion thread, the fusion (rule and global
-#: tracker), building and publishing /where.
-FUSION_STAGES = ("set_wait", "queue", "fuse", "publish")
+#: tracker), building and publishing /where; and the whole latency, from the arrival of the
+#: newest frame fused to /where sent.
+FUSION_STAGES = ("set_wait", "queue", "fuse", "publish", "latency")
 LOG_PERIOD = 5.0       # s: most one log line per unit and refusal reason in this time
 
 
@@ -185,7 +185,6 @@ class FusionNode:
         layout = self.layout = core.layout
         self.core = core
         self.live = core.live
-        self.latencies: list[float] = []
         self.stages = StageTimes(FUSION_STAGES)
         self.changed = threading.Condition()   # guards core's units, newest_arrival, logged
         self.newest_arrival = 0.0    # perf_counter of the newest frame taken
@@ -253,8 +252,7 @@ class FusionNode:
                 # The set is taken as its last frame completes it: a frame of the next round
                 # arriving before the fusion thread wakes belongs to the next set.
                 if self.live.due(now):
-                    waited = now - self.live.pending_since
-                    frames = self.core.take_set(now)
+                    frames, waited = self._take_set(now)
                     if frames is not None:
                         self.superseded += self.ready is not None
                         self.ready = (arrived, now, frames, waited, time.perf_counter())
@@ -315,8 +313,7 @@ class FusionNode:
                 return ready
             now = rospy.get_time()
             if self.live.due(now):          # by ~max_wait: a unit is late
-                waited = now - self.live.pending_since
-                frames = self.core.take_set(now)
+                frames, waited = self._take_set(now)
                 if frames is not None:
                     return self.newest_arrival, now, frames, waited, time.perf_counter()
                 continue
@@ -331,6 +328,12 @@ class FusionNode:
                 timeout = min(timeout, wait)
             self.changed.wait(timeout=max(timeout, 0.001))
         return None
+
+    def _take_set(self, now: float):
+        """The due set's frames (None: nothing newer, ``FusionCore.take_set``) and how long
+        it waited for its last frame after its first, under the lock."""
+        waited = now - self.live.pending_since
+        return self.core.take_set(now), waited
 
     def publish_idle(self, now: float) -> None:
         """An empty /where, stamped now: no unit is live ("no data", at ~idle_rate; an
@@ -358,9 +361,8 @@ class FusionNode:
         self.where_pub.publish(out)
         self.last_where = now
         published = time.perf_counter()
-        self.stages.record(fuse=fused - started, publish=published - fused)
-        self.latencies.append(published - arrived)
-        del self.latencies[:-LATENCY_WINDOW]
+        self.stages.record(fuse=fused - started, publish=published - fused,
+                           latency=published - arrived)
         if now - self.last_markers >= self.markers_period:
             self.last_markers = now
             self.publish_markers(humans, out.header.stamp)
@@ -392,27 +394,25 @@ class FusionNode:
                       for unit in health]
         sets = {"sets_superseded": self.superseded, "sets_not_newer": self.live.not_newer}
         out.status.append(fusion_status(self.core.method, self.fusion_errors, delay,
-                                        self.latencies, sets, self.stages.diagnostic_values()))
+                                        self.stages, sets))
         self.diag_pub.publish(out)
 
 
 def fusion_status(method: str, fusion_errors: int, stamp_delay: float | None,
-                  latencies: Sequence[float], counts: Mapping[str, int] | None = None,
-                  stage_values: Mapping[str, str] | None = None) -> DiagnosticStatus:
+                  times: StageTimes, counts: Mapping[str, int] | None = None
+                  ) -> DiagnosticStatus:
     """The fusion's /diagnostics entry: the method, fusions that failed (ERROR if any), the
-    PSN's median stamp delay, the latency of the last fusions (seconds each), ``counts``
-    (such as sets of frames not fused) and the stage times (``StageTimes`` values)."""
-    latency = np.array(latencies, dtype=float) * 1000.0
+    PSN's median stamp delay, ``counts`` (such as sets of frames not fused), and the times
+    of the last fusions (``FUSION_STAGES``: each stage's and the latency's p50 and p99, and
+    ``fusions``, how many are counted)."""
     fusion = DiagnosticStatus(name="where_fusion: fusion", level=DiagnosticStatus.OK,
                               message=f"method {method}")
     values = {"fusion_errors": str(fusion_errors),
               "stamp_delay_s": "unknown" if stamp_delay is None else f"{stamp_delay:.4f}"}
     values.update({k: str(v) for k, v in (counts or {}).items()})
-    values.update(stage_values or {})
-    if len(latency):
-        values.update({"latency_p50_ms": f"{np.median(latency):.3f}",
-                       "latency_p99_ms": f"{np.percentile(latency, 99):.3f}",
-                       "fusions": str(len(latency))})
+    values.update(times.diagnostic_values())
+    if times.count("latency"):
+        values["fusions"] = str(times.count("latency"))
     if fusion_errors:
         fusion.level = DiagnosticStatus.ERROR
         fusion.message += f"; {fusion_errors} fusions failed (see the log)"
