@@ -115,9 +115,8 @@ def parse_span(value: Any, where: str, positive: bool = False,
     """A ``[min, max]`` range of finite numbers, min <= max (``strict``: min < max; a
     single number is min = max, so never strict); both > 0 if ``positive``, else (unless
     ``strict``, where negatives are fine) >= 0. ConfigError naming ``where``."""
-    lo, hi = ((value, value) if not isinstance(value, (list, tuple))
-              else _setting(tuple[float, float], value, where, None))
-    lo, hi = _setting(float, lo, where, None), _setting(float, hi, where, None)
+    lo, hi = (_setting(tuple[float, float], value, where, None)
+              if isinstance(value, (list, tuple)) else (_setting(float, value, where, None),) * 2)
     order = "min < max" if strict else "min <= max"
     if not (lo < hi if strict else lo <= hi):
         raise ConfigError(f"{where}: need [min, max] with {order}, got {value!r}")

@@ -58,9 +58,11 @@ def playback_clock(headers: Sequence[OniHeader], start: float, offset: float = 0
     if not headers:
         raise ConfigError("playback: no recording to play")
     first = min(h.first_timestamp_us for h in headers) / 1e6
-    length = max(_span(h) for h in headers) if not shared_clock(headers) else (
-        max(h.last_timestamp_us for h in headers) / 1e6 - first
-        + 1.0 / max(max(h.fps for h in headers), 1))
+    if shared_clock(headers):       # from the earliest frame to one after the latest
+        length = (max(h.last_timestamp_us for h in headers) / 1e6 - first
+                  + 1.0 / max(max(h.fps for h in headers), 1))
+    else:                           # each on its own clock: the longest pass
+        length = max(_span(h) for h in headers)
     if not 0.0 <= offset < length:
         raise ConfigError(f"start_offset: must be in [0, {length:.3f}) s (the recordings' "
                           f"length), got {offset!r}")

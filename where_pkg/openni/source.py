@@ -425,14 +425,20 @@ def empty_room_frames(path: str | os.PathLike, size: Sequence[int],
     """The depth frames (uint16 mm) of a recording of the empty room, at most ``limit``,
     for a unit capturing at ``size`` (width, height); OpenNIError naming the file if it
     cannot be played, holds no frame, or is of another size."""
-    frames = []
     with open_oni(path) as source:
         if tuple(source.intrinsics.size) != tuple(size):
             raise OpenNIError(f"{os.fspath(path)}: an empty room of "
                               f"{source.intrinsics.width}x{source.intrinsics.height}, but the "
                               f"unit captures {size[0]}x{size[1]}")
-        while len(frames) < limit and (frame := source.read()) is not None:
-            frames.append(frame.depth.copy())
+        return first_frames(source, limit, "of the empty room in it")
+
+
+def first_frames(source: DepthSource, limit: int, what: str) -> list[np.ndarray]:
+    """The depth images (each its own copy) of the next ``limit`` frames of ``source``, or
+    as many as it has; OpenNIError naming the source and ``what`` was wanted if none."""
+    frames = []
+    while len(frames) < limit and (frame := source.read()) is not None:
+        frames.append(frame.depth)
     if not frames:
-        raise OpenNIError(f"{os.fspath(path)}: no frame of the empty room in it")
+        raise OpenNIError(f"{source.uri}: no frame {what}")
     return frames

@@ -379,15 +379,15 @@ class WorldFollower:
         with self._new:
             while True:
                 latest = self._latest
-                if latest is not None and self._is_next(latest[0].to_sec()):
+                fresh = latest is not None and is_next_world_frame(
+                    latest[0].to_sec(), self._taken, self.min_step)
+                if fresh:
+                    self._taken = latest[0].to_sec()
                     break
                 left = deadline - time.monotonic()
                 if left <= 0.0:
                     break
                 self._new.wait(left)
-            fresh = latest is not None and self._is_next(latest[0].to_sec())
-            if fresh:
-                self._taken = latest[0].to_sec()
         if latest is None:
             rospy.loginfo_throttle(5.0, "where_unit %s: waiting for %s", self.sensor,
                                    PEOPLE_TOPIC)
@@ -398,9 +398,6 @@ class WorldFollower:
                                    "publishing", self.sensor, PEOPLE_TOPIC, age)
             return None
         return latest if fresh else None
-
-    def _is_next(self, stamp: float) -> bool:
-        return is_next_world_frame(stamp, self._taken, self.min_step)
 
 
 def is_next_world_frame(stamp: float, taken: float | None, min_step: float) -> bool:
@@ -509,17 +506,14 @@ def learn_empty_room(unit: DepthUnit, source, empty_room: str | None,
     recording, else from the source's first ``~background_frames`` frames (taken as the
     empty room, not published), else none (the detector learns it as frames come: the
     farther stable reading at each pixel)."""
-    from where_pkg.openni.source import OpenNIError, empty_room_frames
+    from where_pkg.openni.source import empty_room_frames, first_frames
 
     if empty_room is not None:
         frames = empty_room_frames(empty_room, source.intrinsics.size)
         what = f"{len(frames)} frames of {empty_room}"
     elif config.background_frames:
-        frames = []
-        while len(frames) < config.background_frames and (frame := source.read()) is not None:
-            frames.append(frame.depth.copy())
-        if not frames:
-            raise OpenNIError(f"{source.uri}: no frame to learn the empty room from")
+        frames = first_frames(source, config.background_frames,
+                              "to learn the empty room from")
         what = f"the first {len(frames)} frames of {source.uri} (not published)"
     else:
         rospy.loginfo("where_unit %s: no empty room given (~background_oni or "
