@@ -286,6 +286,10 @@ def require(condition: bool, where: str, key: str, value: Any, expectation: str)
         raise ConfigError(f"{key_path(where, key)}: {expectation}, got {value!r}")
 
 
+#: The exit status of a program or node that refuses its settings or files.
+REFUSED_EXIT = 2
+
+
 def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = None) -> int:
     """The one error exit of the mains: ``program: problem`` on stderr (and to ``fatal``, a
     node's rospy.logfatal, for its log), and the exit status 2 of settings or files
@@ -294,7 +298,7 @@ def refused(program: str, problem: Any, fatal: Callable[[str], Any] | None = Non
     if fatal is not None:
         fatal(message)
     print(message, file=sys.stderr)
-    return 2
+    return REFUSED_EXIT
 
 
 __all__ = ["ConfigError", "find_file", "key_path", "parse_settings", "read_yaml",

@@ -53,7 +53,8 @@ import roslaunch.core
 import roslaunch.scriptapi
 import rospy
 
-from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
+from where_pkg.config import (REFUSED_EXIT, ConfigError, parse_settings, refused, setting,
+                              settings_keys)
 from where_pkg.openni.oni_file import OniFormatError, read_oni_header
 from where_pkg.openni.playback import (SHARED_CLOCK_SPREAD_S, PlaybackClock, origins,
                                        playback_clock, shared_clock)
@@ -63,8 +64,6 @@ from where_pkg.ros.unit_node import (SCENARIO_PARAM, empty_room_target, openni_t
                                      unit_config)
 from where_pkg.sim.single import load_named_scenario
 
-#: A unit's exit code when it refuses to run (config.refused): not restarted.
-REFUSED_EXIT = 2
 #: How often the units' processes are looked at, seconds.
 SUPERVISE_PERIOD_S = 0.2
 #: The node each sensor gets, and its name inside the sensor's namespace.
@@ -112,9 +111,9 @@ class LauncherConfig:
         if self.playback is None:
             return self
         clock = self.playback
+        # Each recorded unit's playback_origin is its own (unit_nodes, from ``origins``).
         params = {**self.unit_params, "playback_start": now + self.start_lead,
-                  "playback_origin": clock.origin, "playback_speed": clock.speed,
-                  "playback_length": clock.length}
+                  "playback_speed": clock.speed, "playback_length": clock.length}
         return dataclasses.replace(self, unit_params=params)
 
 
