@@ -94,9 +94,8 @@ class ZoneSettings:
 
     def validate(self, where: str) -> None:
         """A circle or a polygon, not both, not half a circle."""
-        circle = self.center is not None and self.radius is not None
-        polygon = self.polygon is not None and self.center is None and self.radius is None
-        if not (circle and self.polygon is None) and not polygon:
+        given = (self.center is not None, self.radius is not None, self.polygon is not None)
+        if given not in ((True, True, False), (False, False, True)):
             raise ConfigError(f"{where}: need {{center: [x, y], radius: r}} or {{polygon: "
                               f"[[x, y], ...]}} in psn metres, got {settings_to_dict(self)!r}")
 
