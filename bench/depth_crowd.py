@@ -41,8 +41,9 @@ fused person to the person at least 60 % visible matched to them (one to one, wi
 People side by side (issue 17): per unit and frame, every two people whose torsos stand
 0.35-0.9 m apart on the floor and who are both at least 60 % visible to that unit is a
 *pair*; the pair is *kept apart* when both have a detection of their own within 0.35 m
-(detections and people matched one to one). A person is *reported twice*
-when two of the unit's detections within 0.5 m have them as their nearest person.
+(detections and people matched one to one). A person is *reported twice* when they have
+a detection of their own and are also the nearest person, within 0.5 m, of a detection
+matched to no one.
 ``--spacing`` reruns each scenario with its walkers' ``min_spacing`` set to each value
 (and ``--people`` with that many walkers), for a table of pairs kept apart by distance.
 
@@ -134,36 +135,39 @@ def classify(people: np.ndarray, dets: np.ndarray, pieces: np.ndarray) -> list[s
     return out
 
 
-def twice_reported(people: np.ndarray, dets: np.ndarray) -> int:
-    """People (floor xy (n, 2)) who are the nearest person of two or more detections (floor
-    xy) within :data:`NEAR`: one unit reporting them twice."""
-    if len(dets) < 2 or len(people) == 0:
-        return 0
-    d = np.hypot(*(dets[:, None, :] - people[None, :, :]).transpose(2, 0, 1))
-    nearest = np.argmin(d, axis=1)
-    own = nearest[d[np.arange(len(dets)), nearest] <= NEAR]
-    return int(np.count_nonzero(np.bincount(own) >= 2))
-
-
-def matched(people: np.ndarray, dets: np.ndarray) -> np.ndarray:
-    """(n,) whether each person (floor xy) has a detection of their own: detections and
-    people matched one to one (least total distance), a match no farther than :data:`HIT`.
+def matching(people: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """(m,) the person each detection (floor xy) stands for, -1 for none: detections and
+    people (floor xy) matched one to one (least total distance), no farther than :data:`HIT`.
 
     Unlike :func:`classify`'s nearest rule, a detection 0.25 m from its person and 0.2 m
     from a third one still counts for its person, as in MOTA's matching."""
-    hit = np.zeros(len(people), dtype=bool)
+    owner = np.full(len(dets), -1)
     if len(dets) and len(people):
         d = np.hypot(*(dets[:, None, :] - people[None, :, :]).transpose(2, 0, 1))
         rows, cols = linear_sum_assignment(np.where(d <= HIT, d, 1e6))
-        hit[cols[d[rows, cols] <= HIT]] = True
-    return hit
+        good = d[rows, cols] <= HIT
+        owner[rows[good]] = cols[good]
+    return owner
+
+
+def twice_reported(people: np.ndarray, dets: np.ndarray, owner: np.ndarray) -> int:
+    """People (floor xy) with a detection of their own (``owner`` from :func:`matching`)
+    who are also the nearest person, within :data:`NEAR`, of a detection matched to no one:
+    one unit reporting them twice."""
+    spare = np.flatnonzero(owner < 0)
+    if len(spare) == 0 or len(people) == 0:
+        return 0
+    d = np.hypot(*(dets[spare, None, :] - people[None, :, :]).transpose(2, 0, 1))
+    nearest = np.argmin(d, axis=1)
+    twice = set(nearest[d[np.arange(len(spare)), nearest] <= NEAR].tolist())
+    return len(twice & set(owner[owner >= 0].tolist()))
 
 
 def side_by_side(people: np.ndarray, visible: np.ndarray, outcome: list[str],
                  own: np.ndarray, tally: collections.Counter) -> None:
     """Count the unit's pairs (both at least :data:`PAIR_VISIBLE` visible, torsos within a
     :data:`PAIR_BANDS` band apart) into ``tally[(band, "pairs")]``, those it keeps apart
-    (both have a detection of their own, ``own`` from :func:`matched`) into
+    (both have a detection of their own, ``own``) into
     ``tally[(band, "apart")]``, and the :func:`classify` outcomes of the members missed in
     the others into ``tally[(band, outcome)]``."""
     seen = np.flatnonzero(visible >= PAIR_VISIBLE)
@@ -258,7 +262,10 @@ def run(sc, size: tuple[int, int]) -> dict:
             outcome = classify(people, dxy, cand)
             read = np.bincount(label[(label >= 0) & (depth > 0)].ravel(), minlength=len(bodies))
             share = np.zeros(len(bodies))
-            pairs["twice"] += twice_reported(people, dxy)
+            owner = matching(people, dxy)
+            own = np.zeros(len(people), dtype=bool)
+            own[owner[owner >= 0]] = True
+            pairs["twice"] += twice_reported(people, dxy, owner)
             pairs["unit_frames"] += 1
             for i, body in enumerate(bodies):
                 z = geo.to_optical(body.joint("torso"))[2]
@@ -283,7 +290,7 @@ def run(sc, size: tuple[int, int]) -> dict:
                 tally[(s, band, hider, what)] += 1
                 if what == "detected":
                     errors[band].append(float(np.min(np.hypot(*(dxy - people[i]).T))))
-            side_by_side(people, share, outcome, matched(people, dxy), pairs)
+            side_by_side(people, share, outcome, own, pairs)
             np.maximum(best, share, out=best)
         n += 1
         pts = np.array([lay.geometry(x.sensor).to_psn(np.array(x.position))[:2]
