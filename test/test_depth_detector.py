@@ -472,6 +472,18 @@ def test_people_counted_in_every_frame(name):
     assert len(names) == want     # nobody renamed
 
 
+def assert_each_person_found_alone(case: Case, step: Step) -> None:
+    """One detection per person of the scene, each nearer to its own person than to anyone
+    else and within the scene's ``floor_error`` of their torso on the floor."""
+    expect = case.spec["expect"]
+    assert len(step.found) == expect["count"], (step.frame, [d.position for d in step.found])
+    pos = np.array([d.position for d in step.found])
+    floor = np.hypot(pos[:, None, 0] - step.torso[None, :, 0],
+                     pos[:, None, 2] - step.torso[None, :, 2])
+    assert sorted(np.argmin(floor, axis=1).tolist()) == list(range(expect["count"]))
+    assert floor.min(axis=0).max() <= expect["floor_error"], (step.frame, floor.min(axis=0))
+
+
 def test_half_hidden_person_behind_another_found_at_their_torso():
     # Each far person 0.65-0.8 m behind a nearer one is half hidden by them: found as their
     # own detection (not merged into the nearer one's), its centre placed from the edge
@@ -482,13 +494,18 @@ def test_half_hidden_person_behind_another_found_at_their_torso():
     for step in play(case):
         visible = unoccluded_fraction(case, step)
         assert all(lo <= visible[i] <= hi for i in expect["hidden"]), visible
-        assert len(step.found) == expect["count"], (step.frame, [d.position for d in step.found])
-        pos = np.array([d.position for d in step.found])
-        floor = np.hypot(pos[:, None, 0] - step.torso[None, :, 0],
-                         pos[:, None, 2] - step.torso[None, :, 2])
-        # Every person has their own detection, nearer to them than to anyone else.
-        assert sorted(np.argmin(floor, axis=1).tolist()) == list(range(expect["count"]))
-        assert floor.min(axis=0).max() <= expect["floor_error"], (step.frame, floor.min(axis=0))
+        assert_each_person_found_alone(case, step)
+
+
+def test_people_close_one_behind_the_other_are_two():
+    # Walking 0.46 m apart, the farther one taller and to one side: their shoulders and arms
+    # come within a cell or two on the floor grid, and must not join them (issue 17: two
+    # people >= 0.45 m apart and >= 60 % visible are two).
+    case = load_case("depth_behind_close")
+    for step in play(case):
+        visible = unoccluded_fraction(case, step)
+        assert visible.min() >= case.spec["expect"]["visible"], visible
+        assert_each_person_found_alone(case, step)
 
 
 @pytest.mark.parametrize("learn", [True, False])

@@ -107,7 +107,7 @@ class PieceGrid:
         self.area = np.bincount(self.cell_of, weights=area, minlength=size)
         self.top = _cell_max(self.cell_of, h, size).reshape(self.shape)
         self.occupied = self.area.reshape(self.shape) > 0
-        self._top3: np.ndarray | None = None    # 3x3 maximum of top, made when needed
+        self._bridged: np.ndarray | None = None  # top with its holes filled, when needed
 
     def piece_of_points(self) -> np.ndarray:
         """(N,) candidate person of each point (-1: none): components split by head peaks."""
@@ -165,9 +165,16 @@ class PieceGrid:
 
         A peak is a head of its own if it lies ``head_separation`` from every higher head and
         cannot be reached from any of them without going ``head_prominence`` below it (the
-        cells at least that high, holes of one cell bridged, do not connect them): two
-        heads side by side are parted by their shoulders, while one body's crescent of
-        visible surface, or its raised arm, is not.
+        cells at least that high do not connect them): two heads side by side are parted by
+        their shoulders, while one body's crescent of visible surface, or its raised arm,
+        is not.
+
+        Points far from the sensor leave empty cells between them: an empty cell takes the
+        grey closing (3x3) of the heights round it, which fills a hole between readings but
+        does not grow a body outwards. A cell with a reading keeps its own height, so that a
+        low reading between two people parts them. (A 3x3 maximum over every cell, as
+        before, let chains of empty cells, each bridged from another side, join people
+        0.45-0.6 m apart one behind the other: 6 % of such pairs in the paper layout.)
         """
         cfg = self.config
         kept = [peaks[0]]
@@ -177,15 +184,16 @@ class PieceGrid:
             if min(float(np.sum((p - q) ** 2)) for q in kept) < min_d2:
                 continue
             if window is None:
-                if self._top3 is None:
-                    self._top3 = ndimage.maximum_filter(self.top, size=3, mode="nearest")
+                if self._bridged is None:
+                    self._bridged = np.where(self.occupied, self.top, ndimage.grey_closing(
+                        self.top, size=3, mode="nearest"))
                 region = _dilate3(labels == comp)
                 rows, cols = np.nonzero(region)
                 r0, c0 = rows.min(), cols.min()
                 window = (slice(r0, rows.max() + 1), slice(c0, cols.max() + 1))
-                top3, inside = self._top3[window], region[window]
+                bridged, inside = self._bridged[window], region[window]
             level = self.top[p[0], p[1]] - cfg.head_prominence
-            parts = ndimage.label((top3 >= level) & inside, _CONNECT8)[0]
+            parts = ndimage.label((bridged >= level) & inside, _CONNECT8)[0]
             mine = parts[p[0] - r0, p[1] - c0]
             if all(parts[q[0] - r0, q[1] - c0] != mine for q in kept):
                 kept.append(p)
