@@ -32,8 +32,10 @@ def frames_of(scenario, camera):
 def test_played_back_recording_gives_the_same_detections(walk, tmp_path):
     """The .oni round trip through the real libOpenNI2 changes nothing the detector sees."""
     files = record_scenario(walk, str(tmp_path), (320, 240))
-    assert [os.path.basename(f) for f in files] == ["id1.oni", "id2.oni", "id3.oni", "id4.oni",
-                                                    "truth.jsonl", "layout.yaml"]
+    sensors = ["id1", "id2", "id3", "id4"]
+    assert [os.path.basename(f) for f in files] == (
+        [f"{s}.oni" for s in sensors] + [f"{s}.empty.oni" for s in sensors]
+        + ["truth.jsonl", "layout.yaml"])
     camera = SimDepthCamera(walk, "id3", walk.layout, (320, 240))
     direct_unit = DepthUnit("id3", walk.layout.geometry("id3"), camera.intrinsics)
     direct = [direct_unit.process(f, k / 30) for k, f in enumerate(frames_of(walk, camera))]
@@ -48,9 +50,43 @@ def test_played_back_recording_gives_the_same_detections(walk, tmp_path):
     for k, (a, b) in enumerate(zip(direct, played)):
         assert [(d.name, d.roi) for d in a] == [(d.name, d.roi) for d in b], f"frame {k}"
         assert np.allclose([d.position for d in a], [d.position for d in b], atol=1e-4)
-    with open(files[4], encoding="utf-8") as stream:
-        truth = list(read_truth(stream, files[4]))
+    truth_file = str(tmp_path / "truth.jsonl")
+    with open(truth_file, encoding="utf-8") as stream:
+        truth = list(read_truth(stream, truth_file))
     assert len(truth) == walk.n_frames and all(p.seen_by for t in truth for p in t.seen())
+    # Every person's height, as the world has it (the played truth publishes a head).
+    world = World(walk)
+    for frame in truth[:5]:
+        assert [p.height for p in frame.people] == pytest.approx(world.step().height.tolist())
+
+
+def test_a_recorded_scene_comes_with_its_empty_room(walk, tmp_path):
+    """Each sensor's empty room, named in the layout as its background_oni: learnt from it,
+    a unit finds the people standing still from the first frame, as a simulated unit does
+    from its renderings of the room."""
+    from where_pkg.layout import load_layout
+    from where_pkg.openni.source import empty_room_frames
+    from where_pkg.sim.scenario import scenario_from_dict
+
+    standing = scenario_from_dict({**walk.data, "people": [{"at": [3.0, 1.5]},
+                                                           {"at": [2.3, 0.5]}],
+                                   "duration": 1.0}, walk.source, walk.base_dir)
+    record_scenario(standing, str(tmp_path), (320, 240), empty_frames=12)
+    layout = load_layout(tmp_path / "layout.yaml")
+    assert layout.sensors["id3"].extra["background_oni"] == "id3.empty.oni"
+    room = empty_room_frames(tmp_path / "id3.empty.oni", (320, 240))
+    assert len(room) == 12
+    with open_oni(str(tmp_path / "id3.oni")) as source:
+        unit = DepthUnit("id3", standing.layout.geometry("id3"), source.intrinsics)
+        unit.learn_background(room)
+        found = []
+        while (frame := source.read()) is not None:
+            found.append(len(unit.process(frame.depth, frame.timestamp)))
+    assert found.count(2) >= 0.9 * len(found), found
+    record_scenario(standing, str(tmp_path / "none"), (320, 240), empty_frames=0)
+    assert not (tmp_path / "none" / "id3.empty.oni").exists()
+    assert "background_oni" not in load_layout(tmp_path / "none" / "layout.yaml").sensors[
+        "id3"].extra
 
 
 def test_rois_are_in_the_calibrations_image(walk):

@@ -39,6 +39,9 @@ class TruthPerson:
     floor: tuple[float, float, float]
     torso: tuple[float, float, float]
     seen_by: tuple[str, ...] = ()
+    #: Top of the head over the floor, metres, where the file gives it (where_record_oni
+    #: does: a played recording's truth is published with a head, as the world's people).
+    height: float | None = None
 
 
 @dataclass(frozen=True)
@@ -72,10 +75,17 @@ def _point(values: Iterable[float]) -> list[float]:
 def truth_to_json(frame: TruthFrame) -> dict:
     """The JSON object of one frame's ground truth."""
     return {"stamp": frame.stamp,
-            "people": [{"id": p.id, "floor": _point(p.floor), "torso": _point(p.torso),
-                        "seen_by": list(p.seen_by)} for p in frame.people],
+            "people": [_person_json(p) for p in frame.people],
             "sources": [{"sensor": s, "name": n, "person": person}
                         for (s, n), person in frame.sources.items()]}
+
+
+def _person_json(person: TruthPerson) -> dict:
+    out = {"id": person.id, "floor": _point(person.floor), "torso": _point(person.torso),
+           "seen_by": list(person.seen_by)}
+    if person.height is not None:
+        out["height"] = round(float(person.height), POSITION_DECIMALS)
+    return out
 
 
 def truth_from_json(obj: Any, where: str) -> TruthFrame:
@@ -85,10 +95,12 @@ def truth_from_json(obj: Any, where: str) -> TruthFrame:
     for i, p in enumerate(_list(obj["people"], f"{where}.people")):
         at = f"{where}.people[{i}]"
         _require_keys(p, ("id", "floor", "torso"), at)
+        height = p.get("height")
         people.append(TruthPerson(str(p["id"]), _numbers(p["floor"], 3, f"{at}.floor"),
                                   _numbers(p["torso"], 3, f"{at}.torso"),
                                   tuple(str(s) for s in _list(p.get("seen_by", []),
-                                                              f"{at}.seen_by"))))
+                                                              f"{at}.seen_by")),
+                                  None if height is None else _number(height, f"{at}.height")))
     sources = {}
     for i, src in enumerate(_list(obj.get("sources", []), f"{where}.sources")):
         _require_keys(src, ("sensor", "name", "person"), f"{where}.sources[{i}]")

@@ -30,6 +30,17 @@ def positive(text: str) -> float:
     return value
 
 
+def non_negative_int(text: str) -> int:
+    """An argparse type: a whole number >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``where_record_oni``."""
     parser = argparse.ArgumentParser(
@@ -58,6 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="--scenario: capture resolution (default: 320x240)")
     parser.add_argument("--duration", type=positive, metavar="S",
                         help="--scenario: seconds to record (default: the scenario's)")
+    parser.add_argument("--empty-frames", type=non_negative_int, default=30, metavar="N",
+                        help="--scenario: frames of the empty room per sensor, into "
+                             "OUT/<sensor>.empty.oni, named in OUT/layout.yaml as the "
+                             "sensor's background_oni (the unit learns its background from "
+                             "them); 0: none (default: 30)")
     parser.add_argument("--fps", type=positive, default=30.0,
                         help="frame rate, frames/s (default: 30)")
     parser.add_argument("--fov", type=float, nargs=2, default=(57.0, 43.0), metavar=("H", "V"),
@@ -221,11 +237,13 @@ def record_scenario_main(args: argparse.Namespace, parser: argparse.ArgumentPars
         scenario = load_named_scenario(args.scenario, "--scenario")
         if args.duration is not None:
             scenario = scenario.with_overrides(duration=args.duration)
-        files = record_scenario(scenario, args.output, (width, height), progress)
+        files = record_scenario(scenario, args.output, (width, height), progress,
+                                args.empty_frames)
     except ConfigError as err:
         return refused("where_record_oni", err)
     if not args.quiet:
-        print(f"where_record_oni: {scenario.n_frames} frames of {len(files) - 2} sensors "
+        print(f"where_record_oni: {scenario.n_frames} frames of "
+              f"{len(scenario.layout.sensor_ids)} sensors "
               f"({width}x{height}) of {args.scenario} in {time.monotonic() - started:.1f} s: "
               f"{', '.join(files)}", file=sys.stderr)
     return 0

@@ -7,8 +7,11 @@ pose, so the recordings are of one scene, frame by frame. Written into a folder:
 - ``<sensor>.oni`` for each sensor: the depth frames (libOpenNI2 plays them);
 - ``truth.jsonl``: per frame, everyone present and which sensors see them (at least
   ``MIN_VISIBLE`` of their whole image visible, their torso within the sensor's range);
-- ``layout.yaml``: the scenario's calibration with each sensor's ``oni: <sensor>.oni``, for
-  ``psn.launch source:=openni2 config:=<folder>/layout.yaml oni_dir:=<folder>``.
+- ``<sensor>.empty.oni`` (unless ``empty_frames`` is 0): the empty room, what the sensor
+  saw before anyone came in, for the unit to learn its background from;
+- ``layout.yaml``: the scenario's calibration with each sensor's ``oni: <sensor>.oni`` (and
+  ``background_oni: <sensor>.empty.oni``), for ``psn.launch source:=openni2
+  config:=<folder>/layout.yaml oni_dir:=<folder>``.
 """
 from __future__ import annotations
 
@@ -68,11 +71,18 @@ class VisibilityJudge:
         return [tuple(s) for s in out]
 
 
+#: Frames of the empty room recorded for each sensor by default (one second at 30 Hz; a
+#: simulated unit learns from as many renderings).
+EMPTY_FRAMES = 30
+
+
 def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None = None,
-                    progress: Callable[[int, int], None] | None = None) -> list[str]:
-    """Record one pass of ``scenario`` (its duration at its rate) into ``folder`` (created);
-    the files written. ``size`` is the capture resolution (default: each sensor's
-    calibrated image); ``progress(done, total)`` is called now and then."""
+                    progress: Callable[[int, int], None] | None = None,
+                    empty_frames: int = EMPTY_FRAMES) -> list[str]:
+    """Record one pass of ``scenario`` (its duration at its rate) into ``folder`` (created),
+    and ``empty_frames`` frames of the empty room per sensor; the files written. ``size``
+    is the capture resolution (default: each sensor's calibrated image);
+    ``progress(done, total)`` is called now and then."""
     os.makedirs(folder, exist_ok=True)
     layout = scenario.layout
     cameras = [(sid, SimDepthCamera(scenario, sid, layout, size)) for sid in layout.sensor_ids]
@@ -89,15 +99,22 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
             for writer, (_, camera) in zip(writers, cameras):
                 writer.write(camera.render(bodies), int(round(frame.time * 1e6)))
             truth.append(TruthFrame(frame.time, tuple(
-                TruthPerson(pid, tuple(floor), tuple(torso), sensors)
-                for pid, floor, torso, sensors in zip(
+                TruthPerson(pid, tuple(floor), tuple(torso), sensors, height)
+                for pid, floor, torso, sensors, height in zip(
                     frame.ids, frame.floor.tolist(), frame.torso.tolist(),
-                    judge.seen_by(bodies)))))
+                    judge.seen_by(bodies), frame.height.tolist()))))
             if progress is not None and (k % 30 == 29 or k + 1 == scenario.n_frames):
                 progress(k + 1, scenario.n_frames)
     finally:
         for writer in writers:
             writer.close()
+    # After the scene, so that its frames' noise is the same with or without them.
+    empty = {sid: os.path.join(folder, f"{sid}.empty.oni") for sid in layout.sensor_ids}
+    for sid, camera in cameras if empty_frames else ():
+        with OniWriter(empty[sid], camera.intrinsics.width, camera.intrinsics.height,
+                       fps=scenario.rate, fov_deg=tuple(camera.intrinsics.fov)) as writer:
+            for k in range(empty_frames):
+                writer.write(camera.render([]), int(round(k / scenario.rate * 1e6)))
     truth_path = os.path.join(folder, "truth.jsonl")
     with open(truth_path, "w", encoding="utf-8") as stream:
         write_truth(truth, stream)
@@ -106,6 +123,8 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
     calibration = scenario.written_layout.to_dict()
     for sid in layout.sensor_ids:
         calibration["sensors"][sid]["oni"] = f"{sid}.oni"
+        if empty_frames:
+            calibration["sensors"][sid]["background_oni"] = f"{sid}.empty.oni"
         calibration["sensors"][sid]["rate"] = float(scenario.rate)
         # Played back, each unit runs the depth detector, which reports body centres.
         calibration["sensors"][sid]["measurement"] = {"point": "centre"}
@@ -114,4 +133,6 @@ def record_scenario(scenario: Scenario, folder: str, size: Sequence[int] | None 
         stream.write(f"# The calibration of {scenario.source}, each sensor playing its "
                      f"recording (where_record_oni).\n")
         yaml.safe_dump(calibration, stream, sort_keys=False)
-    return [paths[sid] for sid in layout.sensor_ids] + [truth_path, layout_path]
+    return ([paths[sid] for sid in layout.sensor_ids]
+            + ([empty[sid] for sid in layout.sensor_ids] if empty_frames else [])
+            + [truth_path, layout_path])
