@@ -12,11 +12,13 @@
                         every unit shows the frame recorded at the same instant (stamped
                         with the time it plays at), skipping frames it is late for;
                         playback_speed:=0.5 or 2 plays slower or faster, start_offset:=S
-                        starts S seconds into the recordings.
+                        starts S seconds into the recordings. truth:=DIR/truth.jsonl (the
+                        truth where_record_oni wrote with them) plays that on /sim/people,
+                        on the same clock: where_eval live scores the played recording.
 
        roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim|openni2]
                  [sim_mode:=depth|detections] [depth_size:="[W, H]"] [oni_dir:=DIR]
-                 [loop:=true] [playback_speed:=X] [start_offset:=S]
+                 [loop:=true] [playback_speed:=X] [start_offset:=S] [truth:=FILE]
                  [publish_depth:=true] [method:=where|paper|distance]
                  [rviz:=true] [gestures:=true] [gestures_config:=FILE]
        gestures:=true   where_gestures evaluates /where and publishes /where/gestures.
@@ -46,6 +48,8 @@
        doc="source openni2, .oni: times the recorded pace (0.5 half speed, 2 double)"/>
   <arg name="start_offset" default="0.0"
        doc="source openni2, .oni: seconds into the recordings to start at"/>
+  <arg name="truth" default=""
+       doc="source openni2, .oni: a truth.jsonl of the recordings to play on /sim/people"/>
   <arg name="publish_depth" default="false"
        doc="true: each unit also publishes its depth image and camera info"/>
   <arg name="method" default="where"
@@ -69,6 +73,14 @@
   <!-- Ground truth on /sim/people: without it the simulated units see nobody. -->
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
         required="true" clear_params="true" if="$(eval arg('source') == 'sim')"/>
+
+  <!-- A played recording's truth on /sim/people, on the recordings' clock. -->
+  <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
+        required="true" clear_params="true"
+        if="$(eval arg('source') == 'openni2' and arg('truth') != '')">
+    <param name="truth" value="$(arg truth)"/>
+    <param name="layout_ns" value="/psn"/>
+  </node>
 
   <!-- /<id>/where_unit for every sensor id in /psn/sensors, publishing /<id>/detector.
        Required: it stops the units when it ends. It restarts a unit that dies itself. -->

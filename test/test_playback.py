@@ -1,13 +1,14 @@
 """The playback clock of a recorded PSN (where_pkg.openni.playback). Pure core, but for the
 recordings' headers, written by the package's own recorder."""
+import itertools
 import math
 
 import pytest
 
 from where_pkg.config import ConfigError
 from where_pkg.openni.oni_file import read_oni_header
-from where_pkg.openni.playback import (PlaybackClock, origins, pace, playback_clock,
-                                       shared_clock)
+from where_pkg.openni.playback import (PlaybackClock, clock_from_param, origins, pace,
+                                       playback_clock, schedule, shared_clock)
 
 
 def test_a_frame_plays_at_its_recorded_time_on_the_common_start():
@@ -36,6 +37,27 @@ def test_bad_clocks_are_refused():
         PlaybackClock(0.0, length=0.0)
 
 
+def test_a_schedule_plays_from_the_origin_and_loops_every_frame_again():
+    stamps = [0.0, 0.5, 1.0, 1.5]
+    clock = PlaybackClock(start=100.0, origin=0.5, speed=1.0, length=2.0)
+    assert list(schedule(stamps, clock)) == [(1, 100.0), (2, 100.5), (3, 101.0)]
+    looped = list(itertools.islice(schedule(stamps, clock, loop=True), 7))
+    # The second pass plays the frames before the origin too: 2 s of recording later.
+    assert looped[3:] == [(0, 101.5), (1, 102.0), (2, 102.5), (3, 103.0)]
+    assert [i for i, _ in schedule(stamps, PlaybackClock(0.0, 0.5), loop=True)] == [1, 2, 3]
+
+
+def test_a_clock_goes_through_the_parameter_server_and_back():
+    clock = PlaybackClock(start=100.0, origin=0.5, speed=2.0, length=2.0)
+    assert clock_from_param(clock.to_param(loop=True), "~clock") == (clock, True)
+    assert clock_from_param(PlaybackClock(1.0).to_param(False), "~clock") == (
+        PlaybackClock(1.0), False)
+    with pytest.raises(ConfigError, match=r"~clock: need a playback clock .* got 3"):
+        clock_from_param(3, "~clock")
+    with pytest.raises(ConfigError, match="~clock: speed: must be > 0, got -1.0"):
+        clock_from_param({"start": 0, "origin": 0, "speed": -1}, "~clock")
+
+
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     import os
@@ -46,7 +68,8 @@ def recorded(tmp_path_factory):
     from conftest import CONFIG
     walk = load_named_scenario(os.path.join(CONFIG, "scenarios", "paper_walk.yaml"))
     folder = tmp_path_factory.mktemp("psn")
-    files = record_scenario(walk.with_overrides(duration=1.0), str(folder), (160, 120))
+    files = record_scenario(walk.with_overrides(duration=1.0), str(folder), (160, 120),
+                            empty_frames=0)
     return [read_oni_header(f) for f in files if f.endswith(".oni")]
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from where_pkg.depth.recording import record_scenario
+from where_pkg.records import read_truth
 from where_pkg.sim.single import load_named_scenario
 
 from conftest import CONFIG, stop_group
@@ -69,3 +70,59 @@ def test_every_unit_plays_the_same_recorded_instant_at_the_same_time(master, rec
         nearest = np.min(np.abs(first[:, None] - stamps[unit][None, :]), axis=1)
         inside = (first > stamps[unit].min()) & (first < stamps[unit].max())
         assert np.mean(nearest[inside] < 1e-3) >= 0.95, (unit, np.percentile(nearest, 90))
+
+
+#: Listens to one unit's detector and /sim/people: their stamps, the people of each truth
+#: message, and the recordings' clock (a node of its own).
+TRUTH_LISTENER = textwrap.dedent("""
+    import json, sys, time
+    import rospy
+    from where_pkg.msg import DetectionArray
+    unit, seconds = sys.argv[1], float(sys.argv[2])
+    rospy.init_node("truth_stamps", anonymous=True, disable_signals=True)
+    got = {"unit": [], "truth": []}
+    rospy.Subscriber(f"/{unit}/detector", DetectionArray,
+                     lambda m: got["unit"].append(m.header.stamp.to_sec()), queue_size=200)
+    rospy.Subscriber("/sim/people", DetectionArray, lambda m: got["truth"].append(
+        [m.header.stamp.to_sec(), {h.name: [h.position.x, h.position.y] for h in m.humans}]),
+        queue_size=200)
+    deadline = time.time() + 60
+    while time.time() < deadline and not all(got.values()):
+        time.sleep(0.05)
+    start = time.time()
+    while time.time() - start < seconds:
+        time.sleep(0.05)
+    got["clock"] = rospy.get_param("/where_units/playback_clock")
+    print(json.dumps(got))
+""")
+
+
+def test_a_recordings_truth_plays_on_their_clock(master, recorded):
+    # psn.launch truth:= publishes the truth of recording time t on /sim/people when the
+    # units show their frames of time t, stamped alike: where_eval live can score it.
+    folder, units = recorded
+    with open(folder / "truth.jsonl", encoding="utf-8") as stream:
+        truth = {round(f.stamp, 4): f for f in read_truth(stream)}
+    launch = subprocess.Popen(
+        ["roslaunch", "where_pkg", "psn.launch", "source:=openni2",
+         f"config:={folder / 'layout.yaml'}", f"truth:={folder / 'truth.jsonl'}"],
+        env=master, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+        start_new_session=True)
+    try:
+        out = subprocess.run([sys.executable, "-c", TRUTH_LISTENER, units[0], str(LISTEN_S)],
+                             env=master, capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr[-3000:]
+        got = json.loads(out.stdout)
+    finally:
+        stop_group(launch)
+    unit, clock = np.array(got["unit"]), got["clock"]
+    assert len(got["truth"]) >= 0.8 * 30 * LISTEN_S, len(got["truth"])
+    for stamp, people in got["truth"]:
+        # Each truth message is the frame of its recording time, at a stamp a unit shows.
+        recorded_at = clock["origin"] + (stamp - clock["start"]) * clock["speed"]
+        frame = truth[round(recorded_at, 4)]
+        want = {p.id: p.floor[:2] for p in frame.people}
+        assert set(people) == set(want), (stamp, sorted(people), sorted(want))
+        assert max(np.hypot(*np.subtract(people[k], want[k])) for k in want) < 1e-3
+        if unit.min() < stamp < unit.max():
+            assert np.min(np.abs(unit - stamp)) < 1e-3, stamp

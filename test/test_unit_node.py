@@ -250,6 +250,35 @@ def test_scenario_is_found_by_bare_name_and_a_missing_one_is_named():
         load_named_scenario("nope.yaml", "~scenario")
 
 
+def test_a_recorded_truth_is_published_as_the_worlds_people(tmp_path):
+    from where_pkg.records import TruthFrame, TruthPerson, write_truth
+    from where_pkg.ros.sim_world_node import recorded_truth
+
+    person = TruthPerson("h01", (1.0, 2.0, 0.0), (1.0, 2.0, 1.0), ("id1",), 1.8)
+    path = tmp_path / "truth.jsonl"
+    with open(path, "w", encoding="utf-8") as stream:
+        write_truth([TruthFrame(0.0, (person,)), TruthFrame(1 / 30, ())], stream)
+    (stamp, people), (later, nobody) = recorded_truth(str(path))
+    assert (stamp, later, nobody) == (0.0, pytest.approx(1 / 30), [])
+    msg = detections_to_msg("sim", "psn", rospy.Time(5), people)
+    ids, torso, height = people_from_detections(detections_from_msg(msg))
+    assert (ids, torso.tolist(), height.tolist()) == (["h01"], [[1.0, 2.0, 1.0]], [1.8])
+    with open(path, "w", encoding="utf-8") as stream:
+        write_truth([TruthFrame(0.5, (TruthPerson("h02", (1, 2, 0), (1, 2, 1)),))], stream)
+    with pytest.raises(ConfigError, match=r"~truth: .*truth.jsonl: person 'h02' at stamp "
+                                          r"0.5 has no height; record the scene again"):
+        recorded_truth(str(path))
+    with pytest.raises(ConfigError, match=r"~truth: cannot read '.*nope.jsonl'"):
+        recorded_truth(str(tmp_path / "nope.jsonl"))
+    path.write_text("")
+    with pytest.raises(ConfigError, match="holds no frames"):
+        recorded_truth(str(path))
+    path.write_text('{"stamp": 0, "people": [{"id": "h01"}]}\n')
+    with pytest.raises(ConfigError, match=r"~truth: .*truth.jsonl:1.people\[0\]: missing "
+                                          r"key 'floor'"):
+        recorded_truth(str(path))
+
+
 def test_world_config():
     scenario, rate = world_config({}, WALK)
     assert rate == scenario.rate == 30.0

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 from ..config import ConfigError
 from .oni_file import OniHeader
@@ -47,6 +47,40 @@ class PlaybackClock:
         if t < self.origin - 1e-9:
             return None
         return self.start + (t - self.origin) / self.speed
+
+    def to_param(self, loop: bool) -> dict[str, Any]:
+        """The clock as a parameter-server value (where_units' ``~playback_clock``), with
+        whether the recordings loop; :func:`clock_from_param` reads it back."""
+        return {"start": self.start, "origin": self.origin, "speed": self.speed,
+                "length": self.length, "loop": bool(loop)}
+
+
+def clock_from_param(value: Any, where: str) -> tuple[PlaybackClock, bool]:
+    """The clock and loop flag of a :meth:`PlaybackClock.to_param` value; ConfigError
+    naming ``where`` and the value if it is not one."""
+    if not isinstance(value, Mapping) or not {"start", "origin", "speed"} <= set(value):
+        raise ConfigError(f"{where}: need a playback clock {{start, origin, speed, length, "
+                          f"loop}} (where_units sets it), got {value!r}")
+    try:
+        length = value.get("length")
+        clock = PlaybackClock(float(value["start"]), float(value["origin"]),
+                              float(value["speed"]), None if length is None else float(length))
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{where}: {err}") from err
+    return clock, bool(value.get("loop", False))
+
+
+def schedule(stamps: Sequence[float], clock: PlaybackClock, loop: bool = False
+             ) -> Iterator[tuple[int, float]]:
+    """(index, wall time due) of frames recorded at ``stamps`` (ascending, seconds on the
+    recordings' clock) in the order they play: those from the clock's origin on, then,
+    when ``loop`` (and the clock has a length), every frame again each pass."""
+    passes = range(10 ** 9) if loop and clock.length else range(1)
+    for k in passes:
+        for index, stamp in enumerate(stamps):
+            due = clock.due(stamp, k)
+            if due is not None:
+                yield index, due
 
 
 def playback_clock(headers: Sequence[OniHeader], start: float, offset: float = 0.0,

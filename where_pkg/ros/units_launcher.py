@@ -31,7 +31,10 @@ started, so that a configuration error is reported once and not respawned for ev
         at ``~playback_speed`` times the recorded pace; each unit stamps a frame with the
         time it plays at, and skips (and counts, ``skipped_late`` in its /diagnostics) a
         frame it is too late for. Recordings made together (``where_record_oni``) share
-        one time base.
+        one time base. This node then sets ``~playback_clock`` to that clock (``start``
+        wall seconds, ``origin`` recording seconds, ``speed``, ``length`` s, ``loop``):
+        ``where_sim_world _truth:=...`` plays the recording's truth on it, and anything
+        can turn a stamp into recording time, ``origin + (stamp - start) * speed``.
     ~output (str, default ``screen``): where the units' output goes, ``screen`` or ``log``.
 
 :ROS Subscribers:
@@ -66,6 +69,8 @@ from where_pkg.sim.single import load_named_scenario
 
 #: How often the units' processes are looked at, seconds.
 SUPERVISE_PERIOD_S = 0.2
+#: Where this node leaves the recordings' clock once it has started the units.
+PLAYBACK_CLOCK_PARAM = "~playback_clock"
 #: The node each sensor gets, and its name inside the sensor's namespace.
 PACKAGE, UNIT_TYPE, UNIT_NAME = "where_pkg", "where_unit", "where_unit"
 #: Unit parameters this node passes on to every unit when they are set here.
@@ -110,11 +115,11 @@ class LauncherConfig:
         ``now`` (wall seconds), every unit told the same start."""
         if self.playback is None:
             return self
-        clock = self.playback
+        clock = dataclasses.replace(self.playback, start=now + self.start_lead)
         # Each recorded unit's playback_origin is its own (unit_nodes, from ``origins``).
-        params = {**self.unit_params, "playback_start": now + self.start_lead,
+        params = {**self.unit_params, "playback_start": clock.start,
                   "playback_speed": clock.speed, "playback_length": clock.length}
-        return dataclasses.replace(self, unit_params=params)
+        return dataclasses.replace(self, unit_params=params, playback=clock)
 
 
 def launcher_config(params: Mapping[str, Any], layout_value: Any,
@@ -170,6 +175,9 @@ def main() -> int:
     """Start the units, wait for shutdown, stop them; 2 on a bad parameter or layout."""
     exit_on_help(__doc__)
     init_node("where_units")
+    # An earlier run's clock is not this one's (where_sim_world _truth:= waits for it).
+    if rospy.has_param(PLAYBACK_CLOCK_PARAM):
+        rospy.delete_param(PLAYBACK_CLOCK_PARAM)
     params = read_private_params(_KEYS)
     layout_ns = params.get("layout_ns", LauncherParams.layout_ns)
     try:
@@ -183,6 +191,9 @@ def main() -> int:
         rospy.logwarn("where_units: the recordings' first frames are more than %g s apart "
                       "(each on its device's own clock): they start together, aligned at "
                       "their first frames", SHARED_CLOCK_SPREAD_S)
+    if config.playback is not None:
+        rospy.set_param(PLAYBACK_CLOCK_PARAM, config.playback.to_param(
+            bool(config.unit_params.get("loop", False))))
     launch = roslaunch.scriptapi.ROSLaunch()
     launch.start()
     processes: list[list] = []

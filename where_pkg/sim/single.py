@@ -26,6 +26,7 @@ from ..geometry import SensorGeometry
 from ..config import ConfigError, find_file
 from ..paths import CONFIG_DIR
 from ..layout import Layout
+from ..records import TruthFrame
 from .body import JOINT_NAMES, BodyPose
 from .observe import Namer, Observer
 from .people import Crowd
@@ -196,6 +197,24 @@ def world_detections(frame: WorldFrame) -> list[Detection]:
     for pid, (x, y, _), joints in zip(frame.ids, frame.torso.tolist(), frame.joints.tolist()):
         out.append(Detection(WORLD_SENSOR, pid, (x, y, 0.0), (0.0, 0.0, 0.0, 0.0), 1.0,
                              tuple(map(tuple, joints)), JOINT_NAMES))
+    return out
+
+
+def truth_detections(frame: TruthFrame, where: str) -> list[Detection]:
+    """A recording's ground truth as the world's people (the /sim/people message): name =
+    person id, position = floor point, joints :data:`WORLD_JOINTS` (the torso centre and the
+    top of the head, so that it is judged as the world's own; no limbs: no simulated unit
+    can render them). ConfigError naming ``where`` and the person when the truth gives no
+    height (a file written before where_record_oni wrote one)."""
+    out = []
+    for person in frame.people:
+        if person.height is None:
+            raise ConfigError(f"{where}: person {person.id!r} at stamp {frame.stamp} has no "
+                              f"height; record the scene again with where_record_oni")
+        x, y, _ = person.floor
+        out.append(Detection(WORLD_SENSOR, person.id, (x, y, 0.0), (0.0, 0.0, 0.0, 0.0), 1.0,
+                             (tuple(person.torso), (x, y, float(person.height))),
+                             WORLD_JOINTS))
     return out
 
 
