@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import statistics
+import subprocess
 import time
 from typing import Callable, Mapping, Sequence
 
@@ -69,3 +72,14 @@ def master_up(uri: str) -> bool:
         return True
     except OSError:     # not listening yet
         return False
+
+
+def stop_launch(launch: subprocess.Popen, timeout: float = 20.0) -> None:
+    """Stop a roslaunch started with ``start_new_session=True``, and all it started: Ctrl-C
+    to its process group, SIGKILL if it is not gone within ``timeout`` seconds."""
+    os.killpg(launch.pid, signal.SIGINT)
+    try:
+        launch.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(launch.pid, signal.SIGKILL)
+        launch.wait()

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -37,7 +36,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 
-from bench_common import add_repeats, master_up, median_runs, wait_for  # noqa: E402
+from bench_common import add_repeats, master_up, median_runs, stop_launch, wait_for  # noqa: E402
 from where_pkg.ros.common import cpu_seconds, free_port  # noqa: E402
 
 SETTLE_S = 3.0      # after the first messages: the nodes' start-up transients pass
@@ -212,11 +211,7 @@ def main(argv=None) -> int:
         print(f"| capture stamp to /where received here | {r['p50']:.2f} | {r['p99']:.2f} |")
         return 0
     finally:
-        os.killpg(launch.pid, signal.SIGINT)
-        try:
-            launch.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(launch.pid, signal.SIGKILL)
+        stop_launch(launch)
 
 
 if __name__ == "__main__":

@@ -243,8 +243,8 @@ figures across days (the load average at the start and the end of the run is giv
 
 Accuracy is not measured here: `where_eval` measures it (scenario suites, calibration-error
 sweeps, recorded data; results in [docs/results.md](results.md)), and the accuracy probes
-`bench/depth_crowd.py`, `bench/unit_names.py` and `bench/self_calibration.py` are left out
-of `make bench`."""
+`bench/depth_crowd.py`, `bench/unit_names.py`, `bench/self_calibration.py` and
+`bench/playback_vs_live.py` are left out of `make bench`."""
 
 
 def shown_command(script: str, args: Sequence[str]) -> str:
