@@ -48,7 +48,7 @@
        doc="source openni2, .oni: times the recorded pace (0.5 half speed, 2 double)"/>
   <arg name="start_offset" default="0.0"
        doc="source openni2, .oni: seconds into the recordings to start at"/>
-  <arg name="truth" default=""
+  <arg name="truth" default="none"
        doc="source openni2, .oni: a truth.jsonl of the recordings to play on /sim/people"/>
   <arg name="publish_depth" default="false"
        doc="true: each unit also publishes its depth image and camera info"/>
@@ -77,7 +77,7 @@
   <!-- A played recording's truth on /sim/people, on the recordings' clock. -->
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
         required="true" clear_params="true"
-        if="$(eval arg('source') == 'openni2' and arg('truth') != '')">
+        if="$(eval arg('source') == 'openni2' and arg('truth') != 'none')">
     <param name="truth" value="$(arg truth)"/>
     <param name="layout_ns" value="/psn"/>
   </node>
