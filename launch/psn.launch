@@ -15,6 +15,8 @@
                         starts S seconds into the recordings. truth:=DIR/truth.jsonl (the
                         truth where_record_oni wrote with them) plays that on /sim/people,
                         on the same clock: where_eval live scores the played recording.
+       Relative paths (oni_dir, truth, a scenario path) are relative to the folder roslaunch
+       runs in.
 
        roslaunch where_pkg psn.launch [config:=FILE] [scenario:=FILE] [source:=sim|openni2]
                  [sim_mode:=depth|detections] [depth_size:="[W, H]"] [oni_dir:=DIR]
@@ -65,7 +67,11 @@
   <group ns="psn" clear_params="true">
     <rosparam command="load" file="$(arg config)"/>
   </group>
-  <param name="/sim/scenario" value="$(arg scenario)" if="$(eval arg('source') == 'sim')"/>
+  <!-- Relative paths given here are relative to the folder roslaunch runs in ($PWD): the
+       nodes run in ROS_HOME. A scenario given by name alone (paper_crowd) is looked up in
+       the package's config/scenarios. -->
+  <param name="/sim/scenario" if="$(eval arg('source') == 'sim')"
+         value="$(eval arg('scenario') if arg('scenario').startswith('/') or '/' not in arg('scenario') else optenv('PWD', '.') + '/' + arg('scenario'))"/>
   <!-- The depth human detector reports body centres: the layouts' default measurement
        (docs/method.md). Light simulated units (sim_mode detections) report the near
        surface; where learns that bias from the stream. -->
@@ -78,7 +84,7 @@
   <node pkg="where_pkg" type="where_sim_world" name="world" ns="sim" output="screen"
         required="true" clear_params="true"
         if="$(eval arg('source') == 'openni2' and arg('truth') != 'none')">
-    <param name="truth" value="$(arg truth)"/>
+    <param name="truth" value="$(eval arg('truth') if arg('truth').startswith('/') else optenv('PWD', '.') + '/' + arg('truth'))"/>
     <param name="layout_ns" value="/psn"/>
   </node>
 
@@ -92,7 +98,8 @@
     <param name="sim_mode" value="$(arg sim_mode)" if="$(eval arg('source') == 'sim')"/>
     <rosparam param="depth_size" subst_value="true"
               if="$(eval arg('source') == 'sim')">$(arg depth_size)</rosparam>
-    <param name="oni_dir" value="$(arg oni_dir)" if="$(eval arg('source') == 'openni2')"/>
+    <param name="oni_dir" if="$(eval arg('source') == 'openni2')"
+           value="$(eval arg('oni_dir') if arg('oni_dir').startswith('/') else optenv('PWD', '.') + '/' + arg('oni_dir'))"/>
     <param name="loop" value="$(arg loop)" if="$(eval arg('source') == 'openni2')"/>
     <param name="playback_speed" value="$(arg playback_speed)"
            if="$(eval arg('source') == 'openni2')"/>
