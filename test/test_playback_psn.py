@@ -18,26 +18,36 @@ from conftest import CONFIG, stop_group
 
 WALK = os.path.join(CONFIG, "scenarios", "paper_walk.yaml")
 LISTEN_S = 4.0
-#: Listens to every unit's detector and prints their stamps (a node of its own).
+#: Listens to DetectionArray topics (a node of its own) and prints, per topic, each message's
+#: stamp and its humans' floor points by name, and the recordings' clock.
 LISTENER = textwrap.dedent("""
     import json, sys, time
     import rospy
     from where_pkg.msg import DetectionArray
-    units, seconds = sys.argv[1].split(","), float(sys.argv[2])
+    topics, seconds = sys.argv[1].split(","), float(sys.argv[2])
     rospy.init_node("stamps", anonymous=True, disable_signals=True)
-    stamps = {u: [] for u in units}
-    for u in units:
-        rospy.Subscriber(f"/{u}/detector", DetectionArray,
-                         lambda m, u=u: stamps[u].append(m.header.stamp.to_sec()),
-                         queue_size=200)
+    got = {t: [] for t in topics}
+    for t in topics:
+        rospy.Subscriber(t, DetectionArray, lambda m, t=t: got[t].append(
+            [m.header.stamp.to_sec(), {h.name: [h.position.x, h.position.y] for h in m.humans}]),
+            queue_size=200)
     deadline = time.time() + 60
-    while time.time() < deadline and not all(stamps.values()):
+    while time.time() < deadline and not all(got.values()):
         time.sleep(0.05)
     start = time.time()
     while time.time() - start < seconds:
         time.sleep(0.05)
-    print(json.dumps(stamps))
+    print(json.dumps({"messages": got,
+                      "clock": rospy.get_param("/where_units/playback_clock", None)}))
 """)
+
+
+def listen(master, topics) -> dict:
+    """What LISTENER heard on ``topics`` for LISTEN_S seconds once each had a message."""
+    out = subprocess.run([sys.executable, "-c", LISTENER, ",".join(topics), str(LISTEN_S)],
+                         env=master, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -55,10 +65,8 @@ def test_every_unit_plays_the_same_recorded_instant_at_the_same_time(master, rec
          f"config:={folder / 'layout.yaml'}"], env=master, stdout=subprocess.DEVNULL,
         stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        out = subprocess.run([sys.executable, "-c", LISTENER, ",".join(units), str(LISTEN_S)],
-                             env=master, capture_output=True, text=True, timeout=120)
-        assert out.returncode == 0, out.stderr[-3000:]
-        stamps = {u: np.array(v) for u, v in json.loads(out.stdout).items()}
+        heard = listen(master, [f"/{u}/detector" for u in units])["messages"]
+        stamps = {u: np.array([m[0] for m in heard[f"/{u}/detector"]]) for u in units}
     finally:
         stop_group(launch)
     first = stamps[units[0]]
@@ -70,31 +78,6 @@ def test_every_unit_plays_the_same_recorded_instant_at_the_same_time(master, rec
         nearest = np.min(np.abs(first[:, None] - stamps[unit][None, :]), axis=1)
         inside = (first > stamps[unit].min()) & (first < stamps[unit].max())
         assert np.mean(nearest[inside] < 1e-3) >= 0.95, (unit, np.percentile(nearest, 90))
-
-
-#: Listens to one unit's detector and /sim/people: their stamps, the people of each truth
-#: message, and the recordings' clock (a node of its own).
-TRUTH_LISTENER = textwrap.dedent("""
-    import json, sys, time
-    import rospy
-    from where_pkg.msg import DetectionArray
-    unit, seconds = sys.argv[1], float(sys.argv[2])
-    rospy.init_node("truth_stamps", anonymous=True, disable_signals=True)
-    got = {"unit": [], "truth": []}
-    rospy.Subscriber(f"/{unit}/detector", DetectionArray,
-                     lambda m: got["unit"].append(m.header.stamp.to_sec()), queue_size=200)
-    rospy.Subscriber("/sim/people", DetectionArray, lambda m: got["truth"].append(
-        [m.header.stamp.to_sec(), {h.name: [h.position.x, h.position.y] for h in m.humans}]),
-        queue_size=200)
-    deadline = time.time() + 60
-    while time.time() < deadline and not all(got.values()):
-        time.sleep(0.05)
-    start = time.time()
-    while time.time() - start < seconds:
-        time.sleep(0.05)
-    got["clock"] = rospy.get_param("/where_units/playback_clock")
-    print(json.dumps(got))
-""")
 
 
 def test_a_recordings_truth_plays_on_their_clock(master, recorded):
@@ -109,15 +92,13 @@ def test_a_recordings_truth_plays_on_their_clock(master, recorded):
         env=master, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
         start_new_session=True)
     try:
-        out = subprocess.run([sys.executable, "-c", TRUTH_LISTENER, units[0], str(LISTEN_S)],
-                             env=master, capture_output=True, text=True, timeout=120)
-        assert out.returncode == 0, out.stderr[-3000:]
-        got = json.loads(out.stdout)
+        heard = listen(master, [f"/{units[0]}/detector", "/sim/people"])
     finally:
         stop_group(launch)
-    unit, clock = np.array(got["unit"]), got["clock"]
-    assert len(got["truth"]) >= 0.8 * 30 * LISTEN_S, len(got["truth"])
-    for stamp, people in got["truth"]:
+    clock, truth_messages = heard["clock"], heard["messages"]["/sim/people"]
+    unit = np.array([m[0] for m in heard["messages"][f"/{units[0]}/detector"]])
+    assert len(truth_messages) >= 0.8 * 30 * LISTEN_S, len(truth_messages)
+    for stamp, people in truth_messages:
         # Each truth message is the frame of its recording time, at a stamp a unit shows.
         recorded_at = clock["origin"] + (stamp - clock["start"]) * clock["speed"]
         frame = truth[round(recorded_at, 4)]
