@@ -235,5 +235,5 @@ class HumanDetector:
         a = zf * self._ka[flat]
         b = zf * self._kb[flat]
         surface = zf * zf * self._pixel_area * weight
-        pieces = pieces_of_points(flat, surface, h, a, b, cfg)
+        pieces = pieces_of_points(flat, surface, h, a, b, cfg, self.shape[1])
         return [] if pieces is None else self.measurer.measure(pieces, z)

@@ -92,7 +92,7 @@ class PieceGrid:
     """
 
     def __init__(self, a: np.ndarray, b: np.ndarray, h: np.ndarray, area: np.ndarray,
-                 config: DetectorConfig):
+                 config: DetectorConfig, cut: np.ndarray | None = None):
         self.config = config
         cell = config.cell
         ia = np.floor(a / cell).astype(np.intp)
@@ -107,6 +107,11 @@ class PieceGrid:
         self.area = np.bincount(self.cell_of, weights=area, minlength=size)
         self.top = _cell_max(self.cell_of, h, size).reshape(self.shape)
         self.occupied = self.area.reshape(self.shape) > 0
+        # Cells holding a point of the image's top row: their top is where the image cuts
+        # the body, not a head (a person near the sensor).
+        self.cut = (np.zeros(self.shape, dtype=bool) if cut is None else
+                    np.bincount(self.cell_of, weights=cut, minlength=size).reshape(self.shape)
+                    > 0)
         self._bridged: np.ndarray | None = None  # top with its holes filled, when needed
 
     def piece_of_points(self) -> np.ndarray:
@@ -187,6 +192,11 @@ class PieceGrid:
                 if self._bridged is None:
                     self._bridged = np.where(self.occupied, self.top, ndimage.grey_closing(
                         self.top, size=3, mode="nearest"))
+                    # Where the image's top row cuts a body (near the sensor) its height is
+                    # unknown, at least what is seen: no dip there, nor in the empty cells
+                    # beside (the cut row's points are as sparse as the others). One body's
+                    # cut outline, with a peak at each end, is then one person.
+                    self._bridged[self.cut | (_dilate3(self.cut) & ~self.occupied)] = np.inf
                 region = _dilate3(labels == comp)
                 rows, cols = np.nonzero(region)
                 r0, c0 = rows.min(), cols.min()
@@ -218,11 +228,14 @@ class PieceGrid:
 
 
 def pieces_of_points(flat: np.ndarray, surface: np.ndarray, h: np.ndarray, a: np.ndarray,
-                     b: np.ndarray, config: DetectorConfig) -> Pieces | None:
+                     b: np.ndarray, config: DetectorConfig, columns: int | None = None
+                     ) -> Pieces | None:
     """A frame's foreground points (working-grid pixel ``flat``, visible ``surface`` m^2,
     height ``h`` and floor coordinates ``a``, ``b``, m) grouped into the pieces that may be
-    people; None when no point is in one."""
-    piece = PieceGrid(a, b, h, surface, config).piece_of_points()
+    people; None when no point is in one. ``columns``: the working grid's width, to tell
+    the points of its top row (None: no row is taken as cut)."""
+    cut = None if columns is None else flat < columns
+    piece = PieceGrid(a, b, h, surface, config, cut).piece_of_points()
     inside = np.flatnonzero(piece >= 0)
     if len(inside) == 0:
         return None
