@@ -508,6 +508,15 @@ def test_people_close_one_behind_the_other_are_two():
         assert_each_person_found_alone(case, step)
 
 
+def test_person_near_the_sensor_cut_by_the_image_top_is_reported_once():
+    # Each end of the cut outline is a peak; the cut is no dip between them (issue 17: no
+    # person reported twice by one unit).
+    case = load_case("depth_near_cut")
+    counts = [len(step.found) for step in play(case)]
+    assert max(counts) == 1, counts
+    assert counts.count(1) >= 0.9 * len(counts), counts
+
+
 @pytest.mark.parametrize("learn", [True, False])
 def test_empty_room_gives_nothing(learn):
     case = load_case("depth_empty", learn=learn)
