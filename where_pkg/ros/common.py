@@ -8,6 +8,7 @@ import difflib
 import logging
 import math
 import os
+import signal
 import socket
 import sys
 import threading
@@ -52,13 +53,31 @@ class _RosoutHandler(logging.Handler):
 def init_node(name: str, **kwargs) -> None:
     """``rospy.init_node``, with the core's logging (the ``where_pkg`` loggers: a detector's
     warning, a disabled gesture evaluator) sent to rosout too: rospy forwards only its own
-    loggers' records, so these would reach neither /rosout nor the node's log file."""
+    loggers' records, so these would reach neither /rosout nor the node's log file.
+
+    Ctrl-C and SIGTERM shut the node down from a thread of its own, not inside the signal
+    handler: rospy's handler shuts down on the main thread wherever the signal lands, and
+    when that is inside ``publish`` it waits for the lock the interrupted call holds, for
+    ever (a unit left running after its launch ended, seen in CI)."""
     import rospy
 
+    own_handlers = "disable_signals" not in kwargs   # a caller's choice is kept
+    kwargs.setdefault("disable_signals", True)
     rospy.init_node(name, **kwargs)
+    if own_handlers and threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, _shutdown_elsewhere)
     core = logging.getLogger("where_pkg")
     if not any(isinstance(h, _RosoutHandler) for h in core.handlers):
         core.addHandler(_RosoutHandler())
+
+
+def _shutdown_elsewhere(signum, _frame) -> None:
+    """A signal handler: rospy's shutdown on another thread (see :func:`init_node`)."""
+    import rospy
+
+    threading.Thread(target=rospy.signal_shutdown, args=(f"signal-{signum}",),
+                     daemon=True).start()
 
 
 def known_params(params: Any, known: Collection[str], node: str) -> tuple[Any, str | None]:
