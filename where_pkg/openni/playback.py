@@ -5,7 +5,9 @@ with is skipped, not shown late). ROS-free: where_units plans the clock from the
 headers, each where_unit paces its frames by it."""
 from __future__ import annotations
 
+import itertools
 import math
+import time
 from dataclasses import dataclass
 from typing import Any, Iterator, Mapping, Sequence
 
@@ -75,7 +77,7 @@ def schedule(stamps: Sequence[float], clock: PlaybackClock, loop: bool = False
     """(index, wall time due) of frames recorded at ``stamps`` (ascending, seconds on the
     recordings' clock) in the order they play: those from the clock's origin on, then,
     when ``loop`` (and the clock has a length), every frame again each pass."""
-    passes = range(10 ** 9) if loop and clock.length else range(1)
+    passes = itertools.count() if loop and clock.length else range(1)
     for k in passes:
         for index, stamp in enumerate(stamps):
             due = clock.due(stamp, k)
@@ -134,3 +136,14 @@ def pace(due: float, now: float, period: float) -> float | None:
     if now > due + LATE_PERIODS * period:
         return None
     return max(due - now, 0.0)
+
+
+def wait_until_due(due: float, period: float) -> bool:
+    """Sleep until a frame due at wall time ``due`` is to be shown, and True; False at once
+    when it is too late for (:func:`pace`): it is skipped, not shown late."""
+    wait = pace(due, time.time(), period)
+    if wait is None:
+        return False
+    if wait > 0.0:
+        time.sleep(wait)
+    return True

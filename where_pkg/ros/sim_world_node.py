@@ -46,7 +46,7 @@ import rospy
 
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.msg import DetectionArray
-from where_pkg.openni.playback import PlaybackClock, clock_from_param, pace, schedule
+from where_pkg.openni.playback import PlaybackClock, clock_from_param, schedule, wait_until_due
 from where_pkg.records import RecordError, read_truth
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
                                   read_private_params, refuse_unknown_params, spin_at)
@@ -81,10 +81,6 @@ def world_config(params: Mapping[str, Any], default_scenario: Any = None
     parameter and the value if one is bad."""
     refuse_unknown_params(params, _KEYS)
     own = parse_settings(WorldParams, params, "~")
-    return _scenario_and_rate(own, default_scenario)
-
-
-def _scenario_and_rate(own: WorldParams, default_scenario: Any) -> tuple[Scenario, float]:
     value = own.scenario if own.scenario is not None else default_scenario
     if value is None:
         raise ConfigError(f"~scenario: not set, and no {SCENARIO_PARAM} either; give a scenario "
@@ -151,12 +147,9 @@ def play_truth(frames: list[tuple[float, list]], clock: PlaybackClock, loop: boo
     period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) if len(stamps) > 1 else 1 / 30
     skipped = 0
     for index, due in schedule(stamps, clock, loop):
-        wait = pace(due, time.time(), period)
-        if wait is None:
+        if not wait_until_due(due, period):
             skipped += 1
             continue
-        if wait > 0.0:
-            time.sleep(wait)
         if rospy.is_shutdown():
             return
         pub.publish(detections_to_msg(WORLD_SENSOR, frame_id, rospy.Time.from_sec(due),

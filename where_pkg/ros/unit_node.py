@@ -102,7 +102,7 @@ from where_pkg.depth.unit import DepthUnit, SimDepthCamera
 from where_pkg.config import ConfigError, find_file, parse_settings, refused, setting, settings_keys
 from where_pkg.layout import Layout
 from where_pkg.live.stages import StageTimes
-from where_pkg.openni.playback import PlaybackClock, pace
+from where_pkg.openni.playback import PlaybackClock, wait_until_due
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
 from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
@@ -465,12 +465,9 @@ def openni_unit(config: UnitConfig, layout: Layout) -> tuple[UnitNode, float | N
             due = clock.due(frame.timestamp, frame.loop)
             if due is None:
                 continue                              # before the start offset
-            wait = pace(due, time.time(), period)
-            if wait is None:
+            if not wait_until_due(due, period):
                 counts["skipped_late"] += 1
                 continue
-            if wait > 0.0:
-                time.sleep(wait)
             return rospy.Time.from_sec(due), frame.depth
         return None
 
