@@ -107,11 +107,7 @@ class PieceGrid:
         self.area = np.bincount(self.cell_of, weights=area, minlength=size)
         self.top = _cell_max(self.cell_of, h, size).reshape(self.shape)
         self.occupied = self.area.reshape(self.shape) > 0
-        # Cells holding a point of the image's top row: their top is where the image cuts
-        # the body, not a head (a person near the sensor).
-        self.cut = (np.zeros(self.shape, dtype=bool) if cut is None else
-                    np.bincount(self.cell_of, weights=cut, minlength=size).reshape(self.shape)
-                    > 0)
+        self._cut_points = cut      # (N,) on the image's top row, or None
         self._bridged: np.ndarray | None = None  # top with its holes filled, when needed
 
     def piece_of_points(self) -> np.ndarray:
@@ -196,7 +192,10 @@ class PieceGrid:
                     # unknown, at least what is seen: no dip there, nor in the empty cells
                     # beside (the cut row's points are as sparse as the others). One body's
                     # cut outline, with a peak at each end, is then one person.
-                    self._bridged[self.cut | (_dilate3(self.cut) & ~self.occupied)] = np.inf
+                    if self._cut_points is not None:
+                        cut = np.bincount(self.cell_of, weights=self._cut_points,
+                                          minlength=self.top.size).reshape(self.shape) > 0
+                        self._bridged[cut | (_dilate3(cut) & ~self.occupied)] = np.inf
                 region = _dilate3(labels == comp)
                 rows, cols = np.nonzero(region)
                 r0, c0 = rows.min(), cols.min()
