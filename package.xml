@@ -40,6 +40,8 @@
   <exec_depend>rviz</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-scipy</exec_depend>
+  <!-- where's compiled kernels; without it where runs its numpy reference, slower. -->
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numba</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pil</exec_depend>

@@ -31,7 +31,8 @@ MODULE_KEYS = {
     "rosgraph_msgs": "rosgraph_msgs", "dynamic_reconfigure": "dynamic_reconfigure",
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
     "matplotlib": "python3-matplotlib", "PIL": "python3-pil", "pytest": "python3-pytest",
-    "hypothesis": "python3-hypothesis", "setuptools": "python3-setuptools",
+    "hypothesis": "python3-hypothesis",
+    "numba": "python3-numba", "setuptools": "python3-setuptools",
     "catkin_pkg": "python3-catkin-pkg", "rospkg": "python3-rospkg",
     # PyPI's OpenNI2 bindings have no rosdep key; the library they load has.
     "openni": "libopenni2-dev",

@@ -30,7 +30,7 @@ else
     python3-visualization-msgs python3-diagnostic-msgs python3-tf2-ros
     python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev rviz"
 fi
-packages="$ros_packages python3-setuptools python3-rospkg python3-numpy python3-scipy
+packages="$ros_packages python3-setuptools python3-rospkg python3-numpy python3-scipy python3-numba
   python3-yaml python3-pytest python3-hypothesis python3-matplotlib python3-pil python3-pandas
   python3-xmltodict flake8 python3-pip libopenni2-0 libopenni2-dev cmake g++ make
   xvfb x11-apps imagemagick"

@@ -55,6 +55,17 @@ class AssociationMemory:
         return np.array([remembered.get(pair, 0.0) * credit
                          for pair in zip(i.tolist(), j.tolist())])
 
+    @staticmethod
+    def sorted_pairs(remembered: dict[tuple[int, int], float], n: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """The ``remembered`` pairs as sorted keys i * n + j and their strengths, for a
+        binary search in compiled code."""
+        keys = np.fromiter((i * n + j for i, j in remembered), dtype=np.int64,
+                           count=len(remembered))
+        strengths = np.fromiter(remembered.values(), dtype=float, count=len(remembered))
+        order = np.argsort(keys)
+        return keys[order], strengths[order]
+
     def _add(self, a: tuple, b: tuple, change: float) -> None:
         for one, two in ((a, b), (b, a)):
             partners = self.partners.setdefault(one, {})

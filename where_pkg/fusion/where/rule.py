@@ -18,7 +18,8 @@ from .errors import ErrorModel
 from .existence import SPLIT_RADIUS, ExistenceModel
 from .memory import AssociationMemory, PairHistory, multi_member_groups
 from .options import ISOLATION_RADIUS, WhereOptions
-from .visibility import SensorViews, log_probability
+from . import kernels
+from .visibility import LEAST_PROBABILITY, SensorViews, log_probability
 
 if TYPE_CHECKING:
     from ...layout import Layout
@@ -168,6 +169,17 @@ class WhereRule:
         a, b = a[keep], b[keep]
         if not len(a):
             return a, b, np.zeros(0)
+        miss = self.existence.miss_cost(np.ones(len(self.sensor_xy)))
+        fast = kernels.compiled()
+        if fast is not None:
+            e, v = self.errors, self.views
+            keys, strengths = self.memory.sorted_pairs(remembered, len(labels))
+            hope, cost = fast.groups_apart(
+                a, b, labels, position, cov, sensor, e.inflation, e.tail_share,
+                e.tail_variance, keys, strengths, self.options.memory_bonus, units, miss,
+                self.gate, v.packed, v.translation_sigma, v.rotation_sigma,
+                float(v.view_margin), LEAST_PROBABILITY)
+            return a[hope], b[hope], cost[hope]
         # Every pair of reports across each pair of groups (i < j).
         order = np.argsort(labels, kind="stable")
         start = np.cumsum(count) - count
@@ -199,7 +211,6 @@ class WhereRule:
                                         total[:, 0, 1], total[:, 1, 1]) / widen, worst)
         # The view evidence (the dearest part) only where the witnesses' absences could
         # outweigh the rest: at most each unit of either group a miss of the other's person.
-        miss = self.existence.miss_cost(np.ones(len(self.sensor_xy)))
         most = ((units[a] | units[b]) * miss[None]).sum(axis=1)
         hope = fused - credit < self.gate + most
         a, b, cost, pair_hope = a[hope], b[hope], (fused - credit)[hope], hope[pair]
@@ -221,6 +232,11 @@ class WhereRule:
         """Pairs' cost: -2 ln of their residual's likelihood (less its constant) under each
         unit's learnt error model, a Gaussian with a broad tail (jumps, wrong boxes): a
         large residual costs less than the Gaussian alone says, never less than the tail."""
+        fast = kernels.compiled()
+        if fast is not None:
+            e = self.errors
+            return fast.robust_d2(i, j, xy, cov, sensor, e.inflation, e.tail_share,
+                                  e.tail_variance)
         delta = xy[i] - xy[j]
         total = (cov[:, i] + cov[:, j]) * self.errors.inflation[sensor[i], sensor[j]]
         core = mahalanobis2(*delta.T, *total)
@@ -263,6 +279,12 @@ class WhereRule:
         """
         if not len(i):
             return np.zeros(0)
+        fast = kernels.compiled()
+        if fast is not None:
+            v = self.views
+            return fast.view_evidence(i, j, position, cov, sensor, v.packed,
+                                      v.translation_sigma, v.rotation_sigma,
+                                      float(v.view_margin), LEAST_PROBABILITY)
         a, b = sensor[i], sensor[j]
         var_i = 0.5 * (cov[0, i] + cov[2, i])
         var_j = 0.5 * (cov[0, j] + cov[2, j])

@@ -12,6 +12,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from ...detections import DetectionBatch
+from . import kernels
 
 if TYPE_CHECKING:
     from ...layout import Layout
@@ -52,6 +53,14 @@ class SensorViews:
         self.view_margin = view_margin
         self.translation_sigma = translation_sigma
         self.rotation_sigma = rotation_sigma_rad
+        #: The frustums packed for the compiled kernels, one row per sensor (a single array
+        #: is typed at each call in a fraction of the time of a tuple of arrays): position,
+        #: optical x, y, z axes, tan and cos of the half fields of view (horizontal,
+        #: vertical), depth range.
+        self.packed = np.ascontiguousarray(np.column_stack([
+            self.position, self.optical_x, self.optical_y, self.optical_z,
+            self.tan_half_hfov, self.cos_half_hfov, self.tan_half_vfov, self.cos_half_vfov,
+            self.depth_min, self.depth_max]), dtype=float)
 
     def border_cut(self, batch: DetectionBatch) -> tuple[np.ndarray, np.ndarray]:
         """How each detection's box is cut by the left or right image border.
@@ -116,11 +125,16 @@ class SensorViews:
         is); a negative ``margin`` asks instead for the centre that far inside, and
         ``vertical`` for the point (a torso centre) inside the vertical view too (a tilted
         unit sees only the head of someone close)."""
+        margin = self.view_margin if margin is None else margin
+        fast = kernels.compiled()
+        if fast is not None:
+            return fast.view_probability(points, sensors, sigma, self.packed,
+                                         self.translation_sigma, self.rotation_sigma,
+                                         float(margin), bool(vertical))
         x, z, rng = self._frustum(points, sensors)
         spread = np.sqrt(sigma ** 2 + self.translation_sigma ** 2
                          + (self.rotation_sigma * rng) ** 2)
         side = (self.tan_half_hfov[sensors] * z - x) * self.cos_half_hfov[sensors]
-        margin = self.view_margin if margin is None else margin
         p = (ndtr((side + margin) / spread)
              * ndtr((z - self.depth_min[sensors] + margin) / spread)
              * ndtr((self.depth_max[sensors] - z + margin) / spread))
@@ -147,6 +161,9 @@ class SensorViews:
         ``depth`` nearer stands, metres; inf where none is."""
         if not len(points) or not len(xy):
             return np.full(len(points), np.inf)
+        fast = kernels.compiled()
+        if fast is not None:
+            return fast.clearance(points, sensors, self.sensor_xy, xy, sensor_of, float(depth))
         origin = self.sensor_xy[sensors]
         # Each sensor's detections in a padded table, so every query meets only its own
         # sensor's: (S, most a sensor has, 2), NaN where a sensor has fewer.
