@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from where_pkg.fusion import Fuser
-from where_pkg.fusion.where import kernels
+from where_pkg.fusion.where import existence, kernels
 from where_pkg.fusion.where.errors import ErrorModel
 from where_pkg.fusion.where.rule import WhereRule
 from where_pkg.fusion.where.visibility import SensorViews
@@ -176,3 +176,24 @@ def test_groups_apart_matches_numpy(inputs, groups, gate):
     for want, got in zip(reference[:2], fast[:2]):
         np.testing.assert_array_equal(got, want)
     np.testing.assert_allclose(fast[2], reference[2], rtol=1e-9, atol=1e-9)
+
+
+@PROPERTY
+@given(st.integers(0, 200), st.integers(17, 60), st.floats(1.0, 8.0), st.booleans())
+def test_within_reach_matches_numpy(points, units, far, tree):
+    """Above DENSE_UNITS units, the (point, unit) pairs within a unit's far range: the
+    compiled loop, every distance in numpy, and the k-d tree (``tree``) alike."""
+    rng = np.random.default_rng(points * 100 + units)
+    sensors = {f"s{k}": {"position": [float(x), float(y), 1.5], "orientation": [0, 0, 0],
+                         "range": [0.5, far]}
+               for k, (x, y) in enumerate(rng.uniform(0, 30, (units, 2)))}
+    rule = WhereRule(layout_from_dict({"sensors": sensors}))
+    floor = np.column_stack([rng.uniform(-5, 35, (points, 2)), np.ones(points)])
+    dense = existence.DENSE_PAIRS
+    existence.DENSE_PAIRS = 0 if tree else dense
+    try:
+        reference, fast = both(lambda: rule.existence._within_reach(floor))
+    finally:
+        existence.DENSE_PAIRS = dense
+    for want, got in zip(reference, fast):
+        np.testing.assert_array_equal(got, want)

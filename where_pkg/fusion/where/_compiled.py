@@ -241,3 +241,27 @@ def groups_apart(a, b, labels, position, cov, sensor, inflation, tail_share, tai
                     i, j, position, cov, sensor, frustum, t_sigma, r_sigma, margin, least))
         cost[p] = fused - credit - evidence
     return hope, cost
+
+
+@njit(cache=True)
+def within_reach(points, sensor_xy, reach):
+    """(point, unit) pairs with the point at most ``reach`` from the unit on the floor, in
+    point then unit order (ExistenceModel._within_reach)."""
+    m, s = len(points), len(sensor_xy)
+    near = np.zeros((m, s), dtype=np.bool_)
+    total = 0
+    for k in range(m):
+        for u in range(s):
+            dx, dy = points[k, 0] - sensor_xy[u, 0], points[k, 1] - sensor_xy[u, 1]
+            if math.sqrt(dx ** 2 + dy ** 2) <= reach:
+                near[k, u] = True
+                total += 1
+    at = np.empty(total, dtype=np.intp)
+    units = np.empty(total, dtype=np.intp)
+    t = 0
+    for k in range(m):
+        for u in range(s):
+            if near[k, u]:
+                at[t], units[t] = k, u
+                t += 1
+    return at, units

@@ -51,6 +51,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..common import units_in_groups
+from . import kernels
 from .heights import Heights
 from .lifetimes import Lifetimes
 from .visibility import BODY_WIDTH, SensorViews
@@ -89,8 +90,10 @@ SPLIT_RADIUS = 1.0
 #: Frames a confirmed track that vanished is still taken to hide others: who stopped being
 #: reported (too close to a unit to be seen whole, say) may still stand there.
 GONE_FRAMES = 30
-#: Up to this many units every unit is tested for every point; above, only those in reach.
+#: Up to this many units every unit is tested for every point; above, only those in reach,
+#: by every point-to-unit distance up to this many of them, by a k-d tree beyond.
 DENSE_UNITS = 16
+DENSE_PAIRS = 2_000_000
 #: View probability above which a person may hide others from a unit.
 NEAR_VIEW = 0.01
 #: A track that moved farther than this since its last frame is taken as a new one, metres.
@@ -175,6 +178,13 @@ class ExistenceModel:
         if s <= DENSE_UNITS:
             return np.repeat(np.arange(m), s), np.tile(np.arange(s), m)
         reach = self.views.depth_max.max() + 1.0
+        fast = kernels.compiled()
+        if fast is not None:
+            return fast.within_reach(points, self.views.sensor_xy, reach)
+        if m * s <= DENSE_PAIRS:
+            # Every distance at once: cheaper than the tree's lists of a large frame.
+            gap = points[:, None, :2] - self.views.sensor_xy[None]
+            return np.nonzero(np.sqrt(gap[..., 0] ** 2 + gap[..., 1] ** 2) <= reach)
         lists = self.sensor_tree.query_ball_point(points[:, :2], reach)
         counts = np.fromiter((len(x) for x in lists), dtype=np.intp, count=m)
         units = (np.fromiter((u for x in lists for u in x), dtype=np.intp,
@@ -285,9 +295,13 @@ class ExistenceModel:
         groups = labels.max() + 1
         n_units = len(self.views.sensor_xy)
         units = units_in_groups(labels, sensor, groups, n_units)
-        # The clearest view each unit has of each group's place.
+        # The clearest view each unit has of each group's place (a maximum per run of
+        # sorted labels: np.maximum.at is slow on the rows of a large frame).
         clear = np.zeros((groups, n_units))
-        np.maximum.at(clear, labels, seen)
+        order = np.argsort(labels, kind="stable")
+        starts = np.flatnonzero(np.r_[True, np.diff(labels[order]) > 0])
+        clear[labels[order[starts]]] = np.maximum(
+            np.maximum.reduceat(seen[order], starts, axis=0), 0.0)
         # links[g, k]: k's reports within the gate of one of group g's, and the groups
         # they are in.
         links: dict[tuple[int, int], set[int]] = {}
