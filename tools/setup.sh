@@ -84,4 +84,8 @@ export PATH="/usr/bin:$PATH"   # Debian's ROS 1 is built for /usr/bin/python3
 echo "setup: building the catkin workspace in .ws/"
 catkin_make -C .ws -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release \
   > .ws/build.log 2>&1 || { tail -40 .ws/build.log >&2; echo "setup: catkin_make failed (full log: .ws/build.log)" >&2; exit 1; }
+# where's compiled kernels (numba): compiled once into their cache now, not by the first
+# node or test that fuses (about 10 s).
+/usr/bin/python3 -c "from where_pkg.fusion.where import kernels; print(kernels.describe())" \
+  || echo "setup: where's compiled kernels did not load; where runs its numpy reference" >&2
 echo "setup: ready. Use it with:  source tools/env.sh"

@@ -103,6 +103,7 @@ from visualization_msgs.msg import MarkerArray
 
 from where_pkg.cfg import FusionConfig
 from where_pkg.fusion import RULES
+from where_pkg.fusion.where import kernels
 from where_pkg.live.core import FusionCore
 from where_pkg.live.stages import StageTimes
 from where_pkg.geometry import OPTICAL_TO_BODY, rotation_to_quaternion
@@ -222,7 +223,8 @@ class FusionNode:
         self.worker = threading.Thread(target=self.fuse_forever, name="where_fusion",
                                        daemon=True)
         self.worker.start()
-        rospy.loginfo("where_fusion: %d units, method %s", len(self.subs), self.core.method)
+        rospy.loginfo("where_fusion: %d units, method %s (%s)", len(self.subs),
+                      self.core.method, kernels.describe())
 
     def on_reconfigure(self, config, _level):
         """dynamic_reconfigure: apply the requested settings, or keep the old ones and say

@@ -4,6 +4,11 @@ Imported only through kernels.py, which falls back to the numpy code beside each
 (the reference) when numba is missing or WHERE_KERNELS=numpy. Each loop does what its
 numpy twin does, operation for operation, so the two agree to rounding
 (test/test_kernels.py). No fastmath: it would reorder the sums and the two would differ.
+
+Each kernel has one signature, given here, with arrays of any layout (a view such as
+``position[:, :2]`` or a copy alike): numba compiles it, or loads it from its cache, when
+this module is imported (WhereRule's construction), never in the middle of a stream, where
+a new compilation would hold up a frame for a quarter of a second or more.
 """
 from __future__ import annotations
 
@@ -11,8 +16,11 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.core.types import boolean, float64, int64
 
 SQRT2 = math.sqrt(2.0)
+#: Argument types: any-layout float and index arrays, bool matrices.
+F1, F2, I1, B2 = float64[:], float64[:, :], int64[:], boolean[:, :]
 
 
 @njit(cache=True, inline="always")
@@ -45,7 +53,7 @@ def _probability_one(s, px, py, pz, sigma, frustum, t_sigma, r_sigma, margin, ve
     return p
 
 
-@njit(cache=True)
+@njit(float64[:](F2, I1, F1, F2, float64, float64, float64, boolean), cache=True)
 def view_probability(points, sensors, sigma, frustum, t_sigma, r_sigma, margin, vertical):
     out = np.empty(len(sensors))
     for k in range(len(sensors)):
@@ -77,7 +85,7 @@ def _view_evidence_one(a, b, position, cov, sensor, frustum, t_sigma, r_sigma, m
     return 2.0 * min(both, 0.0)
 
 
-@njit(cache=True)
+@njit(float64[:](I1, I1, F2, F2, I1, F2, float64, float64, float64, float64), cache=True)
 def view_evidence(i, j, position, cov, sensor, frustum, t_sigma, r_sigma, margin, least):
     out = np.empty(len(i))
     for k in range(len(i)):
@@ -86,7 +94,7 @@ def view_evidence(i, j, position, cov, sensor, frustum, t_sigma, r_sigma, margin
     return out
 
 
-@njit(cache=True)
+@njit(float64[:](F2, I1, F2, F2, I1, float64), cache=True)
 def clearance(points, sensors, sensor_xy, xy, sensor_of, depth):
     # Each sensor's listed detections, in their order, by a counting sort.
     n_sensors = len(sensor_xy)
@@ -115,15 +123,6 @@ def clearance(points, sensors, sensor_xy, xy, sensor_of, depth):
             if along > 0.0 and along < reach - depth:
                 best = min(best, abs(rx * uy - ry * ux))
         out[k] = best
-    return out
-
-
-@njit(cache=True)
-def robust_d2(i, j, xy, cov, sensor, inflation, tail_share, tail_variance):
-    out = np.empty(len(i))
-    for k in range(len(i)):
-        out[k] = _robust_d2_one(i[k], j[k], xy, cov, sensor, inflation, tail_share,
-                                tail_variance)
     return out
 
 
@@ -157,6 +156,15 @@ def _robust_d2_one(a, b, xy, cov, sensor, inflation, tail_share, tail_variance):
     return -2.0 * _logaddexp(math.log1p(-share) - 0.5 * core, log_tail)
 
 
+@njit(float64[:](I1, I1, F2, F2, I1, F2, F1, F1), cache=True)
+def robust_d2(i, j, xy, cov, sensor, inflation, tail_share, tail_variance):
+    out = np.empty(len(i))
+    for k in range(len(i)):
+        out[k] = _robust_d2_one(i[k], j[k], xy, cov, sensor, inflation, tail_share,
+                                tail_variance)
+    return out
+
+
 @njit(cache=True)
 def _remembered(keys, values, key):
     """The strength stored under ``key`` in sorted ``keys`` (0 when absent)."""
@@ -166,7 +174,8 @@ def _remembered(keys, values, key):
     return 0.0
 
 
-@njit(cache=True)
+@njit((I1, I1, I1, F2, F2, I1, F2, F1, F1, I1, F1, float64, B2, F1, float64, F2, float64,
+       float64, float64, float64), cache=True)
 def groups_apart(a, b, labels, position, cov, sensor, inflation, tail_share, tail_variance,
                  memory_keys, memory_values, credit_scale, units, miss, gate, frustum,
                  t_sigma, r_sigma, margin, least):
@@ -243,7 +252,7 @@ def groups_apart(a, b, labels, position, cov, sensor, inflation, tail_share, tai
     return hope, cost
 
 
-@njit(cache=True)
+@njit((F2, F2, float64), cache=True)
 def within_reach(points, sensor_xy, reach):
     """(point, unit) pairs with the point at most ``reach`` from the unit on the floor, in
     point then unit order (ExistenceModel._within_reach)."""

@@ -9,12 +9,16 @@ a frame has, where numpy's cost is its per-call overhead (docs/benchmarks.md, "F
 from __future__ import annotations
 
 import os
+import time
 from types import ModuleType
 
 #: Environment variable that chooses the arithmetic: ``numpy`` for the reference.
 ENVIRONMENT = "WHERE_KERNELS"
 
 _state: dict[str, ModuleType | None] = {}
+#: Seconds the compiled kernels took to load (compiled afresh, or read from numba's cache),
+#: for the nodes' start-up log; None before.
+load_seconds: float | None = None
 
 
 def compiled() -> ModuleType | None:
@@ -37,11 +41,23 @@ def name() -> str:
     return "numpy" if compiled() is None else "compiled"
 
 
+def describe() -> str:
+    """What runs where's hottest loops, for a start-up log line."""
+    if compiled() is None:
+        why = (f"{ENVIRONMENT}=numpy" if os.environ.get(ENVIRONMENT, "").strip().lower()
+               == "numpy" else "numba is not installed")
+        return f"where's kernels: numpy reference ({why})"
+    return f"where's kernels: compiled, loaded in {load_seconds:.1f} s"
+
+
 def _load() -> ModuleType | None:
+    global load_seconds
     if os.environ.get(ENVIRONMENT, "").strip().lower() == "numpy":
         return None
+    started = time.perf_counter()
     try:
         from . import _compiled
     except ImportError:
         return None
+    load_seconds = time.perf_counter() - started
     return _compiled

@@ -63,6 +63,7 @@ class WhereRule:
                                      np.full(len(noise), o.depth_noise ** 2)], axis=1)
         self.prior_across = np.stack([noise ** 2, zeros], axis=1)
         self.translation, self.rotation, self.bias_sigma = translation, rotation, bias_sigma
+        kernels.compiled()      # loaded now, not at the first frame (a quarter of a second)
         self.reset()
 
     #: Frames between those the offsets and the error model learn from once warmed up:
