@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from where_pkg.fusion import Fuser
 from where_pkg.fusion.where import existence, kernels
+from where_pkg.fusion.where.calibration import _medians_by_key
 from where_pkg.fusion.where.errors import ErrorModel
 from where_pkg.fusion.where.rule import WhereRule
 from where_pkg.fusion.where.visibility import SensorViews
@@ -197,3 +198,13 @@ def test_within_reach_matches_numpy(points, units, far, tree):
         existence.DENSE_PAIRS = dense
     for want, got in zip(reference, fast):
         np.testing.assert_array_equal(got, want)
+
+
+@PROPERTY
+@given(st.lists(st.tuples(st.integers(0, 6), st.floats(0, 10)), min_size=1, max_size=60))
+def test_medians_by_key_are_numpys_medians(entries):
+    """The offsets' robust scale: each sensor pair's median residual, all pairs in one sort."""
+    key = np.array([k for k, _ in entries])
+    value = np.array([v for _, v in entries])
+    want = np.array([np.median(value[key == k]) for k in key])
+    np.testing.assert_array_equal(_medians_by_key(key, value), want)

@@ -149,10 +149,7 @@ class OffsetEstimator(FadingPairs):
         # batch if larger (a pair of sensors far off before its corrections build up).
         n = len(self.sensor_xy)
         pair_key = np.minimum(a, b) * n + np.maximum(a, b)
-        scale2 = np.full(len(a), self.ROBUST_M ** 2)
-        for key in np.unique(pair_key):
-            mine = pair_key == key
-            scale2[mine] = max(self.ROBUST_M ** 2, float(np.median(r2[mine])))
+        scale2 = np.maximum(self.ROBUST_M ** 2, _medians_by_key(pair_key, r2))
         weight = self.age(frame) / (1.0 + r2 / scale2)
         k = self.UNKNOWNS
         rows = np.concatenate([self._jacobian(pa, a, va), -self._jacobian(pb, b, vb)], axis=2)
@@ -190,6 +187,19 @@ class OffsetEstimator(FadingPairs):
                            - np.diagonal(blocks, axis1=1, axis2=2), 0.0)
         blocks = blocks + short[:, :, None] * np.eye(k)[None]
         self.posterior = np.where(trusted[:, :, None], blocks, self.prior_posterior)
+
+
+def _medians_by_key(key: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """(N,) the median of ``value`` over the entries of each one's ``key``, as np.median
+    gives it (the mean of the middle two of an even count), for all keys in one sort."""
+    order = np.lexsort((value, key))
+    ordered = value[order]
+    starts = np.flatnonzero(np.r_[True, np.diff(key[order]) != 0])
+    counts = np.diff(np.r_[starts, len(key)])
+    middle = (ordered[starts + (counts - 1) // 2] + ordered[starts + counts // 2]) / 2.0
+    out = np.empty(len(key))
+    out[order] = np.repeat(middle, counts)
+    return out
 
 
 class VelocityMemory:

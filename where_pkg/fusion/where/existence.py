@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..common import units_in_groups
+from ..common import close_pairs, units_in_groups
 from . import kernels
 from .heights import Heights
 from .lifetimes import Lifetimes
@@ -438,10 +438,11 @@ class ExistenceModel:
         if len(lone) and witness.any():
             clear = seen_by_witness[lone]
             # A unit with a lone detection of its own nearby is no witness of absence.
-            apart = np.linalg.norm(xy[lone][:, None] - xy[lone][None], axis=2)
-            a, b = np.nonzero((apart < SPLIT_RADIUS)
-                              & (sensor[lone][:, None] != sensor[lone][None]))
+            a, b, apart = close_pairs(xy[lone], SPLIT_RADIUS)
+            near = (apart < SPLIT_RADIUS) & (sensor[lone[a]] != sensor[lone[b]])
+            a, b = a[near], b[near]
             clear[a, sensor[lone[b]]] = 0.0
+            clear[b, sensor[lone[a]]] = 0.0
             # A unit whose report within the gate joined a group that has one of this
             # unit's reports could have seen this person, not another: no witness either.
             # (Had that group none, this report could have joined it and did not: a jump
