@@ -1,5 +1,7 @@
 """Fusion core speed: frames/s for a 4-sensor frame of 20 detections, and scaling with the
 number of detections in one frame (a hall of facing sensor rows). Prints a Markdown table.
+``where`` is timed twice: with its compiled kernels (numba), and as ``where (numpy)`` with
+its numpy reference (kernels.py), when numba is installed.
 
 Every figure is the median of --repeats runs, each run timing calls for at least 0.3 s
 (0.2 s per hall size); the runs go round all the figures in turn.
@@ -25,9 +27,12 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_common import add_repeats  # noqa: E402
 from where_pkg.detections import Detection, to_batch  # noqa: E402
 from where_pkg.fusion import Fuser, build_rule  # noqa: E402
+from where_pkg.fusion.where import kernels  # noqa: E402
 from where_pkg.layout import layout_from_dict, load_layout  # noqa: E402
 
 METHODS = ("where", "paper", "distance")
+#: ``where`` with its numpy reference instead of its compiled kernels.
+REFERENCE = "where (numpy)"
 
 
 def synthetic_detections(layout, floor_points, rng, limit=None):
@@ -66,6 +71,17 @@ def hall_layout(columns: int):
     return layout_from_dict({"sensors": sensors})
 
 
+def with_reference(call):
+    """``call`` run with where's numpy reference, the compiled kernels restored after."""
+    def run():
+        kernels.use("numpy")
+        try:
+            return call()
+        finally:
+            kernels.use("compiled")
+    return run
+
+
 def time_calls(call, min_seconds=0.3):
     """Mean seconds per call over a batch of calls lasting at least min_seconds."""
     call()
@@ -76,6 +92,14 @@ def time_calls(call, min_seconds=0.3):
     return (time.perf_counter() - start) / count
 
 
+def rule_of(method: str) -> str:
+    return "where" if method == REFERENCE else method
+
+
+def arithmetic(method: str, call):
+    return with_reference(call) if method == REFERENCE else call
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_repeats(parser, default=5)
@@ -84,11 +108,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if min(args.columns) < 1 or len(set(args.columns)) < 2:
         parser.error("--columns: at least two different hall sizes >= 1")
+    methods = METHODS + ((REFERENCE,) if kernels.name() == "compiled" else ())
     rng = np.random.default_rng(7)
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
                 if line.startswith("model name")), platform.processor())
     print(f"machine: {os.cpu_count()} cores, {cpu}; python {platform.python_version()}; "
-          f"numpy {np.__version__}; {time.strftime('%Y-%m-%d')};")
+          f"numpy {np.__version__}; {time.strftime('%Y-%m-%d')}; "
+          f"where's kernels: {kernels.name()};")
     print(f"figures: median of {args.repeats} run(s)\n")
 
     paper = load_layout(os.path.join(ROOT, "config", "paper.yaml"))
@@ -97,23 +123,24 @@ def main(argv=None) -> int:
         frame = synthetic_detections(paper, spaced_points(rng, 16, (0.6, 4.4), (-2.4, 2.4)),
                                      rng, limit=20)
     cases = {}      # (table key, method) -> (call, seconds per timing)
-    for method in METHODS:
-        layout = paper.with_fusion(method)
+    for method in methods:
+        layout = paper.with_fusion(rule_of(method))
         rule, batch, fuser = build_rule(layout), to_batch(frame, layout), Fuser(layout)
         # A fresh batch per call: the per-frame canonical order is part of the work.
-        cases["core", method] = (lambda r=rule, b=batch: r.fuse(dataclasses.replace(b)), 0.3)
-        cases["full", method] = (lambda f=fuser: f.fuse(frame), 0.3)
+        cases["core", method] = (arithmetic(method, lambda r=rule, b=batch:
+                                            r.fuse(dataclasses.replace(b))), 0.3)
+        cases["full", method] = (arithmetic(method, lambda f=fuser: f.fuse(frame)), 0.3)
     sizes = []
     for columns in args.columns:
         length = 2.5 * (columns - 1)
         people = spaced_points(rng, int(8.5 * columns), (0.0, length), (0.6, 4.4))
         dets = synthetic_detections(hall_layout(columns), people, rng)
         layout = hall_layout(columns)
-        for method in METHODS:
-            lay = layout.with_fusion(method)
+        for method in methods:
+            lay = layout.with_fusion(rule_of(method))
             rule, batch = build_rule(lay), to_batch(dets, lay)
-            cases[columns, method] = (lambda r=rule, b=batch: r.fuse(dataclasses.replace(b)),
-                                      0.2)
+            cases[columns, method] = (arithmetic(method, lambda r=rule, b=batch:
+                                                 r.fuse(dataclasses.replace(b))), 0.2)
         sizes.append(len(dets))
     # Rounds over all cases, not the repeats of one case back to back: a burst of load on
     # the machine then spoils one run of several figures, which the median drops.
@@ -126,18 +153,18 @@ def main(argv=None) -> int:
     print("### Four-sensor frame of 20 detections (paper layout)\n")
     print("| method | core frames/s (psn batch in) | frames/s incl. conversion |")
     print("|---|---:|---:|")
-    for method in METHODS:
+    for method in methods:
         print(f"| {method} | {1 / median['core', method]:,.0f} | "
               f"{1 / median['full', method]:,.0f} |")
     print("\n### One frame of n detections (hall: two facing rows of sensors)\n")
-    print("| sensors | detections | " + " | ".join(f"{m} ms" for m in METHODS) + " |")
-    print("|---:|---:|" + "---:|" * len(METHODS))
-    times = {m: [median[c, m] for c in args.columns] for m in METHODS}
+    print("| sensors | detections | " + " | ".join(f"{m} ms" for m in methods) + " |")
+    print("|---:|---:|" + "---:|" * len(methods))
+    times = {m: [median[c, m] for c in args.columns] for m in methods}
     for k, columns in enumerate(args.columns):
         print(f"| {2 * columns} | {sizes[k]} | "
-              + " | ".join(f"{1000 * times[m][k]:.2f}" for m in METHODS) + " |")
+              + " | ".join(f"{1000 * times[m][k]:.2f}" for m in methods) + " |")
     print("\nscaling exponent k in time ~ n^k (least squares on log-log, whole range):")
-    for method in METHODS:
+    for method in methods:
         slope = np.polyfit(np.log(sizes), np.log(times[method]), 1)[0]
         print(f"- {method}: k = {slope:.2f}")
     return 0

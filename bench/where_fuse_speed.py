@@ -2,7 +2,7 @@
 
 The detections come from ``where_sim`` on a scenario (default: paper_crowd.yaml, 60 s at
 30 Hz); each method's ``where_fuse`` run is timed as a whole process (interpreter start-up,
-reading and parsing the JSON lines, fusing, writing), and so is a run on an empty input, the
+reading and parsing the JSON lines, fusing, writing), and so is its run on an empty input, the
 fixed start-up cost. Every figure is the median of --repeats runs.
 
 Run: tools/env.sh python3 bench/where_fuse_speed.py [--scenario paper_crowd.yaml]
@@ -87,17 +87,19 @@ def main(argv=None) -> int:
             return [wall_seconds(argv, env) for _ in range(args.repeats)]
 
         fuse(args.methods[0], empty)        # warm-up: the interpreter's files into the cache
-        startup = statistics.median(fuse(args.methods[0], empty))
-        rows = [(m, statistics.median(fuse(m, detections))) for m in args.methods]
+        # Each method's own start-up: only where loads its compiled kernels.
+        rows = [(m, statistics.median(fuse(m, empty)), statistics.median(fuse(m, detections)))
+                for m in args.methods]
     print(f"`where_sim --scenario {os.path.relpath(scenario_path, ROOT)} -o det.jsonl`: "
           f"{frames:,} frames, {count:,} detections; `where_fuse --config {shown_config} "
           f"--method M det.jsonl -o out.jsonl --quiet` timed as a whole, interpreter start-up "
-          f"included ({startup:.2f} s for an empty input); median of {args.repeats} run(s)\n")
-    print("| method | wall time | frames/s incl. start-up | frames/s less start-up |")
-    print("|---|---:|---:|---:|")
-    for method, seconds in rows:
+          f"included (*start-up*: the same on an empty input); median of {args.repeats} "
+          f"run(s)\n")
+    print("| method | start-up | wall time | frames/s incl. start-up | frames/s less start-up |")
+    print("|---|---:|---:|---:|---:|")
+    for method, startup, seconds in rows:
         net = seconds - startup         # not above 0 for a tiny input on a noisy machine
-        print(f"| {method} | {seconds:.2f} s | {frames / seconds:,.0f} | "
+        print(f"| {method} | {startup:.2f} s | {seconds:.2f} s | {frames / seconds:,.0f} | "
               f"{f'{frames / net:,.0f}' if net > 0 else '-'} |")
     return 0
 
