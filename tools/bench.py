@@ -89,7 +89,9 @@ conversion* adds validating the `Detection` objects and mapping them to psn (`Fu
 The 20-detection frame is 16 people spaced ≥ 0.45 m in the paper's layout, each detected by
 every unit whose view holds them, cut to 20 detections. The large frames come from a hall of
 two facing sensor rows (one pair every 2.5 m), 8.5 people per pair; k is fitted to
-time ~ n^k over the whole range.""",
+time ~ n^k over the whole range. `where` runs its hottest loops compiled (numba, see "How
+where's loops are compiled" below); *where (numpy)* is the same rule on its numpy reference
+(`WHERE_KERNELS=numpy`), timed in the same run.""",
         (Step("bench/fusion_speed.py", ("--repeats", "5"),
               ("--repeats", "1", "--columns", "2", "4")),),
         """\
@@ -103,19 +105,41 @@ k ≤ 1.1. How to read it:
 - **Scaling.** `where` grows about linearly with the detections in a frame; `paper` a
   little faster than linearly (its overlap pairing has no distance bound); `distance` is a
   k-d tree and connected components.
-- **Small frames** are `where`'s weak side: each frame costs a few hundred small numpy
-  operations of a few µs each (association, the learning, the judging of false reports),
-  so the cost is numpy's per-call overhead, not the arithmetic. At the rate a PSN produces
-  sets of frames (30 a second, README "When /where comes") it is a few per cent of one
-  core."""),
+- **Small frames** are `where`'s weak side: a frame still costs about 1,800 Python and numpy
+  calls of a few µs each, spread over some 20 functions (the association, the learning,
+  the judging of false reports, the memories keyed by unit tracks); the compiled kernels
+  took the pair and view arithmetic (about a third of the frame). Reaching the target
+  means compiling nearly all of the per-frame path, not one more kernel. At the rate a PSN
+  produces sets of frames (30 a second, README "When /where comes") it is a few per cent of
+  one core."""),
+    Section(
+        "kernels", "How where's loops are compiled",
+        """One of `where`'s hot kernels, the view probability that every candidate pair and every
+witness needs, four ways: numpy (the reference, a dozen array operations a call), numba
+(what `where` runs), the same loop in C called through ctypes, and plain Python floats.
+Each is first checked against the reference.""",
+        (Step("bench/kernel_choice.py", ("--repeats", "5"), ("--repeats", "1")),),
+        """Why numba: at the sizes of a frame (10-100 points a call) it is 3-10 times faster than the
+numpy reference, and faster than the others at every size. A C loop through ctypes pays
+about 8 µs of argument conversion per call, more than the loop (a CPython extension
+would not, but it needs a compiler and a build step on every user's machine, in the devel
+and the install space alike); plain Python wins over numpy only below about 20 points.
+numba comes from Debian and Ubuntu (`python3-numba`, installed by `make setup`), needs no
+build step, and caches what it compiles (`__pycache__` beside the module, or the user's
+cache folder where that is read-only). Its costs: importing it and loading the cached
+kernels takes about 0.4-0.6 s, paid when a `where` rule is built (never mid-stream: a
+kernel compiled at its first call held up `where_fusion`'s first frames for a quarter of
+a second), about 10 s the first time they are compiled (`make setup` does it), and about
+90 MB of memory. Without numba, or with `WHERE_KERNELS=numpy`, `where` runs its numpy
+reference with the same results; `test/test_kernels.py` holds every kernel to it."""),
     Section(
         "where_fuse", "`where_fuse` end to end",
         """\
 The offline command as a user runs it: `where_sim` writes the detections of
 `config/scenarios/paper_crowd.yaml` (8 walkers, 60 s at 30 Hz), then `where_fuse` is timed
 as a whole process for each method (interpreter start-up, reading and parsing the JSON
-lines, fusing, writing); a run on an empty input gives the start-up alone, which *less
-start-up* takes off.""",
+lines, fusing, writing); its run on an empty input gives its start-up alone, which *less
+start-up* takes off (`where`'s includes loading its compiled kernels).""",
         (Step("bench/where_fuse_speed.py", ("--repeats", "3"),
               ("--duration", "2", "--repeats", "1", "--methods", "where", "distance")),),
         """\

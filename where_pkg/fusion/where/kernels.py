@@ -59,5 +59,6 @@ def _load() -> ModuleType | None:
         from . import _compiled
     except ImportError:
         return None
-    load_seconds = time.perf_counter() - started
+    if load_seconds is None:        # the first load; later ones find the module imported
+        load_seconds = time.perf_counter() - started
     return _compiled
