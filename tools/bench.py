@@ -114,12 +114,14 @@ k ≤ 1.1. How to read it:
   one core."""),
     Section(
         "kernels", "How where's loops are compiled",
-        """One of `where`'s hot kernels, the view probability that every candidate pair and every
+        """\
+One of `where`'s hot kernels, the view probability that every candidate pair and every
 witness needs, four ways: numpy (the reference, a dozen array operations a call), numba
 (what `where` runs), the same loop in C called through ctypes, and plain Python floats.
 Each is first checked against the reference.""",
         (Step("bench/kernel_choice.py", ("--repeats", "5"), ("--repeats", "1")),),
-        """Why numba: at the sizes of a frame (10-100 points a call) it is 3-10 times faster than the
+        """\
+Why numba: at the sizes of a frame (10-100 points a call) it is 3-10 times faster than the
 numpy reference, and faster than the others at every size. A C loop through ctypes pays
 about 8 µs of argument conversion per call, more than the loop (a CPython extension
 would not, but it needs a compiler and a build step on every user's machine, in the devel
