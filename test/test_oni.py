@@ -8,17 +8,21 @@ interpreter with a timeout.
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
+import yaml
 
 from conftest import ROOT
 from where_pkg.depth.camera import Intrinsics
 from where_pkg.openni.oni_file import (PIXEL_FORMAT_DEPTH_100_UM, PIXEL_FORMAT_GRAY16,
                                        OniFormatError, OniWriter, read_oni_header, write_oni)
+from where_pkg.openni.playback import origins, shared_clock
 from where_pkg.openni.source import OpenNIError, open_device, open_oni
 
 SCRIPT = os.path.join(ROOT, "scripts", "where_record_oni")
@@ -455,3 +459,126 @@ def test_cli_unwritable_output(tmp_path):
     out = run_cli(tmp_path / "in.npy", "-o", target)
     assert out.returncode == 2
     assert f"{target}: No such file or directory" in out.stderr
+
+
+# -- where_record_oni --device: libOpenNI2's recorder on live streams ------------------------
+# No sensor is attached here: a .oni file played as a device stands in for one, through the
+# same libOpenNI2 stream and recorder a device uses.
+
+def room_depth(n, width, height, seed):
+    """Depth as a device gives it: a sloping floor and wall, a moving box, holes (0). The
+    recorder libOpenNI2 writes with compresses; random values over the whole range (as
+    depth_frames makes) do not survive it, a real image does."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:height, 0:width]
+    frames = np.empty((n, height, width), dtype=np.uint16)
+    for k in range(n):
+        depth = 3000 + 8 * x + 15 * y + rng.integers(-6, 7, (height, width))
+        left = (3 * k + 7 * seed) % (width - 20)
+        depth[height // 4:, left:left + 15] = 1800 + 20 * k
+        depth[rng.random((height, width)) < 0.03] = 0
+        frames[k] = depth
+    return frames
+
+
+def played(path):
+    """(depth frames, timestamps µs) of a recording, through libOpenNI2."""
+    frames, stamps = [], []
+    with open_oni(path) as source:
+        while (frame := source.read()) is not None:
+            frames.append(frame.depth)
+            stamps.append(frame.timestamp_us)
+    return np.array(frames), stamps
+
+
+def test_cli_records_devices_with_their_timestamps_and_a_layout(tmp_path):
+    """Two units recorded together: each file holds the device's first N frames, pixel for
+    pixel, their spacing in time kept, and the written layout plays them on one clock."""
+    sources = {}
+    for k, sid in enumerate(("left", "right")):
+        sources[sid] = tmp_path / f"{sid}-device.oni"
+        write_oni(sources[sid], room_depth(20, 80, 60, seed=k), fps=30.0,
+                  timestamps_us=[1_000_000 * k + 33_333 * i for i in range(20)])
+    layout = tmp_path / "psn.yaml"
+    layout.write_text(textwrap.dedent("""\
+        sensors:
+          left: {position: [0, 0, 1], orientation: [0, 0, 0], image_size: [80, 60]}
+          right: {position: [4, 0, 1], orientation: [0, 0, 180], image_size: [80, 60]}
+          spare: {position: [2, 2, 1], orientation: [0, 0, -90]}
+        """))
+    out = tmp_path / "take"
+    run = run_cli("--device", f"left={sources['left']}", "--device",
+                  f"right={sources['right']}", "--frames", 12, "--config", layout, "-o", out)
+    assert run.returncode == 0, run.stderr
+    assert "left 12 frames, right 12 frames" in run.stderr
+    headers = []
+    for sid, source in sources.items():
+        want_frames, want_stamps = played(source)
+        got_frames, got_stamps = played(out / f"{sid}.oni")
+        np.testing.assert_array_equal(got_frames, want_frames[:12])
+        # The recorder counts each device's time from the first frame it recorded.
+        assert got_stamps == [t - want_stamps[0] for t in want_stamps[:12]]
+        headers.append(read_oni_header(out / f"{sid}.oni"))
+    written = yaml.safe_load((out / "layout.yaml").read_text())
+    assert {sid: entry["oni"] for sid, entry in written["sensors"].items()} == \
+        {"left": "left.oni", "right": "right.oni"}
+    # The devices' clocks were 1 s apart; recorded together, they play on one clock.
+    assert shared_clock(headers)
+    assert origins(headers) == [0.0, 0.0]
+
+
+def test_cli_device_recording_ends_with_a_played_file(tmp_path, small_oni):
+    small_oni, _ = small_oni
+    run = run_cli("--device", f"id1={small_oni}", "--duration", 60, "-o", tmp_path / "take",
+                  "--quiet")
+    assert run.returncode == 0, run.stderr
+    assert read_oni_header(tmp_path / "take" / "id1.oni").n_frames == \
+        read_oni_header(small_oni).n_frames
+
+
+def test_cli_device_errors_name_the_device_and_leave_nothing(tmp_path, small_oni):
+    small_oni, _ = small_oni
+    layout = tmp_path / "psn.yaml"
+    layout.write_text("sensors:\n  id1: {position: [0, 0, 1], orientation: [0, 0, 0]}\n")
+    cases = [
+        (("--device", "id1=no-such-device"), "'no-such-device'"),
+        (("--device", f"id1={small_oni}", "--device", "id2=no-such-device"), "no-such-device"),
+        (("--device", f"id7={small_oni}", "--config", layout), "no sensor 'id7'"),
+        (("--device", "id1"), "expected ID=URI"),
+        (("--device", f"id1={small_oni}", "--device", f"id1={small_oni}"), "given twice"),
+    ]
+    for args, message in cases:
+        out = tmp_path / "take"
+        run = run_cli(*args, "--frames", 3, "-o", out)
+        assert run.returncode == 2, (args, run.stderr)
+        assert message in run.stderr, (args, run.stderr)
+        assert not out.exists(), args
+    run = run_cli("--device", f"id1={small_oni}", "--scenario", "paper_walk.yaml", "-o", out)
+    assert run.returncode == 2 and "one of them" in run.stderr
+    run = run_cli(small_oni, "--frames", 3, "-o", tmp_path / "x.oni")
+    assert run.returncode == 2 and "go with --device" in run.stderr
+
+
+def test_cli_device_recording_ends_on_ctrl_c_with_the_files_finished(tmp_path):
+    source = tmp_path / "long.oni"
+    write_oni(source, room_depth(300, 64, 48, seed=5), fps=30.0)   # 10 s at its rate
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    recording = subprocess.Popen(
+        [sys.executable, SCRIPT, "--device", f"id1={source}", "-o", tmp_path / "take"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not (tmp_path / "take" / "id1.oni").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)
+        recording.send_signal(signal.SIGINT)
+        _, err = recording.communicate(timeout=30)
+    finally:
+        if recording.poll() is None:
+            recording.kill()
+    assert recording.returncode == 0, err
+    frames = read_oni_header(tmp_path / "take" / "id1.oni").n_frames
+    assert 10 <= frames < 300, err
+    assert f"id1 {frames} frames" in err
+    got, _ = played(tmp_path / "take" / "id1.oni")
+    np.testing.assert_array_equal(got, room_depth(300, 64, 48, seed=5)[:frames])

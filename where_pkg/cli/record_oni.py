@@ -65,10 +65,24 @@ def build_parser() -> argparse.ArgumentParser:
                              "whom, per frame) and OUT/layout.yaml (the calibration, each "
                              "sensor playing its file: psn.launch source:=openni2 "
                              "config:=OUT/layout.yaml oni_dir:=OUT)")
+    parser.add_argument("--device", action="append", default=[], metavar="ID=URI",
+                        help="record a live OpenNI2 device instead, as sensor ID (repeat for "
+                             "every unit of the PSN; all start together): its depth stream, "
+                             "every frame with the device's timestamp, into OUT/<ID>.oni. "
+                             "URI as libOpenNI2 lists it, or a .oni file played as a device "
+                             "(re-recorded frame by frame). Until --duration, --frames or "
+                             "Ctrl-C")
+    parser.add_argument("--frames", type=non_negative_int, metavar="N",
+                        help="--device: stop each device after N frames")
+    parser.add_argument("--config", metavar="LAYOUT",
+                        help="--device: the PSN's layout; OUT/layout.yaml is written from it "
+                             "with the recorded sensors, each playing its file (psn.launch "
+                             "source:=openni2 config:=OUT/layout.yaml oni_dir:=OUT)")
     parser.add_argument("--size", default="320x240", metavar="WxH",
                         help="--scenario: capture resolution (default: 320x240)")
     parser.add_argument("--duration", type=positive, metavar="S",
-                        help="--scenario: seconds to record (default: the scenario's)")
+                        help="--scenario: seconds to record (default: the scenario's); "
+                             "--device: seconds to record")
     parser.add_argument("--empty-frames", type=non_negative_int, default=30, metavar="N",
                         help="--scenario: frames of the empty room per sensor, into "
                              "OUT/<sensor>.empty.oni, named in OUT/layout.yaml as the "
@@ -186,10 +200,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--fov: angles must be in (0, 180) degrees, got {args.fov}")
     if not 0 < args.max_depth <= 0xFFFF:
         parser.error(f"--max-depth: must be in 1..65535 mm, got {args.max_depth}")
-    if (args.input is None) == (args.scenario is None):
-        parser.error("give INPUT (frames to write) or --scenario FILE (a scene to record), "
-                     "one of them")
+    if sum((args.input is not None, args.scenario is not None, bool(args.device))) != 1:
+        parser.error("give INPUT (frames to write), --scenario FILE (a scene to record) or "
+                     "--device ID=URI (devices to record), one of them")
+    if not args.device and (args.frames is not None or args.config is not None):
+        parser.error("--frames and --config go with --device")
     try:
+        if args.device:
+            return record_devices_main(args)
         if args.scenario is not None:
             return record_scenario_main(args, parser)
         return record_frames_main(args)
@@ -246,4 +264,43 @@ def record_scenario_main(args: argparse.Namespace, parser: argparse.ArgumentPars
               f"{len(scenario.layout.sensor_ids)} sensors "
               f"({width}x{height}) of {args.scenario} in {time.monotonic() - started:.1f} s: "
               f"{', '.join(files)}", file=sys.stderr)
+    return 0
+
+
+def record_devices_main(args: argparse.Namespace) -> int:
+    """``--device``: record live devices (or .oni files played as devices) into OUT."""
+    from ..config import ConfigError
+    from ..openni.device_recorder import parse_devices, record_devices, recorded_layout
+    from ..openni.source import OpenNIError
+
+    started = time.monotonic()
+
+    def progress(counts, seconds: float) -> None:
+        if not args.quiet:
+            print(f"where_record_oni: {seconds:.0f} s, frames "
+                  + ", ".join(f"{sid} {n}" for sid, n in counts.items()), file=sys.stderr)
+
+    try:
+        devices = parse_devices(args.device)
+        if args.config is not None:     # a wrong id is refused before anything is recorded
+            from ..layout import load_layout
+            known = load_layout(args.config).sensor_ids
+            unknown = [sid for sid, _ in devices if sid not in known]
+            if unknown:
+                raise ConfigError(f"--device: no sensor {', '.join(map(repr, unknown))} in "
+                                  f"{args.config} (it has {', '.join(known)})")
+        if not args.quiet:
+            print(f"where_record_oni: recording {', '.join(sid for sid, _ in devices)} into "
+                  f"{args.output} (Ctrl-C ends it)", file=sys.stderr)
+        recorded = record_devices(devices, args.output, args.duration, args.frames, progress)
+        written = [r.path for r in recorded]
+        if args.config is not None:
+            written.append(recorded_layout(args.config, recorded, args.output))
+    except (ConfigError, OpenNIError) as err:
+        return refused("where_record_oni", err)
+    if not args.quiet:
+        print("where_record_oni: "
+              + ", ".join(f"{r.sensor} {r.frames} frames" for r in recorded)
+              + f" in {time.monotonic() - started:.1f} s: {', '.join(written)}",
+              file=sys.stderr)
     return 0

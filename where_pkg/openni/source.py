@@ -174,7 +174,7 @@ class DepthSource:
 
     def __init__(self, uri: str, is_file: bool, loop: bool = False,
                  fov_deg: Sequence[float] | None = None,
-                 timeout_s: float = DEFAULT_TIMEOUT_S):
+                 timeout_s: float = DEFAULT_TIMEOUT_S, start: bool = True):
         if not (isinstance(timeout_s, (int, float)) and timeout_s > 0):
             raise ValueError(f"timeout_s must be a positive number of seconds, got "
                              f"{timeout_s!r}")
@@ -186,6 +186,8 @@ class DepthSource:
         self._fov_fallback = tuple(fov_deg) if fov_deg is not None else None
         self._device: Any = None
         self._stream: Any = None
+        self._recorder: Any = None
+        self._start_at_open = start     # else start() starts the stream (and a recording)
         self._read = 0          # frames read since the current open
         self._loops = 0
         self._ended = False
@@ -217,7 +219,8 @@ class DepthSource:
             self.fps = float(mode.fps)
             self.intrinsics = Intrinsics.from_fov(self._fov_deg(openni2.OpenNIError),
                                                   (mode.resolutionX, mode.resolutionY))
-            self._stream.start()
+            if self._start_at_open:
+                self._stream.start()
         except openni2.OpenNIError as err:
             self._release()
             raise OpenNIError(f"{self.uri}: {_library_message(err)}") from None
@@ -261,8 +264,45 @@ class DepthSource:
             log.warning("%s reports no field of view; assuming %s degrees", self.uri, fallback)
         return fallback
 
+    def start(self, record_to: str | os.PathLike | None = None) -> None:
+        """Start the stream of a source opened with ``start=False``, first attaching
+        libOpenNI2's recorder to it when ``record_to`` names a ``.oni``: every frame the
+        stream delivers from its first on is written there with the device's timestamp
+        (rebased to the first), until :meth:`stop_recording` or :meth:`close`. Several
+        sources opened first and started in turn begin within a few milliseconds."""
+        openni2 = _openni2()
+        with self._lock:
+            if self._stream is None or self._start_at_open:
+                raise OpenNIError(f"{self.uri}: not a source waiting to start")
+            if record_to is not None:
+                try:
+                    recorder = openni2.Recorder(os.fsencode(os.fspath(record_to)))
+                    recorder.attach(self._stream)
+                    recorder.start()
+                except openni2.OpenNIError as err:
+                    raise OpenNIError(f"{os.fspath(record_to)}: cannot record {self.uri} into "
+                                      f"it: {_library_message(err)}") from None
+                self._recorder = recorder
+            try:
+                self._stream.start()
+            except openni2.OpenNIError as err:
+                raise OpenNIError(f"{self.uri}: {_library_message(err)}") from None
+            self._start_at_open = True      # a looping file's reopening starts at once
+
+    def stop_recording(self) -> None:
+        """Finish the recording :meth:`start` began, if any: the file is complete."""
+        with self._lock:
+            recorder, self._recorder = self._recorder, None
+            if recorder is not None:
+                # The recorder writes in a thread of its own: a frame just read may still be
+                # on its way to the file, and a stop at once lost it at times.
+                time.sleep(STOP_SETTLE_S)
+                recorder.stop()
+                recorder.close()
+
     def _release(self) -> None:
-        """Stop and close the stream and device, if open."""
+        """Stop and close the recording, the stream and the device, if open."""
+        self.stop_recording()
         stream, device = self._stream, self._device
         self._stream = self._device = None
         if stream is not None:
@@ -366,7 +406,7 @@ def _checked_header(path: str):
 
 def open_oni(path: str | os.PathLike, loop: bool = False,
              fov_deg: Sequence[float] | None = None,
-             timeout_s: float = DEFAULT_TIMEOUT_S) -> DepthSource:
+             timeout_s: float = DEFAULT_TIMEOUT_S, start: bool = True) -> DepthSource:
     """Play a ``.oni`` recording's depth stream, every frame once, in order.
 
     Parameters
@@ -384,11 +424,11 @@ def open_oni(path: str | os.PathLike, loop: bool = False,
         Longest wait for one frame before :meth:`DepthSource.read` raises.
     """
     return DepthSource(os.fspath(path), is_file=True, loop=loop, fov_deg=fov_deg,
-                       timeout_s=timeout_s)
+                       timeout_s=timeout_s, start=start)
 
 
 def open_device(uri: str | None = None, fov_deg: Sequence[float] | None = None,
-                timeout_s: float = DEFAULT_TIMEOUT_S) -> DepthSource:
+                timeout_s: float = DEFAULT_TIMEOUT_S, start: bool = True) -> DepthSource:
     """Stream depth from a live OpenNI2 device.
 
     Parameters
@@ -413,7 +453,7 @@ def open_device(uri: str | None = None, fov_deg: Sequence[float] | None = None,
             raise OpenNIError(f"no OpenNI2 device found: is a sensor connected, and is its "
                               f"driver in {drivers}?")
         uri = found[0]
-    return DepthSource(uri, is_file=False, fov_deg=fov_deg, timeout_s=timeout_s)
+    return DepthSource(uri, is_file=False, fov_deg=fov_deg, timeout_s=timeout_s, start=start)
 
 
 #: Most frames of an empty-room recording a unit learns its background from (10 s at 30 Hz).
