@@ -35,10 +35,12 @@ METHODS = ("where", "paper", "distance")
 REFERENCE = "where (numpy)"
 
 
-def synthetic_detections(layout, floor_points, rng, limit=None):
-    """Each person is detected by every sensor whose view holds them, with 5 cm noise."""
+def synthetic_detections(layout, floor_points, rng, limit=None, stable_names=False):
+    """Each person is detected by every sensor whose view holds them, with 5 cm noise.
+    Each unit names them in the order it sees them, or, ``stable_names``, by their index
+    in ``floor_points`` (a unit's tracks of a walking crowd)."""
     detections, counters = [], {}
-    for x, y in floor_points:
+    for person, (x, y) in enumerate(floor_points):
         torso = np.array([x, y, 1.1])
         for sid in layout.sensor_ids:
             geo = layout.geometry(sid)
@@ -47,7 +49,8 @@ def synthetic_detections(layout, floor_points, rng, limit=None):
             counters[sid] = counters.get(sid, 0) + 1
             optical = geo.to_optical(torso + rng.normal(0, 0.05, 3))
             width = 120.0 / max(optical[2], 0.5)
-            detections.append(Detection(sid, f"p{counters[sid]:03d}", tuple(optical),
+            name = f"p{person + 1 if stable_names else counters[sid]:03d}"
+            detections.append(Detection(sid, name, tuple(optical),
                                         (100.0, 50.0, width, 3 * width)))
     rng.shuffle(detections)
     return detections[:limit] if limit else detections

@@ -1,9 +1,13 @@
 """Latency and CPU of the where_fusion node under load, with a real roscore.
 
 A driver (this process) publishes synthetic detections for U units at 30 Hz each (phases
-staggered) to a real where_fusion node and listens to /where. Reported:
+staggered) to a real where_fusion node and listens to /where: a crowd walking at 0.3-1 m/s
+(bouncing off the floor's edges; each unit names a person the same from frame to frame),
+for --warm-up seconds first (where learns from every frame for its first 300), then for
+--seconds measured. Reported:
 - fusion latency inside the node: receipt of a unit's message to publish of /where
-  (the node's own figures in /diagnostics, last 300 fusions, median over the run);
+  (the node's own figures in /diagnostics over its last 300 fusions, as they stand at
+  the end: with --seconds >= 10, only measured frames);
 - end to end: capture stamp of the newest detections to /where received by the driver;
 - /where rate, and the share of /where messages whose stamp is not later than the one
   before (a repeat of frames already fused); CPU of the node and of the driver (share of
@@ -14,8 +18,8 @@ publishing the first unit's frame (fresh stamps) on its topic at HZ, beyond the 
 Every figure is the median over --repeats runs, each with a roscore (on a free port) and a
 where_fusion of its own.
 
-Run: tools/env.sh python3 bench/ros_latency.py [--seconds 20] [--units 4 16] [--repeats 3]
-     [--flood 1000]
+Run: tools/env.sh python3 bench/ros_latency.py [--seconds 10] [--warm-up 11] [--units 4 16]
+     [--repeats 3] [--flood 1000]
 """
 from __future__ import annotations
 
@@ -53,6 +57,34 @@ def layout_for(units: int):
     return hall_layout(columns), (0.0, 2.5 * (columns - 1)), (0.6, 4.4)
 
 
+#: Frames of the walk, played forwards and backwards (no one jumps at the turn).
+WALK_FRAMES = 300
+
+
+def walk(rng, people: int, xs, ys, count: int) -> list[np.ndarray]:
+    """``count`` frames (30 Hz) of ``people`` walking at 0.3-1 m/s in the box xs by ys,
+    turning back at its edges; they start at least 0.45 m apart."""
+    position = np.array(spaced_points(rng, people, xs, ys))
+    heading = rng.uniform(0, 2 * np.pi, people)
+    velocity = rng.uniform(0.3, 1.0, people)[:, None] / RATE_HZ * np.column_stack(
+        [np.cos(heading), np.sin(heading)])
+    low, high = np.array([xs[0], ys[0]]), np.array([xs[1], ys[1]])
+    frames = []
+    for _ in range(count):
+        frames.append(position.copy())
+        position = position + velocity
+        out = (position < low) | (position > high)
+        velocity[out] *= -1.0
+        position = np.clip(position, low, high)
+    return frames
+
+
+def walk_frame(frames: list, k: int):
+    """Frame ``k`` of the walk played forwards, backwards, forwards ..."""
+    cycle = k % (2 * len(frames) - 2)
+    return frames[cycle if cycle < len(frames) else 2 * len(frames) - 2 - cycle]
+
+
 def inside_image(roi, size):
     """(x, y, w, h) cut to an image of ``size`` (width, height)."""
     x, y, w, h = roi
@@ -84,7 +116,8 @@ def flood(topic: str, sensor: str, hz: float, seconds: float, people: int) -> No
     print(json.dumps({"flood_sent": k, "flood_rate": k / (time.time() - start)}))
 
 
-def run(units: int, seconds: float, people: int, flood_hz: float = 0.0) -> dict:
+def run(units: int, seconds: float, people: int, flood_hz: float = 0.0,
+        warm_up: float = 11.0) -> dict:
     import rospy
     from diagnostic_msgs.msg import DiagnosticArray
     from where_pkg.msg import DetectionArray, WhereArray
@@ -93,11 +126,11 @@ def run(units: int, seconds: float, people: int, flood_hz: float = 0.0) -> dict:
     layout, xs, ys = layout_for(units)
     rng = np.random.default_rng(3)
     crowd = people if units == 4 else people * units // 4
-    frames = []   # a few frames of detections, cycled
-    for _ in range(30):
+    frames = []
+    for floor in walk(rng, crowd, xs, ys, WALK_FRAMES):
         # Boxes inside the image: a unit's frame with one outside is refused whole.
         dets = [replace(d, roi=inside_image(d.roi, layout.sensors[d.sensor].image_size))
-                for d in synthetic_detections(layout, spaced_points(rng, crowd, xs, ys), rng)]
+                for d in synthetic_detections(layout, floor, rng, stable_names=True)]
         frames.append({sid: [d for d in dets if d.sensor == sid] for sid in layout.sensor_ids})
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}")
@@ -138,26 +171,36 @@ def run(units: int, seconds: float, people: int, flood_hz: float = 0.0) -> dict:
             first = layout.sensor_ids[0]
             flooder = subprocess.Popen(
                 [sys.executable, __file__, "--flood-process", f"/{first}/detector", first,
-                 str(flood_hz), str(seconds + 1.0), str(people)], env=env,
+                 str(flood_hz), str(warm_up + seconds + 1.0), str(people)], env=env,
                 stdout=subprocess.PIPE, text=True)
             wait_for(lambda: pubs[first].get_num_connections() > 0, "the flood's connection")
         time.sleep(0.5)
         slot = 1.0 / (RATE_HZ * units)
         order = list(layout.sensor_ids)
         start = time.time()
-        cpu_node0, cpu_self0 = cpu_seconds(node.pid), cpu_seconds(os.getpid())
         k = 0
-        while time.time() - start < seconds:
-            due = start + k * slot
-            pause = due - time.time()
-            if pause > 0:
-                time.sleep(pause)
-            sid = order[k % units]
-            frame = frames[(k // units) % len(frames)]
-            pubs[sid].publish(detections_to_msg(sid, f"{sid}_optical_frame",
-                                                rospy.Time.from_sec(time.time()), frame[sid]))
-            k += 1
-        elapsed = time.time() - start
+
+        def publish_until(end: float) -> None:
+            nonlocal k
+            while time.time() < end:
+                due = start + k * slot
+                pause = due - time.time()
+                if pause > 0:
+                    time.sleep(pause)
+                sid = order[k % units]
+                frame = walk_frame(frames, k // units)
+                pubs[sid].publish(detections_to_msg(sid, f"{sid}_optical_frame",
+                                                    rospy.Time.from_sec(time.time()),
+                                                    frame[sid]))
+                k += 1
+
+        publish_until(start + warm_up)
+        for figures in (end_to_end, node_p50, node_p99, stamps):
+            figures.clear()
+        measured, published = time.time(), k
+        cpu_node0, cpu_self0 = cpu_seconds(node.pid), cpu_seconds(os.getpid())
+        publish_until(measured + seconds)
+        elapsed = time.time() - measured
         cpu_node = (cpu_seconds(node.pid) - cpu_node0) / elapsed
         cpu_self = (cpu_seconds(os.getpid()) - cpu_self0) / elapsed
         time.sleep(0.5)   # the last /where messages in flight
@@ -168,18 +211,19 @@ def run(units: int, seconds: float, people: int, flood_hz: float = 0.0) -> dict:
         rospy.signal_shutdown("done")
         e2e = np.array(end_to_end) * 1000.0
         repeats = float(np.mean(np.diff(stamps) <= 0.0)) if len(stamps) > 1 else float("nan")
-        return {"units": units, "people": crowd, "published": k,
+        return {"units": units, "people": crowd, "published": k - published,
                 "where_rate": len(end_to_end) / elapsed, "repeats": repeats, **sets,
-                "node_p50": float(np.median(node_p50)) if node_p50 else float("nan"),
-                "node_p99": float(np.median(node_p99)) if node_p99 else float("nan"),
+                "node_p50": node_p50[-1] if node_p50 else float("nan"),
+                "node_p99": node_p99[-1] if node_p99 else float("nan"),
                 "e2e_p50": float(np.median(e2e)), "e2e_p99": float(np.percentile(e2e, 99)),
                 "cpu_node": cpu_node, "cpu_driver": cpu_self, **flooded}
 
 
-def one_run(units: int, seconds: float, people: int, flood_hz: float) -> dict:
+def one_run(units: int, seconds: float, people: int, flood_hz: float, warm_up: float) -> dict:
     """A run in a process of its own: rospy allows one init_node per process."""
     out = subprocess.run([sys.executable, __file__, "--one", str(units), str(seconds),
-                          str(people), str(flood_hz)], capture_output=True, text=True)
+                          str(people), str(flood_hz), str(warm_up)], capture_output=True,
+                         text=True)
     if out.returncode != 0:
         raise RuntimeError(out.stderr[-3000:])
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -187,7 +231,12 @@ def one_run(units: int, seconds: float, people: int, flood_hz: float) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="load duration per run")
+    parser.add_argument("--seconds", type=float, default=10.0,
+                        help="measured load per run, after the warm-up (default: 10; at least "
+                             "10 for the node's figures to hold measured frames only)")
+    parser.add_argument("--warm-up", type=float, default=11.0, metavar="S",
+                        help="load before the measuring starts (default: 11; where learns "
+                             "from every frame of its first 10 s)")
     parser.add_argument("--units", type=int, nargs="+", default=[4, 16],
                         help="unit counts (4 = the paper's layout, more = a hall)")
     parser.add_argument("--people", type=int, default=8, help="people per four units")
@@ -198,10 +247,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.seconds <= 0 or min(args.units) < 2 or any(u % 2 for u in args.units if u != 4):
         parser.error("need --seconds > 0 and --units 4 or even numbers (a hall of pairs)")
+    if args.warm_up < 0:
+        parser.error(f"--warm-up: must be >= 0 s, got {args.warm_up:g}")
     if args.flood < 0:
         parser.error(f"--flood: must be >= 0 Hz, got {args.flood:g}")
-    print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:g} s per run, "
-          f"{RATE_HZ:.0f} Hz per unit; median of {args.repeats} run(s)\n")
+    print(f"{os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}; {args.seconds:g} s measured "
+          f"per run after {args.warm_up:g} s of warm-up, {RATE_HZ:.0f} Hz per unit, a walking "
+          f"crowd; median of {args.repeats} run(s)\n")
     print("| units | people | flood Hz | /where Hz | repeated stamps | node latency p50 ms "
           "| node p99 ms | end-to-end p50 ms | e2e p99 ms | node CPU | driver CPU |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -212,7 +264,8 @@ def main(argv=None) -> int:
         try:
             for _ in range(args.repeats):
                 for hz in floods:     # in turn: a flood run and its plain twin see one machine
-                    runs[hz].append(one_run(units, args.seconds, args.people, hz))
+                    runs[hz].append(one_run(units, args.seconds, args.people, hz,
+                                            args.warm_up))
         except RuntimeError as err:
             print(err, file=sys.stderr)
             return 1
@@ -235,9 +288,9 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 6 and sys.argv[1] == "--one":
+    if len(sys.argv) == 7 and sys.argv[1] == "--one":
         result = run(int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]),
-                     float(sys.argv[5]))
+                     float(sys.argv[5]), float(sys.argv[6]))
         print(json.dumps(result))
         sys.exit(0)
     if len(sys.argv) == 7 and sys.argv[1] == "--flood-process":

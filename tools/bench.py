@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_OUT = os.path.join("docs", "benchmarks.md")
-STEP_TIMEOUT_S = 300.0      # one script; the ROS ones could hang on a broken workspace
+STEP_TIMEOUT_S = 600.0      # one script; the ROS ones could hang on a broken workspace
 STDERR_LINES = 15           # of a failed script, in the page
 HEARTBEAT_S = 15.0          # progress line while a script runs
 MAKE_BENCH = ("tools/env.sh", "python3", "tools/bench.py")
@@ -153,9 +153,11 @@ difference is reading and writing JSON lines, which weighs most for the cheap ru
 A driver publishes synthetic detections for each unit at 30 Hz (phases staggered) to a real
 `where_fusion` (the WHERE rule and the global tracker), with a roscore of its own on a free
 port, started afresh for every run; 4 units = the paper's layout with 8 people, 16 units =
-a hall of two facing rows with 32 people. *Node latency* is the node's own figure in
-`/diagnostics`: from the arrival of the newest frame fused to the publish of `/where`
-(median of the per-second p50/p99 over the run, each over the last 300 fusions); *end to
+a hall of two facing rows with 32 people, walking at 0.3-1 m/s, each named the same by its
+units from frame to frame. The first 11 s are a warm-up, not measured (`where` learns from
+every frame of its first 10 s, then from every third). *Node latency* is the node's own
+figure in `/diagnostics` at the end of the measured 10 s: from the arrival of the newest
+frame fused to the publish of `/where`, p50 and p99 over its last 300 fusions; *end to
 end* is the newest capture stamp to `/where` received by the driver; *repeated stamps* the
 share of `/where` not stamped later than the one before; CPU is the share of one core. The
 *flood* rows add a process publishing the first unit's frame on its topic at 1 kHz, far
@@ -165,8 +167,8 @@ beyond `~max_rate` (120 Hz); its cost is the node's CPU with it less without, ru
 (the node's `take_message` on a fusion core whose unit is over its rate): decoding the
 message as the typed subscriber did, then refusing it, against reading the stamp, frame
 and sensor off the bytes as the raw subscriber does now.""",
-        (Step("bench/ros_latency.py", ("--seconds", "8", "--repeats", "3", "--flood", "1000"),
-              ("--seconds", "2", "--repeats", "1", "--units", "4")),
+        (Step("bench/ros_latency.py", ("--seconds", "10", "--repeats", "3", "--flood", "1000"),
+              ("--seconds", "2", "--warm-up", "0", "--repeats", "1", "--units", "4")),
          Step("bench/admission_speed.py", ("--repeats", "5"),
               ("--messages", "200", "--repeats", "1"))),
         """\
@@ -177,6 +179,9 @@ Targets (issue 13, 16 units × 30 Hz × 20 people): ≤ 50 % of one core; frame 
 - What the node spends on a flood is mostly rospy's own work per message (reading the
   socket and framing it, in its connection thread) and the frames admitted within
   `~max_rate`, which are fused; a refused message itself is no longer decoded.
+- The node's p99 is set by the frames on which `where` solves its offsets and error model
+  anew (once warmed up, every 30th frame it learns from: every 90th frame): folding in the
+  pairs of the frames since costs several ms at 16 units.
 - The 16-unit figures are the first to suffer when the machine is busy: the node then
   competes with the driver (and the flood) for the 2 cores."""),
     Section(
