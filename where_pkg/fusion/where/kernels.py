@@ -3,7 +3,8 @@ it is installed, numpy otherwise.
 
 The numpy code beside each caller is the reference and stays; the compiled loops
 (_compiled.py) give the same figures to rounding, several times faster on the small arrays
-a frame has, where numpy's cost is its per-call overhead (docs/benchmarks.md, "Fast path").
+a frame has, where numpy's cost is its per-call overhead (docs/benchmarks.md, "How
+where's loops are compiled").
 ``WHERE_KERNELS=numpy`` in the environment keeps the reference, for comparison.
 """
 from __future__ import annotations
