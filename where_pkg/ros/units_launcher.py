@@ -69,6 +69,9 @@ from where_pkg.sim.single import load_named_scenario
 
 #: How often the units' processes are looked at, seconds.
 SUPERVISE_PERIOD_S = 0.2
+#: A unit found dead is reported this long after, unless the PSN is shutting down by then:
+#: Ctrl-C reaches the units and where_units together, and the units often go first.
+SHUTDOWN_GRACE_S = 0.5
 #: Where this node leaves the recordings' clock once it has started the units.
 PLAYBACK_CLOCK_PARAM = "~playback_clock"
 #: The node each sensor gets, and its name inside the sensor's namespace.
@@ -206,7 +209,7 @@ def main() -> int:
                 rospy.delete_param(private)
             for name, value in unit_params.items():
                 rospy.set_param(name, value)
-            processes.append([node, launch.launch(node), None])
+            processes.append([node, launch.launch(node), None, False])
             rospy.loginfo("where_units: started %s", rosgraph.names.ns_join(node.namespace,
                                                                             node.name))
         return supervise(launch, processes, config.respawn_delay)
@@ -223,10 +226,11 @@ def unit_verdict(exit_code: int | None) -> str:
 
 def supervise(launch, processes: list[list], respawn_delay: float) -> int:
     """Until shutdown: restart a unit that died ``respawn_delay`` s after it died; 2 (and a
-    fatal message) when one refused to run. ``processes``: [node, process, died at]."""
+    fatal message) when one refused to run. ``processes``: [node, process, died at (None:
+    alive), reported]."""
     while not rospy.is_shutdown():
         for entry in processes:
-            node, process, died = entry
+            node, process, died, _ = entry
             if process.is_alive():
                 continue
             name = rosgraph.names.ns_join(node.namespace, node.name)
@@ -236,12 +240,14 @@ def supervise(launch, processes: list[list], respawn_delay: float) -> int:
                 return REFUSED_EXIT
             now = time.monotonic()
             if died is None:
-                entry[2] = now
+                entry[2] = died = now
+            if not entry[3] and now - died >= min(SHUTDOWN_GRACE_S, respawn_delay):
+                entry[3] = True
                 rospy.logwarn("where_units: %s died (%s); restarting it in %g s", name,
                               process.get_exit_description(), respawn_delay)
-            elif now - died >= respawn_delay:
+            if entry[3] and now - died >= respawn_delay:
                 try:
-                    entry[1:] = [launch.launch(node), None]
+                    entry[1:] = [launch.launch(node), None, False]
                 except roslaunch.core.RLException:   # the old one not yet forgotten: again
                     continue
                 rospy.loginfo("where_units: restarted %s", name)
