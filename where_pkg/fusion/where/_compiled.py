@@ -94,20 +94,26 @@ def view_evidence(i, j, position, cov, sensor, frustum, t_sigma, r_sigma, margin
     return out
 
 
+@njit(cache=True)
+def _buckets(keys, n_keys):
+    """(start, members): the indices of ``keys`` (each in 0 .. n_keys - 1) sorted by key, in
+    index order within a key (a counting sort); key k's are members[start[k]:start[k + 1]]."""
+    start = np.zeros(n_keys + 1, dtype=np.intp)
+    for index in range(len(keys)):
+        start[keys[index] + 1] += 1
+    for key in range(n_keys):
+        start[key + 1] += start[key]
+    slot = start[:-1].copy()
+    members = np.empty(len(keys), dtype=np.intp)
+    for index in range(len(keys)):
+        members[slot[keys[index]]] = index
+        slot[keys[index]] += 1
+    return start, members
+
+
 @njit(float64[:](F2, I1, F2, F2, I1, float64), cache=True)
 def clearance(points, sensors, sensor_xy, xy, sensor_of, depth):
-    # Each sensor's listed detections, in their order, by a counting sort.
-    n_sensors = len(sensor_xy)
-    count = np.zeros(n_sensors + 1, dtype=np.intp)
-    for d in range(len(sensor_of)):
-        count[sensor_of[d] + 1] += 1
-    for s in range(n_sensors):
-        count[s + 1] += count[s]
-    slot = count[:-1].copy()
-    listed = np.empty(len(sensor_of), dtype=np.intp)
-    for d in range(len(sensor_of)):
-        listed[slot[sensor_of[d]]] = d
-        slot[sensor_of[d]] += 1
+    count, listed = _buckets(sensor_of, len(sensor_xy))    # each sensor's detections
     out = np.full(len(sensors), np.inf)
     for k in range(len(sensors)):
         s = sensors[k]
@@ -182,17 +188,7 @@ def groups_apart(a, b, labels, position, cov, sensor, inflation, tail_share, tai
     """WhereRule._groups_apart from its group pairs (a, b) on: (hope, cost) per pair."""
     n, pairs = len(labels), len(a)
     groups = units.shape[0]
-    # Each group's members in index order (a counting sort by label).
-    start = np.zeros(groups + 1, dtype=np.intp)
-    for k in range(n):
-        start[labels[k] + 1] += 1
-    for g in range(groups):
-        start[g + 1] += start[g]
-    slot = start[:-1].copy()
-    members = np.empty(n, dtype=np.intp)
-    for k in range(n):
-        members[slot[labels[k]]] = k
-        slot[labels[k]] += 1
+    start, members = _buckets(labels, groups)      # each group's members, in index order
     # The groups' fused positions, in information form, over their members in index order.
     info = np.zeros((groups, 3))
     vec = np.zeros((groups, 2))
