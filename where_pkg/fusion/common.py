@@ -33,6 +33,20 @@ def group_means(labels: np.ndarray, points: np.ndarray, groups: int) -> np.ndarr
     return sums / np.maximum(count, 1)[:, None]
 
 
+def group_maxima(labels: np.ndarray, values: np.ndarray, groups: int) -> np.ndarray:
+    """(groups, ...) the largest of each group's rows of ``values`` (N, ...) by label, and
+    not below 0 (0 for an empty group): one sort and a reduce, where ``np.maximum.at`` is
+    slow on the rows of a large frame."""
+    out = np.zeros((groups,) + values.shape[1:])
+    if not len(labels):
+        return out
+    order = np.argsort(labels, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(labels[order]) > 0])
+    out[labels[order[starts]]] = np.maximum(np.maximum.reduceat(values[order], starts, axis=0),
+                                            0.0)
+    return out
+
+
 def units_in_groups(labels: np.ndarray, sensor: np.ndarray, groups: int,
                     n_units: int) -> np.ndarray:
     """(groups, n_units) whether each group (by label) holds a report of each unit."""

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..common import close_pairs, units_in_groups
+from ..common import close_pairs, group_maxima, units_in_groups
 from . import kernels
 from .heights import Heights
 from .lifetimes import Lifetimes
@@ -295,13 +295,8 @@ class ExistenceModel:
         groups = labels.max() + 1
         n_units = len(self.views.sensor_xy)
         units = units_in_groups(labels, sensor, groups, n_units)
-        # The clearest view each unit has of each group's place (a maximum per run of
-        # sorted labels: np.maximum.at is slow on the rows of a large frame).
-        clear = np.zeros((groups, n_units))
-        order = np.argsort(labels, kind="stable")
-        starts = np.flatnonzero(np.r_[True, np.diff(labels[order]) > 0])
-        clear[labels[order[starts]]] = np.maximum(
-            np.maximum.reduceat(seen[order], starts, axis=0), 0.0)
+        # The clearest view each unit has of each group's place.
+        clear = group_maxima(labels, seen, groups)
         # links[g, k]: k's reports within the gate of one of group g's, and the groups
         # they are in.
         links: dict[tuple[int, int], set[int]] = {}
@@ -365,9 +360,7 @@ class ExistenceModel:
             real = (others >= 2) | ((others == 1) & (vouched.sum(1)[:, None] - vouched >= 1))
             if real.any():
                 # A group's place as each unit sees it: the clearest of its reports.
-                order = np.argsort(group_of, kind="stable")
-                starts = np.flatnonzero(np.r_[True, np.diff(group_of[order]) > 0])
-                clear = np.maximum.reduceat(seen[order], starts, axis=0)
+                clear = group_maxima(group_of, seen, len(groups))
                 looked = real & (clear > CLEAR_VIEW)
                 self.looked += looked.sum(0)
                 self.reported += (looked & units).sum(0)
