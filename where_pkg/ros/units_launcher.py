@@ -245,7 +245,7 @@ def supervise(launch, processes: list[list], respawn_delay: float) -> int:
                 entry[3] = True
                 rospy.logwarn("where_units: %s died (%s); restarting it in %g s", name,
                               process.get_exit_description(), respawn_delay)
-            if entry[3] and now - died >= respawn_delay:
+            if now - died >= respawn_delay:             # reported by now (above)
                 try:
                     entry[1:] = [launch.launch(node), None, False]
                 except roslaunch.core.RLException:   # the old one not yet forgotten: again

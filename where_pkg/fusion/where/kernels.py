@@ -45,15 +45,18 @@ def name() -> str:
 def describe() -> str:
     """What runs where's hottest loops, for a start-up log line."""
     if compiled() is None:
-        why = (f"{ENVIRONMENT}=numpy" if os.environ.get(ENVIRONMENT, "").strip().lower()
-               == "numpy" else "numba is not installed")
+        why = f"{ENVIRONMENT}=numpy" if _reference_asked() else "numba is not installed"
         return f"where's kernels: numpy reference ({why})"
     return f"where's kernels: compiled, loaded in {load_seconds:.1f} s"
 
 
+def _reference_asked() -> bool:
+    return os.environ.get(ENVIRONMENT, "").strip().lower() == "numpy"
+
+
 def _load() -> ModuleType | None:
     global load_seconds
-    if os.environ.get(ENVIRONMENT, "").strip().lower() == "numpy":
+    if _reference_asked():
         return None
     started = time.perf_counter()
     try:
