@@ -270,7 +270,8 @@ def record_scenario_main(args: argparse.Namespace, parser: argparse.ArgumentPars
 def record_devices_main(args: argparse.Namespace) -> int:
     """``--device``: record live devices (or .oni files played as devices) into OUT."""
     from ..config import ConfigError
-    from ..openni.device_recorder import parse_devices, record_devices, recorded_layout
+    from ..openni.device_recorder import (parse_devices, record_devices, recording_layout,
+                                          write_recorded_layout)
     from ..openni.source import OpenNIError
 
     started = time.monotonic()
@@ -282,20 +283,16 @@ def record_devices_main(args: argparse.Namespace) -> int:
 
     try:
         devices = parse_devices(args.device)
-        if args.config is not None:     # a wrong id is refused before anything is recorded
-            from ..layout import load_layout
-            known = load_layout(args.config).sensor_ids
-            unknown = [sid for sid, _ in devices if sid not in known]
-            if unknown:
-                raise ConfigError(f"--device: no sensor {', '.join(map(repr, unknown))} in "
-                                  f"{args.config} (it has {', '.join(known)})")
+        # A wrong id is refused before anything is recorded.
+        layout = (None if args.config is None
+                  else recording_layout(args.config, [sid for sid, _ in devices]))
         if not args.quiet:
             print(f"where_record_oni: recording {', '.join(sid for sid, _ in devices)} into "
                   f"{args.output} (Ctrl-C ends it)", file=sys.stderr)
         recorded = record_devices(devices, args.output, args.duration, args.frames, progress)
         written = [r.path for r in recorded]
-        if args.config is not None:
-            written.append(recorded_layout(args.config, recorded, args.output))
+        if layout is not None:
+            written.append(write_recorded_layout(layout, args.config, recorded, args.output))
     except (ConfigError, OpenNIError) as err:
         return refused("where_record_oni", err)
     if not args.quiet:

@@ -175,29 +175,35 @@ def _record_one(sid, uri, path, duration_s, frames, ready, go, stop, count) -> N
         source.close()
 
 
-def recorded_layout(layout_path: str, recorded: Sequence[RecordedDevice], folder: str
-                    ) -> str:
-    """``folder``/layout.yaml: the layout at ``layout_path`` with its recorded sensors only,
-    each playing its file (``oni``); ConfigError naming a recorded id the layout lacks."""
+def recording_layout(layout_path: str, sensor_ids: Sequence[str]) -> dict:
+    """The layout at ``layout_path`` as its recordings of ``sensor_ids`` will play it: those
+    sensors only, without their ``device`` and ``background_oni``; ConfigError naming an id
+    it lacks. Checked before anything is recorded; written by :func:`write_recorded_layout`."""
     from ..layout import load_layout
 
     data = load_layout(layout_path).to_dict()
-    sensors = {}
-    for item in recorded:
-        if item.sensor not in data["sensors"]:
-            raise ConfigError(f"--device {item.sensor}=...: no sensor {item.sensor!r} in "
-                              f"{layout_path} (it has {', '.join(data['sensors'])})")
-        entry = {k: v for k, v in data["sensors"][item.sensor].items()
-                 if k not in ("device", "background_oni")}
-        sensors[item.sensor] = {**entry, "oni": os.path.basename(item.path)}
-    data["sensors"] = sensors
+    unknown = [sid for sid in sensor_ids if sid not in data["sensors"]]
+    if unknown:
+        raise ConfigError(f"--device: no sensor {', '.join(map(repr, unknown))} in "
+                          f"{layout_path} (it has {', '.join(data['sensors'])})")
+    data["sensors"] = {sid: {k: v for k, v in data["sensors"][sid].items()
+                             if k not in ("device", "background_oni")} for sid in sensor_ids}
+    return data
+
+
+def write_recorded_layout(layout: dict, source: str, recorded: Sequence[RecordedDevice],
+                          folder: str) -> str:
+    """``folder``/layout.yaml: ``layout`` (:func:`recording_layout` of ``source``) with each
+    recorded sensor playing its file (``oni``)."""
+    sensors = {item.sensor: {**layout["sensors"][item.sensor],
+                             "oni": os.path.basename(item.path)} for item in recorded}
     out = os.path.join(folder, "layout.yaml")
     with open(out, "w", encoding="utf-8") as stream:
-        stream.write(f"# {layout_path}: its sensors recorded by where_record_oni --device, "
+        stream.write(f"# {source}: its sensors recorded by where_record_oni --device, "
                      f"each playing its recording.\n")
-        yaml.safe_dump(data, stream, sort_keys=False)
+        yaml.safe_dump({**layout, "sensors": sensors}, stream, sort_keys=False)
     return out
 
 
 __all__ = ["OpenNIError", "RecordedDevice", "parse_devices", "record_devices",
-           "recorded_layout"]
+           "recording_layout", "write_recorded_layout"]
