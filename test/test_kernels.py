@@ -2,8 +2,6 @@
 random layouts and inputs (hypothesis), and whole streams fused both ways."""
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -16,13 +14,11 @@ from where_pkg.fusion.where.errors import ErrorModel
 from where_pkg.fusion.where.rule import WhereRule
 from where_pkg.fusion.where.visibility import SensorViews
 from where_pkg.layout import layout_from_dict
-from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
 
-from conftest import ROOT
+from test_where_learning import simulated
 
 pytest.importorskip("numba")
 
-SCENARIOS = os.path.join(ROOT, "config", "scenarios")
 PROPERTY = settings(max_examples=60, derandomize=True, deadline=None)
 #: The kernels do each operation of their reference in the same order; the normal CDF is
 #: the one place they differ (math.erfc against scipy's ndtr), by a few ulps.
@@ -122,20 +118,13 @@ def test_pair_costs_match_numpy(inputs):
     np.testing.assert_allclose(fast, reference, rtol=1e-9, atol=1e-9)
 
 
-def simulated(name, seconds, **overrides):
-    base = load_scenario(os.path.join(SCENARIOS, name))
-    data = {**base.data, "declare": False, "duration": seconds, **overrides}
-    scenario = scenario_from_dict(data, source=name, base_dir=SCENARIOS)
-    return scenario.layout, Simulation(scenario).run()
-
-
 @pytest.mark.parametrize("name, overrides", [
     ("paper_crowd.yaml", {}),
     ("ring6_crowd.yaml", {"position_noise": 0.15, "false_positive_rate": 0.05}),
 ])
 def test_a_stream_fuses_alike_both_ways(name, overrides):
     """Every frame of a 20 s stream: the same people, kept detections and positions."""
-    layout, frames = simulated(name, 20.0, **overrides)
+    layout, frames = simulated(name, duration=20.0, **overrides)
 
     def run():
         fuser = Fuser(layout.with_fusion("where"))

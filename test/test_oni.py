@@ -483,12 +483,9 @@ def room_depth(n, width, height, seed):
 
 def played(path):
     """(depth frames, timestamps µs) of a recording, through libOpenNI2."""
-    frames, stamps = [], []
     with open_oni(path) as source:
-        while (frame := source.read()) is not None:
-            frames.append(frame.depth)
-            stamps.append(frame.timestamp_us)
-    return np.array(frames), stamps
+        frames = list(source.frames())
+    return np.array([f.depth for f in frames]), [f.timestamp_us for f in frames]
 
 
 def test_cli_records_devices_with_their_timestamps_and_a_layout(tmp_path):
