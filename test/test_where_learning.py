@@ -117,6 +117,7 @@ def test_pairs_outside_the_core_teach_the_tail_not_the_noise():
                 a, b, residual, core = a[:3], b[:3], residual[:3], core[:3]
             rays = np.tile([[2.0, 0.0]], (len(a), 1))
             model.add(a, b, residual, rays, rays, np.zeros((3, len(a))), core)
+            model.settle()
         return model
     plain, with_far = model_after(False), model_after(True)
     for k in range(3):

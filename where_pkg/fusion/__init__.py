@@ -67,6 +67,11 @@ class Fuser:
                          if result.owner[i] < 0]
         return humans_from_owners(batch, result.owner, result.position, self.layout)
 
+    def settle(self) -> None:
+        """The learning the rule put off until this frame's output is out (optional: the
+        next ``fuse`` does it first)."""
+        self.rule.settle()
+
     def reset(self) -> None:
         self.rule.reset()
 

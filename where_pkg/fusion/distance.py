@@ -34,6 +34,9 @@ class DistanceRule:
         labels = component_labels(len(batch), i, j)
         return FusionResult(owners_from_labels(labels, batch.order))
 
+    def settle(self) -> None:
+        """Learns nothing."""
+
     def reset(self) -> None:
         """Stateless."""
 

@@ -31,9 +31,13 @@ class FusionResult:
 class FusionRule(Protocol):
     """A fusion rule: one frame's detections in, who is whom out. Rules that use the stream
     keep state between frames; ``reset`` forgets it. ``report`` says what the rule learnt
-    of each unit, by sensor id (empty for rules that learn nothing)."""
+    of each unit, by sensor id (empty for rules that learn nothing). ``settle`` does the
+    learning a rule may put off until its frame's output is out (``fuse`` does it first
+    if no one has): a live fusion calls it after publishing."""
 
     def fuse(self, batch: DetectionBatch) -> FusionResult: ...
+
+    def settle(self) -> None: ...
 
     def reset(self) -> None: ...
 

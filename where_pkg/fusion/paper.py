@@ -111,6 +111,9 @@ class PaperRule:
                 owner[j] = i
         return FusionResult(owner)
 
+    def settle(self) -> None:
+        """Learns nothing."""
+
     def reset(self) -> None:
         """Stateless."""
 

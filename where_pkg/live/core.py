@@ -97,3 +97,8 @@ class FusionCore:
         humans = self.tracker.update(stamp, humans)
         self.trails.update(stamp, humans, self.tracker.active_names)
         return humans, stamp
+
+    def settle(self) -> None:
+        """The learning the rule put off until /where is out (``Fuser.settle``), on the
+        fusion thread."""
+        self.live.fuser.settle()

@@ -78,8 +78,9 @@
     ERROR never heard from, WARN stale, flooding or skewed; and for the fusion: latency,
     fusions, ``stamp_delay_s`` of the PSN, fusion errors, and the p50/p99 of each stage,
     ms: ``set_wait`` (a set's first frame to its last), ``queue`` (to the fusion thread),
-    ``fuse`` (rule and global tracker), ``publish`` (building and sending /where)), and the
-    calibration on tf
+    ``fuse`` (rule and global tracker), ``publish`` (building and sending /where),
+    ``after`` (once /where is out: markers, the top view, the learning the rule put off)),
+    and the calibration on tf
     (static: psn -> <id>_link -> <id>_optical_frame).
 """
 from __future__ import annotations
@@ -123,7 +124,7 @@ from where_pkg.ros.markers import where_markers
 #: frame (from the first), its wait for the fusion thread, the fusion (rule and global
 #: tracker), building and publishing /where; and the whole latency, from the arrival of the
 #: newest frame fused to /where sent.
-FUSION_STAGES = ("set_wait", "queue", "fuse", "publish", "latency")
+FUSION_STAGES = ("set_wait", "queue", "fuse", "publish", "after", "latency")
 LOG_PERIOD = 5.0       # s: most one log line per unit and refusal reason in this time
 
 
@@ -371,6 +372,8 @@ class FusionNode:
         if self.view is not None and now - self.last_image >= self.image_period:
             self.last_image = now
             self.publish_image(humans, out.header.stamp)
+        self.core.settle()
+        self.stages.record(after=time.perf_counter() - published)
 
     def publish_markers(self, humans, stamp) -> None:
         # A lifetime of a few periods: people vanish from RViz if the fusion stops.

@@ -125,12 +125,8 @@ class OffsetEstimator(FadingPairs):
             va: np.ndarray, vb: np.ndarray) -> bool:
         """Keep the pairs (sensor a[k] saw pa[k] moving va[k], sensor b[k] saw pb[k] moving
         vb[k]) of one frame; they are folded in at the next solution (so a frame costs next
-        to nothing). True when the corrections were solved anew."""
-        if not self.queue(a, b, pa, pb, va, vb):
-            return False
-        self._fold()
-        self._solve()
-        return True
+        to nothing), which ``settle`` makes. True when one is due."""
+        return self.queue(a, b, pa, pb, va, vb)
 
     def _fold(self) -> None:
         """Fade the accumulated equations by the frames gone by, add the pending pairs."""

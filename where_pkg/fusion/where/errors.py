@@ -143,10 +143,9 @@ class ErrorModel(FadingPairs):
         apart, along rays ray_a[k], ray_b[k] (from each sensor to its report); ``known``
         (3, K): the part of the residual's covariance that is not the reports' noise (how
         far the corrections may still be off); ``core`` (K,): the pairs that teach the
-        Gaussian part, the others count only towards the tail."""
-        if self.queue(a, b, residual, ray_a, ray_b, known.T, core):
-            self._fold()
-            self._solve()
+        Gaussian part, the others count only towards the tail. Folded in and solved at
+        ``settle``."""
+        self.queue(a, b, residual, ray_a, ray_b, known.T, core)
 
     def _fold(self) -> None:
         fade, batch = self.take()

@@ -25,7 +25,9 @@ class FadingPairs:
     first RESOLVE_FIRST frames (a unit's bias or noise beyond its prior splits people from
     the first frame, and the second can use what the first taught), every RESOLVE_EARLY
     during the first WARM_UP (while the first estimates build up), then every
-    RESOLVE_EVERY."""
+    RESOLVE_EVERY. A subclass folds the pending pairs in (``_fold``) and solves
+    (``_solve``) at ``settle``: the caller chooses when, so that a live fusion can do it
+    after its output is out."""
 
     RESOLVE_EVERY = 30
     RESOLVE_EARLY = 5
@@ -36,6 +38,8 @@ class FadingPairs:
         self.fade = 1.0 - 1.0 / window
         self.frames = self.folded = 0
         self.pending: list[tuple] = []
+        #: A solution is due (``queue`` said so) and ``settle`` has not made it yet.
+        self.due = False
 
     def queue(self, *arrays: np.ndarray) -> bool:
         """Keep one frame's pairs (arrays of one length each, per pair); True when it is
@@ -44,7 +48,24 @@ class FadingPairs:
             self.pending.append((self.frames, *arrays))
         self.frames += 1
         every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
-        return self.frames <= self.RESOLVE_FIRST or self.frames % every == 0
+        due = self.frames <= self.RESOLVE_FIRST or self.frames % every == 0
+        self.due = self.due or due
+        return due
+
+    def settle(self) -> bool:
+        """Fold in the pending pairs and solve, if a solution is due; True if it was."""
+        if not self.due:
+            return False
+        self.due = False
+        self._fold()
+        self._solve()
+        return True
+
+    def _fold(self) -> None:
+        raise NotImplementedError
+
+    def _solve(self) -> None:
+        raise NotImplementedError
 
     def take(self) -> tuple[float, tuple[np.ndarray, ...] | None]:
         """(how much the sums fade since the last fold, the pending pairs concatenated with

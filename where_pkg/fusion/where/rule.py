@@ -91,6 +91,7 @@ class WhereRule:
 
     # -- fusion -----------------------------------------------------------------------------
     def fuse(self, batch: DetectionBatch) -> FusionResult:
+        self.settle()
         n = len(batch)
         if n == 0:
             self.memory.update([], [], {})
@@ -154,6 +155,14 @@ class WhereRule:
         owner[false] = -1
         owner[held] = owner[into]
         return FusionResult(owner, estimate)
+
+    def settle(self) -> None:
+        """Solve the offsets anew if the frames learnt from have made it due. ``fuse`` does it
+        first, so calling it is optional: a live fusion calls it once its output is out,
+        which takes the solution's few ms out of that frame's latency (the next frame uses
+        the same offsets either way; the error model, which the frame's own judging uses, is
+        solved within it)."""
+        self.offsets.settle()
 
     def _groups_apart(self, labels, position, cov, sensor, remembered):
         """Pairs of groups (labels a, b) that could be one person the assignment kept
@@ -335,6 +344,7 @@ class WhereRule:
             origin = self.sensor_xy[sensor]
             self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
                             xy[b] - origin[b], known[:, a] + known[:, b], core)
+            self.errors.settle()
 
     # -- what it learnt ---------------------------------------------------------------------
     def report(self) -> dict[str, dict]:
