@@ -29,7 +29,9 @@
     ``~detector_topic`` (str, ``/{sensor}/detector``): each unit's topic, ``{sensor}``
     replaced by its id.
     ``~image_rate`` (float, 10): most Hz of ``/where/image`` (0: never).
-    ``~markers_rate`` (float, 10): most Hz of ``/where/markers``.
+    ``~markers_rate`` (float, 10): most Hz of ``/where/markers``. Both are drawn only while
+    someone subscribes (RViz, rqt_image_view, rosbag record): at 16 units and 32 people
+    the markers take about 11 ms a message.
     ``~image_width`` (int, 640): pixels of the top view (64..4096).
     ``~tracking`` (dict, {}): settings of the global tracker that names each fused human
     (where_pkg.tracking.global_tracker.GlobalTrackerConfig: ``gate`` m, ``gate_growth`` m/s,
@@ -113,8 +115,8 @@ from where_pkg.config import ConfigError, parse_settings, refused, setting, sett
 from where_pkg.live.admission import LiveConfig, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
-from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
-                                  refuse_unknown_params)
+from where_pkg.ros.common import (exit_on_help, freeze_start_up, init_node, layout_from_param,
+                                  read_private_params, refuse_unknown_params)
 from where_pkg.detections import DetectionError
 from where_pkg.ros.convert import (detection_array_from_bytes, detections_from_msg, frame_of,
                                    where_to_msg)
@@ -366,10 +368,12 @@ class FusionNode:
         published = time.perf_counter()
         self.stages.record(fuse=fused - started, publish=published - fused,
                            latency=published - arrived)
-        if now - self.last_markers >= self.markers_period:
+        if (now - self.last_markers >= self.markers_period
+                and self.marker_pub.get_num_connections()):
             self.last_markers = now
             self.publish_markers(humans, out.header.stamp)
-        if self.view is not None and now - self.last_image >= self.image_period:
+        if (self.view is not None and now - self.last_image >= self.image_period
+                and self.image_pub.get_num_connections()):
             self.last_image = now
             self.publish_image(humans, out.header.stamp)
         self.core.settle()
@@ -548,5 +552,6 @@ def main(argv=None) -> int:
     except ConfigError as err:
         return refused("where_fusion", err, rospy.logfatal)
     FusionNode(FusionCore(layout, params.live, params.tracking), params)
+    freeze_start_up()
     rospy.spin()
     return 0

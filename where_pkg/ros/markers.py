@@ -180,4 +180,5 @@ def text_marker(ns: str, ident: int, text: str, xyz, height: float, colour) -> M
 
 
 def point(x, y, z) -> Point:
-    return Point(x=float(x), y=float(y), z=float(z))
+    # Positional: half the cost of keywords in genpy, and a trail has thousands.
+    return Point(float(x), float(y), float(z))

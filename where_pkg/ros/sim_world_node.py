@@ -48,7 +48,7 @@ from where_pkg.config import ConfigError, parse_settings, refused, setting, sett
 from where_pkg.msg import DetectionArray
 from where_pkg.openni.playback import PlaybackClock, clock_from_param, schedule, wait_until_due
 from where_pkg.records import RecordError, read_truth
-from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
+from where_pkg.ros.common import (exit_on_help, freeze_start_up, init_node, layout_from_param,
                                   read_private_params, refuse_unknown_params, spin_at)
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
@@ -173,7 +173,9 @@ def main() -> int:
         return refused("where_sim_world", err, rospy.logfatal)
     rospy.loginfo("where_sim_world: %s, %d people, %.1f Hz, %.1f s a loop", scenario.source,
                   scenario.n_people, rate, world.n_frames / rate)
-    SimWorldNode(world, scenario.layout.frame_id).spin()
+    node = SimWorldNode(world, scenario.layout.frame_id)
+    freeze_start_up()
+    node.spin()
     return 0
 
 
@@ -189,6 +191,7 @@ def main_truth(params: Mapping[str, Any]) -> int:
     rospy.loginfo("where_sim_world: playing the truth of %s (%d frames) on the recordings' "
                   "clock: recording time %.3f s at %.3f, %g x%s", own.truth, len(frames),
                   clock.origin, clock.start, clock.speed, ", looped" if loop else "")
+    freeze_start_up()
     play_truth(frames, clock, loop, layout.frame_id)
     return 0
 
