@@ -211,16 +211,43 @@ def frame_problem(sensor: str, detections: Sequence[Detection], layout: Layout) 
     return None
 
 
+def _checked_arrays(detections: Sequence[Detection], layout: Layout):
+    """(sensor index, optical positions, ROIs) when every detection is plainly usable,
+    checked at once (a frame of 70 detections one by one took a tenth of a live fusion);
+    None when one may not be, for ``validate_detection`` to say which."""
+    n = len(detections)
+    try:
+        sensor = np.fromiter((layout.index[d.sensor] for d in detections), dtype=np.intp,
+                             count=n)
+        optical = np.array([d.position for d in detections])
+        roi = np.array([d.roi for d in detections])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if n == 0:
+        return sensor, np.zeros((0, 3)), np.zeros((0, 4))
+    plain = (optical.shape == (n, 3) and roi.shape == (n, 4)
+             and optical.dtype.kind in "fiu" and roi.dtype.kind in "fiu")
+    if not (plain and np.isfinite(optical).all() and np.isfinite(roi).all()
+            and (roi[:, 2:] > 0).all()):
+        return None
+    return sensor, np.asarray(optical, dtype=float), np.asarray(roi, dtype=float)
+
+
 def to_batch(detections: Sequence[Detection], layout: Layout,
              present: Iterable[str] | None = None) -> DetectionBatch:
     """Validate detections and put them in psn with the calibration; ``present``: the ids
     of the units whose frames these are (reports or none), where known."""
-    for det in detections:
-        validate_detection(det, layout)
     n = len(detections)
-    sensor = np.fromiter((layout.index[d.sensor] for d in detections), dtype=np.intp, count=n)
-    optical = np.array([d.position for d in detections], dtype=float).reshape(n, 3)
-    roi = np.array([d.roi for d in detections], dtype=float).reshape(n, 4)
+    arrays = _checked_arrays(detections, layout)
+    if arrays is None:
+        for det in detections:
+            validate_detection(det, layout)   # names the first unusable detection
+        sensor = np.fromiter((layout.index[d.sensor] for d in detections), dtype=np.intp,
+                             count=n)
+        optical = np.array([d.position for d in detections], dtype=float).reshape(n, 3)
+        roi = np.array([d.roi for d in detections], dtype=float).reshape(n, 4)
+    else:
+        sensor, optical, roi = arrays
     rotation = layout.stacked_rotation[sensor]
     position = np.einsum("nij,nj->ni", rotation, optical) + layout.stacked_position[sensor]
     mask = None
