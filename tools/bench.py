@@ -179,9 +179,13 @@ Targets (issue 13, 16 units × 30 Hz × 20 people): ≤ 50 % of one core; frame 
 - What the node spends on a flood is mostly rospy's own work per message (reading the
   socket and framing it, in its connection thread) and the frames admitted within
   `~max_rate`, which are fused; a refused message itself is no longer decoded.
-- The node's p99 is set by the frames on which `where` solves its offsets and error model
-  anew (once warmed up, every 30th frame it learns from: every 90th frame): folding in the
-  pairs of the frames since costs several ms at 16 units.
+- At 16 units the node's p99 is in the frames `where` learns from (every third once warmed
+  up) and those on which it solves its error model anew (every 90th): folding in the pairs
+  of the frames since costs 2-4 ms. The offsets are solved after `/where` is out (the next
+  frame is the first to use them either way); the error model is not, since the frame's own
+  judging uses it (deferring it too was measured to cost a little accuracy).
+- The node keeps its start-up objects out of the garbage collector (`gc.freeze`): a full
+  pass over them took 75-110 ms every second or two, the old p99.
 - The 16-unit figures are the first to suffer when the machine is busy: the node then
   competes with the driver (and the flood) for the 2 cores."""),
     Section(
