@@ -46,6 +46,35 @@ def seen(layout, sensor, name, x, y, z=1.0):
 
 
 # -- truth of hand-made series (no ROS) -------------------------------------------------------
+def test_the_frames_a_where_names_are_its_truth_however_late_the_recorder_got_them(paper_layout):
+    # h2 walks into id2's view in its frame of 1.0 s. The fusion fused that frame and says so;
+    # a loaded recorder got the frame 20 ms after the /where.
+    before, now = 1.0 - PERIOD, 1.0
+    crowd = (person("h1", 2.5, 1.5), person("h2", 2.5, -1.5))
+    people = {before: crowd, now: crowd}
+    units = {"id2": [UnitFrame(0.0, [], 0.002),              # heard from since (no warm-up)
+                     UnitFrame(before, [seen(paper_layout, "id2", "p01", 2.5, 1.5)],
+                               before + 0.002),
+                     UnitFrame(now, [seen(paper_layout, "id2", "p01", 2.5, 1.5),
+                                     seen(paper_layout, "id2", "p02", 2.5, -1.5)], now + 0.02)]}
+
+    def seen_by(where_frames):
+        (frame,), _ = truth_frames([now], people, units, paper_layout, max_age=0.5,
+                                   period=PERIOD, where_received=[now + 0.005],
+                                   where_frames=where_frames)
+        return {p.id: p.seen_by for p in frame.people}
+
+    assert seen_by([{"id2": now}]) == {"h1": ("id2",), "h2": ("id2",)}
+    # Not said: by receive time, the frame before (h2 not in view yet).
+    assert seen_by(None) == seen_by([None]) == {"h1": ("id2",), "h2": ()}
+    # A unit the /where did not fuse reports nobody in it; a frame the recorder never got is
+    # looked up by receive time.
+    assert seen_by([{"id1": now}]) == {"h1": (), "h2": ()}
+    assert seen_by([{"id2": now + 5 * PERIOD}]) == {"h1": ("id2",), "h2": ()}
+    with pytest.raises(ValueError, match="where_frames: 2 entries for 1 /where stamps"):
+        seen_by([None, None])
+
+
 def test_seen_by_and_sources(paper_layout):
     people = {1.0: (person("h1", 2.5, 1.5), person("h2", 2.5, -1.5), person("h3", 4.0, 0.0))}
     units = {"id1": [(0.5, []), (1.0, [seen(paper_layout, "id1", "p01", 2.55, 1.45)])],

@@ -227,9 +227,9 @@ def test_bad_messages_are_refused_counted_and_good_ones_still_fused(cases):
         good = wire(good_msg(other, now - 0.01))
         good._connection_header = {"callerid": ALLOWED.format(sensor=other)}
         assert take_message(core, other, good, now) is None
-        stamp, detections, received, used = core.frames(now)
+        stamp, detections, received, used, unit_stamps = core.frames(now)
         humans, stamp = core.fuse(now, stamp, detections, used)
-        out = where_message(core, humans, stamp, received)
+        out = where_message(core, humans, stamp, received, dict(zip(used, unit_stamps)))
         assert any(d.sensor == other for h in humans for d in (h.kept, *h.merged))
         assert all(math.isfinite(v) for h in humans for v in h.position)
         assert out.humans and math.isfinite(out.header.stamp.to_sec())

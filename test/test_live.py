@@ -330,6 +330,9 @@ def test_a_clock_stepping_back_beyond_max_age_is_learnt_again(paper_layout):
     unit = live.units["id4"]
     assert unit.skewed and unit.skew == pytest.approx(-2.0, abs=0.01)
     assert unit.stamp == pytest.approx(unit.raw_stamp + 2.0, abs=0.01)
+    # /where names the frame by the unit's own stamp, not the corrected one.
+    _, _, used, unit_stamps = live.frames(unit.arrival)
+    assert dict(zip(used, unit_stamps))["id4"] == unit.raw_stamp
 
 
 def test_a_set_is_due_once_every_live_unit_delivered_or_after_max_wait(paper_layout):
@@ -345,8 +348,11 @@ def test_a_set_is_due_once_every_live_unit_delivered_or_after_max_wait(paper_lay
                     now=10.043 + k * 0.008)
     assert not live.due(10.07) and live.wait_left(10.07) == pytest.approx(0.023)
     assert live.due(10.093)
-    stamp, _, used = live.take_set(10.093)
+    stamp, _, used, unit_stamps = live.take_set(10.093)
     assert stamp == pytest.approx(10.049) and sorted(used) == ["id1", "id2", "id3", "id4"]
+    # Each unit's frame as it stamped it: /where says which frames it fused.
+    assert dict(zip(used, unit_stamps)) == pytest.approx(
+        {"id1": 10.033, "id2": 10.041, "id3": 10.049, "id4": 10.024})
     # A unit gone stale is not waited for: the other three complete the set.
     for k, unit in enumerate(("id1", "id2", "id3")):
         live.accept(unit, unit, optical_frame(unit), 10.6 + k * 0.008, [], now=10.61 + k * 0.008)

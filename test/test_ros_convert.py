@@ -1,4 +1,6 @@
 """Message round-trips, core <-> msg, without a master."""
+import io
+
 import numpy as np
 import pytest
 import rospy
@@ -7,8 +9,10 @@ from where_pkg.depth.camera import Intrinsics
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.gestures.core import GestureEvent
 from where_pkg.ros.convert import (camera_info_to_msg, depth_from_image_msg, depth_to_image_msg,
-                                   detections_from_msg, detections_to_msg, gesture_from_msg,
-                                   gesture_to_msg, human_from_msg, human_to_msg, where_to_msg)
+                                   detections_from_msg, detections_to_msg, fused_frames_from_msg,
+                                   gesture_from_msg, gesture_to_msg, human_from_msg, human_to_msg,
+                                   where_to_msg)
+from where_pkg.msg import WhereArray
 
 DET = Detection("id1", "p03", (0.25, -0.5, 2.75), (120.0, 40.0, 60.0, 200.0), 0.75,
                 ((0.25, -1.1, 2.7),), ("head",))
@@ -41,6 +45,21 @@ def test_where_array_keeps_provenance_as_received():
     assert (kept.position.x, kept.position.y, kept.position.z) == (2.0, 1.0, 1.1)
     assert kept.sensor == "id1" and kept.roi.width == 60
     assert msg.humans[0].merged[0] is received[("id3", "p01")]
+
+
+def test_where_array_names_the_unit_frames_it_fused():
+    frames = {"id2": 10.033333, "id1": 1734567890.123456}
+    msg = where_to_msg([], rospy.Time(11), "where", fused_frames=frames)
+    assert msg.units == ["id2", "id1"]
+    buff = io.BytesIO()
+    msg.serialize(buff)
+    back = WhereArray().deserialize(buff.getvalue())
+    assert fused_frames_from_msg(back) == pytest.approx(frames, abs=1e-6)
+    # Naming none (an idle /where, or one built without them): not said.
+    assert fused_frames_from_msg(where_to_msg([], rospy.Time(11), "where")) is None
+    back.unit_stamps.pop()
+    with pytest.raises(ValueError, match="2 units but 1 unit_stamps"):
+        fused_frames_from_msg(back)
 
 
 def test_negative_roi_is_clipped_not_wrapped():

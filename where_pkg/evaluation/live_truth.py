@@ -4,9 +4,11 @@ ROS-free: the ROS side (where_pkg.ros.eval_live) converts /sim/people, every uni
 ``detector`` and /where to core data and hands them here as time series.
 
 A /where message is judged against the simulated people at its stamp (the capture time of
-the newest unit frame it fused), and against what the fusion held then: each unit's last
-frame received by the time the /where was, stamped at or before it, unless received more
-than the fusion's ``max_age`` earlier (the fusion left such a unit out as stale). A
+the newest unit frame it fused), and against what the fusion held then: the unit frames the
+message says it fused (its ``units`` and ``unit_stamps``), or, for a message that does not
+say (recorded before it did), each unit's last frame received by the time the /where was,
+stamped at or before it, unless received more than the fusion's ``max_age`` earlier (the
+fusion left such a unit out as stale). A
 detection reports the true person it is matched to, one to one, within ``match_m`` on the
 floor plane, against the people at the detection's own capture stamp (where they were when
 the unit saw them).
@@ -120,9 +122,24 @@ class _Latest:
                         for f in frames), key=lambda item: item[:2])
         self.received = [r for r, _, _ in keyed]
         self.frames = [f for _, _, f in keyed]
+        by_stamp = sorted(self.frames, key=lambda f: f.stamp)   # stable: the last received last
+        self.stamps = [f.stamp for f in by_stamp]
+        self.by_stamp = by_stamp
 
     def first(self) -> float:
         return self.received[0] if self.received else math.inf
+
+    #: How far a stamp named on /where may be from the frame's (it went through a float and
+    #: back to a ROS time), s.
+    SAME_STAMP = 1e-6
+
+    def stamped(self, stamp: float) -> UnitFrame | None:
+        """The frame stamped ``stamp`` (the last received of those, should a unit send one
+        stamp twice), or None."""
+        k = bisect.bisect_right(self.stamps, stamp + self.SAME_STAMP)
+        if k and abs(self.stamps[k - 1] - stamp) <= self.SAME_STAMP:
+            return self.by_stamp[k - 1]
+        return None
 
     def at(self, received: float, stamp: float) -> tuple[float, UnitFrame] | None:
         """(received, frame) of the last frame received by ``received`` and stamped at or
@@ -132,6 +149,23 @@ class _Latest:
         while k and self.frames[k - 1].stamp > stamp:
             k -= 1
         return (self.received[k - 1], self.frames[k - 1]) if k else None
+
+
+def _fused_frame(series: "_Latest", sid: str, fused: Mapping[str, float] | None,
+                 received: float, stamp: float, max_age: float) -> UnitFrame | None:
+    """Unit ``sid``'s frame a /where fused: the one stamped as ``fused`` says, if it says
+    and this recorder has it; else the last received by ``received`` and stamped at or before
+    ``stamp``, unless stale. None: the fusion held no frame of it."""
+    if fused is not None:
+        if sid not in fused:
+            return None
+        frame = series.stamped(fused[sid])
+        if frame is not None:
+            return frame
+    latest = series.at(received, stamp)
+    if latest is None or received - latest[0] > max_age:
+        return None
+    return latest[1]
 
 
 def frame_period(stamps: Sequence[float]) -> float:
@@ -144,7 +178,8 @@ def truth_frames(where_stamps: Sequence[float],
                  people: Mapping[float, Sequence[TruthPerson]],
                  units: Mapping[str, Sequence[UnitFrame]], layout: Layout,
                  match_m: float = MATCH_M, max_age: float = LiveConfig.max_age,
-                 period: float | None = None, where_received: Sequence[float] | None = None
+                 period: float | None = None, where_received: Sequence[float] | None = None,
+                 where_frames: Sequence[Mapping[str, float] | None] | None = None
                  ) -> tuple[list[TruthFrame | None], collections.Counter]:
     """The ground truth of each /where message of a run, and why some have none.
 
@@ -165,6 +200,12 @@ def truth_frames(where_stamps: Sequence[float],
         ``received``; None: at its stamp. The fusion fuses whenever a unit frame arrives,
         so a /where holds each unit's last frame *received* by then: judging it by a frame
         that came later would blame the fusion for news it had not had yet.
+    where_frames : for each /where message, the stamp of each unit's frame it fused, by
+        unit id, as the message says (None: it does not say). The frames are then the ones
+        the fusion held, whenever this recorder got them: on a loaded machine the recorder's
+        own receive times lag and reorder, and judged by them a /where seemed to miss or
+        invent people at the edges of the views. A unit not in it was not live then; a frame
+        the recorder never got is looked up by receive time.
 
     Returns
     -------
@@ -177,9 +218,10 @@ def truth_frames(where_stamps: Sequence[float],
     if unknown:
         raise ValueError(f"units {unknown} are not in the layout {layout.source} "
                          f"(sensors: {list(layout.sensor_ids)}): wrong layout for this run?")
-    if where_received is not None and len(where_received) != len(where_stamps):
-        raise ValueError(f"where_received: {len(where_received)} times for "
-                         f"{len(where_stamps)} /where stamps")
+    for name, given in (("where_received", where_received), ("where_frames", where_frames)):
+        if given is not None and len(given) != len(where_stamps):
+            raise ValueError(f"{name}: {len(given)} entries for {len(where_stamps)} /where "
+                             f"stamps")
     world = _Nearest(people)
     tolerance = (frame_period(world.stamps) if period is None else period) / 2.0 + 1e-6
     series = {sid: _Latest(units.get(sid, ())) for sid in layout.sensor_ids}
@@ -188,18 +230,21 @@ def truth_frames(where_stamps: Sequence[float],
     out: list[TruthFrame | None] = []
     for k, stamp in enumerate(where_stamps):
         received = float(stamp if where_received is None else where_received[k])
-        frame, reason = _truth_at(float(stamp), received, world, series, layout, match_m,
-                                  max_age, tolerance, first)
+        fused = None if where_frames is None else where_frames[k]
+        frame, reason = _truth_at(float(stamp), received, fused, world, series, layout,
+                                  match_m, max_age, tolerance, first)
         if reason is not None:
             skipped[reason] += 1
         out.append(frame)
     return out, skipped
 
 
-def _truth_at(stamp: float, received: float, world: _Nearest, series: Mapping[str, _Latest],
-              layout: Layout, match_m: float, max_age: float, tolerance: float, first: float
+def _truth_at(stamp: float, received: float, fused: Mapping[str, float] | None,
+              world: _Nearest, series: Mapping[str, _Latest], layout: Layout, match_m: float,
+              max_age: float, tolerance: float, first: float
               ) -> tuple[TruthFrame | None, str | None]:
-    """One /where message's TruthFrame, or None and the reason it has none."""
+    """One /where message's TruthFrame, or None and the reason it has none; ``fused``: the
+    stamps of the unit frames it says it fused."""
     if received < first + max_age:
         return None, SKIP_WARMUP
     now = world.at(stamp, tolerance)
@@ -208,10 +253,9 @@ def _truth_at(stamp: float, received: float, world: _Nearest, series: Mapping[st
     seen_by: dict[str, list[str]] = collections.defaultdict(list)
     sources: dict[tuple[str, str], str | None] = {}
     for sid in layout.sensor_ids:
-        latest = series[sid].at(received, stamp)
-        if latest is None or received - latest[0] > max_age:
+        unit = _fused_frame(series[sid], sid, fused, received, stamp, max_age)
+        if unit is None:
             continue
-        unit = latest[1]
         then = world.at(unit.stamp, tolerance)
         if then is None:
             return None, SKIP_NO_PEOPLE

@@ -378,17 +378,18 @@ class LiveFusion:
             return None
         return max(self.pending_since + self.config.max_wait - now, 0.0)
 
-    def take_set(self, now: float) -> tuple[float | None, list[Detection], list[str]] | None:
+    def take_set(self, now: float):
         """``frames(now)`` for the set, which starts a new one; None when its newest stamp is
         not later than the last set's (nothing newer to fuse: /where's stamps only grow)."""
         self.pending.clear()
         self.pending_since = None
-        stamp, detections, used = self.frames(now)
+        taken = self.frames(now)
+        stamp = taken[0]
         if stamp is None or (self.last_stamp is not None and stamp <= self.last_stamp):
             self.not_newer += 1
             return None
         self.last_stamp = stamp
-        return stamp, detections, used
+        return taken
 
     # -- clocks --------------------------------------------------------------------------
     def _clock_sample(self, unit: UnitState, stamp: float, now: float) -> None:
@@ -413,16 +414,19 @@ class LiveFusion:
         return [u for u in self.units.values()
                 if u.arrival is not None and now - u.arrival <= self.config.max_age]
 
-    def frames(self, now: float) -> tuple[float | None, list[Detection], list[str]]:
-        """(newest corrected stamp, detections, ids) of the live units' latest frames: what
-        ``fuse`` fuses, taken apart so that a caller can fuse outside its lock."""
+    def frames(self, now: float
+               ) -> tuple[float | None, list[Detection], list[str], list[float]]:
+        """(newest corrected stamp, detections, ids, each one's frame stamp as the unit
+        stamped it) of the live units' latest frames: what ``fuse`` fuses, taken apart so
+        that a caller can fuse outside its lock (and say on /where which frames it fused)."""
         live = self.live_units(now)
         stamp = max((u.stamp for u in live), default=None)
-        return stamp, [d for u in live for d in u.detections], [u.sensor for u in live]
+        return (stamp, [d for u in live for d in u.detections], [u.sensor for u in live],
+                [u.raw_stamp for u in live])
 
     def fuse(self, now: float) -> tuple[float | None, list[FusedHuman], list[str]]:
         """(stamp of the newest frame used, fused humans, ids of the units used)."""
-        stamp, detections, used = self.frames(now)
+        stamp, detections, used, _ = self.frames(now)
         return stamp, self.fuser.fuse(detections, used), used
 
     def health(self, now: float) -> list[UnitHealth]:

@@ -70,8 +70,8 @@ class FusionCore:
         return reason
 
     def frames(self, now: float):
-        """(stamp, detections, received humans, ids of the units) of the live units' latest
-        frames."""
+        """(stamp, detections, received humans, ids of the units, their frames' own stamps)
+        of the live units' latest frames."""
         return self._with_received(*self.live.frames(now))
 
     def take_set(self, now: float):
@@ -80,11 +80,11 @@ class FusionCore:
         taken = self.live.take_set(now)
         return None if taken is None else self._with_received(*taken)
 
-    def _with_received(self, stamp, detections, used):
+    def _with_received(self, stamp, detections, used, unit_stamps):
         received = {}
         for sid in used:
             received.update(self.received.get(sid, {}))
-        return stamp, detections, received, used
+        return stamp, detections, received, used, unit_stamps
 
     def fuse(self, now: float, stamp: float | None, detections, used=None
              ) -> tuple[list[FusedHuman], float]:

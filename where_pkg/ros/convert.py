@@ -139,12 +139,16 @@ def detections_from_msg(msg: DetectionArray) -> list[Detection]:
 
 
 def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str = "psn",
-                 received: Mapping[tuple[str, str], Human] | None = None) -> WhereArray:
+                 received: Mapping[tuple[str, str], Human] | None = None,
+                 fused_frames: Mapping[str, float] | None = None) -> WhereArray:
     """The fused set as /where: each person's global name and velocity, the kept detection
-    with its psn position and joints, and the merged detections as they were received
-    (``received`` by (sensor, name), when known)."""
+    with its psn position and joints, the merged detections as they were received
+    (``received`` by (sensor, name), when known), and the units' frames fused
+    (``fused_frames``: unit id -> the frame's own stamp, s)."""
     received = received or {}
-    out = WhereArray(method=method)
+    fused_frames = fused_frames or {}
+    out = WhereArray(method=method, units=list(fused_frames),
+                     unit_stamps=[rospy.Time.from_sec(s) for s in fused_frames.values()])
     out.header.stamp = stamp
     out.header.frame_id = frame_id
     for human in humans:
@@ -249,6 +253,19 @@ def fused_from_msg(msg: WhereArray) -> list[FusedHuman]:
         out.append(FusedHuman(kept, kept.position, tuple(human_from_msg(d) for d in fused.merged),
                               kept.joints, fused.name, (v.x, v.y, v.z)))
     return out
+
+
+def fused_frames_from_msg(msg: WhereArray) -> dict[str, float] | None:
+    """{unit id: stamp of its frame} that a /where message fused; None when it names none:
+    recorded before /where said so (no ``units`` field), an idle /where (no unit live), or
+    one built without them. ValueError when the two lists differ in length."""
+    units = getattr(msg, "units", None)
+    if not units:
+        return None
+    stamps = list(getattr(msg, "unit_stamps", ()))
+    if len(stamps) != len(units):
+        raise ValueError(f"/where: {len(units)} units but {len(stamps)} unit_stamps")
+    return {sid: stamp.to_sec() for sid, stamp in zip(units, stamps)}
 
 
 def truth_people_from_msg(msg: DetectionArray) -> tuple[TruthPerson, ...]:

@@ -24,7 +24,8 @@ from where_pkg.evaluation.live_truth import MATCH_M, UnitFrame, truth_frames
 from where_pkg.evaluation.metrics import METRICS, RunResult, RunScorer
 from where_pkg.layout import Layout, named_layout
 from where_pkg.live.admission import LiveFusion
-from where_pkg.ros.convert import detections_from_msg, fused_from_msg, truth_people_from_msg
+from where_pkg.ros.convert import (detections_from_msg, fused_frames_from_msg, fused_from_msg,
+                                   truth_people_from_msg)
 from where_pkg.evaluation.scoring import DEFAULT_GATE
 from where_pkg.records import TruthFrame
 
@@ -63,7 +64,8 @@ class RunRecording:
 
     def __init__(self, layout: Layout, source: str):
         self.layout, self.source = layout, source
-        self.where: list[tuple[float, float, list[FusedHuman]]] = []   # stamp, received
+        # stamp, received, the fused set, the units' frames it fused (None: not said)
+        self.where: list[tuple[float, float, list[FusedHuman], dict | None]] = []
         self.people: dict[float, tuple] = {}
         self.units: dict[str, list] = {sid: [] for sid in layout.sensor_ids}
         self.refused: collections.Counter = collections.Counter()
@@ -78,7 +80,8 @@ class RunRecording:
             raise ValueError(f"{self.source}: {wrong}")
         try:
             if topic == WHERE_TOPIC:
-                self.where.append((_stamp(msg), received, fused_from_msg(msg)))
+                self.where.append((_stamp(msg), received, fused_from_msg(msg),
+                                   fused_frames_from_msg(msg)))
             elif topic == PEOPLE_TOPIC:
                 self.people[_stamp(msg)] = truth_people_from_msg(msg)
             else:
@@ -104,11 +107,11 @@ class RunRecording:
         if not self.people:
             raise ValueError(f"{self.source}: no {PEOPLE_TOPIC} message (the simulated world "
                              f"publishes it: psn.launch source:=sim)")
-        truth, skipped = truth_frames([s for s, _, _ in self.where], self.people, self.units,
+        truth, skipped = truth_frames([w[0] for w in self.where], self.people, self.units,
                                       self.layout, match_m,
-                                      where_received=[r for _, r, _ in self.where])
-        out = [(fused, frame) for (_, _, fused), frame in zip(self.where, truth)
-               if frame is not None]
+                                      where_received=[w[1] for w in self.where],
+                                      where_frames=[w[3] for w in self.where])
+        out = [(w[2], frame) for w, frame in zip(self.where, truth) if frame is not None]
         notes = [f"{n} skipped ({reason})" for reason, n in sorted(skipped.items())]
         notes += [f"{n} {detector_topic(sid)} messages refused" for sid, n in
                   sorted(self.refused.items())]

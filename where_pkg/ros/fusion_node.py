@@ -66,7 +66,8 @@
     unit's frames wait for the other units'); stamps strictly increasing; an empty one at
     ~idle_rate while no unit is live; each human with
     its global name w01, w02, ... ("" until its track is confirmed) and velocity; stamped
-    with the newest skew-corrected capture time fused),
+    with the newest skew-corrected capture time fused; ``units`` and ``unit_stamps`` name
+    the frame of each unit it fused, by the unit's own stamp),
     ``where/markers`` (visualization_msgs/MarkerArray: people and their global names, placed
     so that close ones do not overlap; the detections each replaced, tied to it; a panel of
     who came from which unit; each person's trail over the last 3 s while they are on
@@ -174,11 +175,13 @@ def take_message(core: FusionCore, unit: str, msg, now: float) -> str | None:
                      header.get("callerid"), lambda: {(unit, h.name): h for h in array().humans})
 
 
-def where_message(core: FusionCore, humans, stamp: float, received) -> WhereArray:
+def where_message(core: FusionCore, humans, stamp: float, received,
+                  fused_frames: Mapping[str, float] | None = None) -> WhereArray:
     """The /where message of a fusion: ``humans`` named, stamped ``stamp``; ``received``
-    the units' humans as they came (their ROIs and names are copied)."""
+    the units' humans as they came (their ROIs and names are copied); ``fused_frames``:
+    the stamp of each unit's frame fused, by unit id (none: no unit was live)."""
     return where_to_msg(humans, rospy.Time.from_sec(stamp), core.method, core.layout.frame_id,
-                        received)
+                        received, fused_frames)
 
 
 class FusionNode:
@@ -356,13 +359,13 @@ class FusionNode:
                 or impl.closed)
 
     def fuse_and_publish(self, arrived: float, now: float, stamp, detections, received,
-                         used) -> None:
+                         used, unit_stamps) -> None:
         """One fusion of the frames taken under the lock: /where, and markers and the top
         view when due."""
         started = time.perf_counter()
         humans, stamp = self.core.fuse(now, stamp, detections, used)
         fused = time.perf_counter()
-        out = where_message(self.core, humans, stamp, received)
+        out = where_message(self.core, humans, stamp, received, dict(zip(used, unit_stamps)))
         self.where_pub.publish(out)
         self.last_where = now
         published = time.perf_counter()
