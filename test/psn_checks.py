@@ -4,7 +4,7 @@ rate against the units', and what happens when a unit dies (``_check:=content``,
 ``_check:=rate`` or ``_check:=fault``).
 
 Truth count of a /where message: the simulated people (/sim/people) that at least one unit
-reported in its latest frame (where_pkg.ros.common.TruthWatcher).
+reported in the frame the /where names for it, else its latest (where_pkg.ros.common.TruthWatcher).
 """
 import sys
 import threading
@@ -40,7 +40,7 @@ class PsnChecks(unittest.TestCase):
         rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics)
 
     def on_where(self, msg):
-        truth = self.truth.truth_count()
+        truth = self.truth.truth_count(msg)
         with self.lock:
             self.where.append((time.monotonic(), msg, truth))
 

@@ -68,13 +68,10 @@ def observe(period: float = 0.05) -> None:
     drops), and each change of where_fusion's or a unit's registration with the master.
 
     The truth is where_pkg.ros.common.TruthWatcher's (the rostests'), of the frames the
-    /where can have fused: of each unit its latest frame stamped no later than the /where,
-    left out when older than it by more than the fusion's ``~max_age`` (a unit gone stale).
-    Chosen by stamp, not by what arrived here last, the truth does not drift when this
-    node falls behind on a busy machine.
+    /where names as fused (``units``, ``unit_stamps``; a unit gone stale is not named).
+    Chosen so, not by what arrived here last, the truth does not drift when this node falls
+    behind on a busy machine.
     """
-    import collections
-
     import rosgraph
     import rospy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -99,35 +96,16 @@ def observe(period: float = 0.05) -> None:
         with out_lock:
             print(line, flush=True)
 
-    class StampedTruth(TruthWatcher):
-        """TruthWatcher over the frames a /where stamped ``stamp`` can have fused."""
+    def on_unit(msg, sid: str) -> None:
+        emit("unit", s=sid, n=len(msg.humans), age=rospy.get_time() - msg.header.stamp.to_sec())
 
-        def __init__(self):
-            self.frames = {sid: collections.deque(maxlen=90) for sid in layout.sensor_ids}
-            super().__init__(layout)
-
-        def on_unit(self, msg, sid: str) -> None:      # keeps frames; latest: count_at's
-            stamp = msg.header.stamp.to_sec()
-            with self.lock:
-                self.frames[sid].append((stamp, msg))
-            emit("unit", s=sid, n=len(msg.humans), age=rospy.get_time() - stamp)
-
-        def count_at(self, stamp: float) -> int | None:
-            with self.lock:        # only this (one /where callback at a time) sets latest
-                self.latest = {}
-                for sid, frames in self.frames.items():
-                    fit = [(s, m) for s, m in frames if s <= stamp + 1e-6]
-                    if fit and stamp - fit[-1][0] <= max_age:
-                        self.latest[sid] = fit[-1][1]
-            return self.truth_count()
-
-    truth = StampedTruth()
+    truth = TruthWatcher(layout, on_unit=on_unit)
 
     def on_where(msg) -> None:
         stamp = msg.header.stamp.to_sec()
         used = {h.human.sensor for h in msg.humans} | {
             d.sensor for h in msg.humans for d in h.merged}
-        emit("where", n=len(msg.humans), truth=truth.count_at(stamp), used=sorted(used),
+        emit("where", n=len(msg.humans), truth=truth.truth_count(msg), used=sorted(used),
              age=rospy.get_time() - stamp)
 
     def on_diagnostics(msg) -> None:

@@ -4,6 +4,7 @@ and a process's CPU time (for tools that start their own master), and a watcher 
 simulated truth that judges /where counts."""
 from __future__ import annotations
 
+import collections
 import difflib
 import gc
 import logging
@@ -178,10 +179,11 @@ def spin_at(rate_hz: float, step: Callable[[], None]) -> None:
 
 class TruthWatcher:
     """Follows /sim/people and every unit's ``detector`` to judge a /where count: the
-    people at least one unit reported in its latest frame
-    (where_pkg.evaluation.live_truth.seen_count)."""
+    people at least one unit reported in the frame the /where fused (it names them), else in
+    its latest frame (where_pkg.evaluation.live_truth.seen_count)."""
 
     HISTORY = 300   # /sim/people frames kept, by stamp
+    UNIT_HISTORY = 90   # frames kept per unit (3 s at 30 Hz), to find the one a /where names
 
     def __init__(self, layout: Layout, match_m: float = MATCH_M, on_unit=None):
         import rospy
@@ -190,7 +192,7 @@ class TruthWatcher:
         self.layout, self.match_m, self.on_unit_extra = layout, match_m, on_unit
         self.lock = threading.Lock()
         self.people: dict[float, dict] = {}
-        self.latest: dict[str, Any] = {}
+        self.recent: dict[str, collections.deque] = {}
         rospy.Subscriber("/sim/people", DetectionArray, self.on_people, queue_size=50)
         for sid in layout.sensor_ids:
             rospy.Subscriber(f"/{sid}/detector", DetectionArray, self.on_unit, sid,
@@ -205,15 +207,26 @@ class TruthWatcher:
 
     def on_unit(self, msg, sid: str) -> None:
         with self.lock:
-            self.latest[sid] = msg
+            self.recent.setdefault(sid, collections.deque(maxlen=self.UNIT_HISTORY)).append(msg)
         if self.on_unit_extra is not None:
             self.on_unit_extra(msg, sid)
 
-    def truth_count(self) -> int | None:
-        """The count /where should have now; None while the truth is not known."""
-        from where_pkg.ros.convert import detections_from_msg
+    def truth_count(self, where=None) -> int | None:
+        """The count ``where`` (a /where message; None: one now) should have; None while the
+        truth is not known. The units' frames are those it names (``units``,
+        ``unit_stamps``), or, where it names none or one not received here yet, each unit's
+        latest."""
+        from where_pkg.ros.convert import detections_from_msg, fused_frames_from_msg
 
+        fused = None if where is None else fused_frames_from_msg(where)
         with self.lock:
+            chosen = []
+            for sid, recent in self.recent.items():
+                if fused is not None and sid not in fused:
+                    continue          # the fusion held no live frame of it
+                named = [m for m in recent if fused is not None
+                         and abs(m.header.stamp.to_sec() - fused[sid]) <= 1e-6]
+                chosen.append((sid, (named or recent)[-1]))
             frames = [(sid, round(m.header.stamp.to_sec(), 6), detections_from_msg(m))
-                      for sid, m in self.latest.items()]
+                      for sid, m in chosen]
             return seen_count(frames, self.people, self.layout, self.match_m)

@@ -71,7 +71,7 @@ class Monitor:
             self.detections += len(msg.humans)
 
     def on_where(self, msg):
-        truth = self.truth.truth_count()
+        truth = self.truth.truth_count(msg)
         with self.lock:
             self.where += 1
             self.kept = len(msg.humans)
