@@ -9,6 +9,7 @@ from typing import IO, Sequence
 
 from ..detections import DetectionError
 from ..fusion import RULES, Fuser
+from ..heap import freeze_start_up
 from ..jsonl import FrameFormatError, format_output, parse_frame, stamp_of
 from ..config import ConfigError, refused
 from ..layout import named_layout
@@ -60,6 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return refused("where_fuse", f"cannot write {args.output}: {err.strerror}")
     name = "<stdin>" if args.input == "-" else args.input
     fuser = Fuser(layout)
+    freeze_start_up()
     with source, sink:
         frames, bad = fuse_stream(fuser, source, sink, name, quiet=args.quiet)
     learnt = fuser.report()

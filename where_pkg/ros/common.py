@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import collections
 import difflib
-import gc
 import logging
 import math
 import os
@@ -152,16 +151,6 @@ def cpu_seconds(pid: int) -> float:
     with open(f"/proc/{pid}/stat") as handle:
         fields = handle.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def freeze_start_up() -> None:
-    """Keep what start-up built (modules, rospy's, numpy's and numba's objects: some
-    130,000 in where_fusion) out of the garbage collector's full passes. Each would walk
-    them all, about 75 ms on the bench machine, holding the GIL and so every thread of the
-    node: under load that came every second or two and was the node's p99. Called once a
-    node is built, before it spins."""
-    gc.collect()
-    gc.freeze()
 
 
 def spin_at(rate_hz: float, step: Callable[[], None]) -> None:

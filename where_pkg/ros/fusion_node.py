@@ -116,8 +116,9 @@ from where_pkg.config import ConfigError, parse_settings, refused, setting, sett
 from where_pkg.live.admission import LiveConfig, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
-from where_pkg.ros.common import (exit_on_help, freeze_start_up, init_node, layout_from_param,
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
                                   read_private_params, refuse_unknown_params)
+from where_pkg.heap import freeze_start_up
 from where_pkg.detections import DetectionError
 from where_pkg.ros.convert import (detection_array_from_bytes, detections_from_msg, frame_of,
                                    where_to_msg)

@@ -48,8 +48,9 @@ from where_pkg.config import ConfigError, parse_settings, refused, setting, sett
 from where_pkg.msg import DetectionArray
 from where_pkg.openni.playback import PlaybackClock, clock_from_param, schedule, wait_until_due
 from where_pkg.records import RecordError, read_truth
-from where_pkg.ros.common import (exit_on_help, freeze_start_up, init_node, layout_from_param,
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
                                   read_private_params, refuse_unknown_params, spin_at)
+from where_pkg.heap import freeze_start_up
 from where_pkg.ros.convert import detections_to_msg
 from where_pkg.sim import Scenario
 from where_pkg.sim.single import (WORLD_SENSOR, World, load_named_scenario, truth_detections,
