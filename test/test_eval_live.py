@@ -4,12 +4,14 @@ import argparse
 import csv
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import time
 
+import genpy.dynamic
 import numpy as np
 import pytest
 import rosbag
@@ -191,9 +193,11 @@ def test_truth_people_from_the_world_message():
 
 # -- bags written here (no master) ------------------------------------------------------------
 def write_run_bag(path, layout, seconds=1.0, where_topic="/where", people_topic="/sim/people",
-                  units=("id1", "id2"), fused_count=None):
+                  units=("id1", "id2"), fused_count=None, where_type=None):
     """A run of two people standing, both units seeing h01 and id2 seeing h02 too, and a
-    /where after each world frame with ``fused_count`` people (default: the right 2)."""
+    /where after each world frame with ``fused_count`` people (default: the right 2), naming
+    the frames it fused; ``where_type``: a WhereArray class of another definition to write
+    it as (its header, humans and method)."""
     spots = [("h01", 2.5, 0.0), ("h02", 2.5, -1.5)]
     with rosbag.Bag(path, "w") as bag:
         for k in range(int(seconds * 30)):
@@ -210,8 +214,12 @@ def write_run_bag(path, layout, seconds=1.0, where_topic="/where", people_topic=
             fused = [FusedHuman(seen_now["id2"][0], (2.5, 0.02, 1.0), (seen_now["id1"][0],),
                                 name="w01"),
                      FusedHuman(seen_now["id2"][1], (2.5, -1.5, 1.0), name="w02")]
-            bag.write(where_topic, where_to_msg(fused[:fused_count], t, "where"),
-                      rospy.Time.from_sec(stamp + 0.004))
+            where = where_to_msg(fused[:fused_count], t, "where",
+                                 fused_frames={sid: stamp for sid in units})
+            if where_type is not None:
+                where = where_type(header=where.header, humans=where.humans,
+                                   method=where.method)
+            bag.write(where_topic, where, rospy.Time.from_sec(stamp + 0.004))
 
 
 def test_read_bag_pairs_each_where_with_its_truth(paper_layout, tmp_path, capsys):
@@ -227,6 +235,22 @@ def test_read_bag_pairs_each_where_with_its_truth(paper_layout, tmp_path, capsys
     result = score_pairs(pairs).to_dict()
     assert result["count_exact_rate"] == 1.0 and result["false_merges"] == 0
     assert result["idf1"] == 1.0 and result["switches"] == 0
+
+
+def test_a_bag_recorded_before_where_named_its_frames_is_scored_by_receive_times(
+        paper_layout, tmp_path, capsys):
+    # WhereArray as it was before units and unit_stamps, as such a bag stores it.
+    old_text = re.sub(r"^(string\[\] units|time\[\] unit_stamps) .*\n", "",
+                      WhereArray._full_text, flags=re.M)
+    old_where = genpy.dynamic.generate_dynamic(WhereArray._type, old_text)[WhereArray._type]
+    assert "units" not in old_where.__slots__ and old_where._md5sum != WhereArray._md5sum
+    path = str(tmp_path / "old.bag")
+    write_run_bag(path, paper_layout, where_type=old_where)
+    pairs = read_bag(path, PAPER)
+    assert len(pairs) == 30 - 15 and "15 skipped (warm-up)" in capsys.readouterr().err
+    seen_by = {p.id: p.seen_by for p in pairs[0][1].people}
+    assert seen_by == {"h01": ("id1", "id2"), "h02": ("id2",)}
+    assert score_pairs(pairs).to_dict()["count_exact_rate"] == 1.0
 
 
 def test_bag_command_prints_the_table_and_writes_the_csv(paper_layout, tmp_path, capsys):
