@@ -19,7 +19,7 @@ import rospy
 
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.evaluation.live_truth import (SKIP_NO_PEOPLE, SKIP_WARMUP, UnitFrame,
-                                             match_people, truth_frames)
+                                             match_people, split_at_jumps, truth_frames)
 from where_pkg.evaluation.metrics import METRICS
 from where_pkg.live.admission import optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
@@ -391,3 +391,16 @@ def test_psn_launch_run_scored_from_a_bag_and_live(master, paper_layout, tmp_pat
     assert all(math.isfinite(result[key]) for key, _ in METRICS), result
     assert result["count_exact_rate"] >= EXACT_COUNT_LIGHT_SIM, result
     assert result["recall"] > 0.9 and result["rmse"] < 0.3, result
+
+
+def test_a_person_who_jumps_is_someone_new_to_the_truth():
+    # A looping world puts h1 back at its start (2 m away) in one frame; h2 walks on, and a
+    # recorder that missed a second of frames sees h2 1.2 m on: a walk, not a jump.
+    people = {1.0: (person("h1", 2.0, 1.0), person("h2", 0.0, 0.0)),
+              1.0 + PERIOD: (person("h1", 2.0, 1.05), person("h2", 0.05, 0.0)),
+              1.0 + 2 * PERIOD: (person("h1", 2.0, -1.0), person("h2", 0.1, 0.0)),
+              2.0 + 2 * PERIOD: (person("h1", 2.0, -0.95), person("h2", 1.3, 0.0))}
+    split = split_at_jumps(people)
+    assert [[p.id for p in split[s]] for s in sorted(split)] == [
+        ["h1", "h2"], ["h1", "h2"], ["h1~1", "h2"], ["h1~1", "h2"]]
+    assert split[1.0 + 2 * PERIOD][0].floor == (2.0, -1.0, 0.0)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import bisect
 import collections
+import dataclasses
 import math
 from typing import Mapping, NamedTuple, Sequence
 
@@ -166,6 +167,40 @@ def _fused_frame(series: "_Latest", sid: str, fused: Mapping[str, float] | None,
     if latest is None or received - latest[0] > max_age:
         return None
     return latest[1]
+
+
+#: How much farther than WALK_MOST allows a true person may move between two of their world
+#: frames before they count as someone new, m: a looping world (where_sim_world) puts
+#: everyone back at their start, same ids, farther than anyone walks in 1/30 s.
+JUMP_M = 1.0
+#: The fastest anyone walks, m/s (a recorder that missed frames sees people move farther).
+WALK_MOST = 3.0
+
+
+def split_at_jumps(people: Mapping[float, Sequence[TruthPerson]], jump_m: float = JUMP_M
+                   ) -> dict[float, tuple[TruthPerson, ...]]:
+    """The world frames (stamp -> people) with each person who jumped (moved more than
+    ``jump_m`` beyond a WALK_MOST walk since their previous frame) given a new id from then
+    on (``h02`` -> ``h02~1``, ``h02~2``, ...). The units rightly see a new person there and
+    the fusion names them anew: scored under the old id, every loop of a demo counted as an
+    ID switch per person."""
+    last: dict[str, tuple[float, tuple[float, float]]] = {}
+    jumps: collections.Counter = collections.Counter()
+    out = {}
+    for stamp in sorted(people):
+        frame = []
+        for person in people[stamp]:
+            spot = (person.floor[0], person.floor[1])
+            before = last.get(person.id)
+            if (before is not None and math.dist(before[1], spot)
+                    > jump_m + WALK_MOST * (stamp - before[0])):
+                jumps[person.id] += 1
+            last[person.id] = (stamp, spot)
+            if jumps[person.id]:
+                person = dataclasses.replace(person, id=f"{person.id}~{jumps[person.id]}")
+            frame.append(person)
+        out[stamp] = tuple(frame)
+    return out
 
 
 def frame_period(stamps: Sequence[float]) -> float:

@@ -20,7 +20,7 @@ from typing import Any, Sequence
 
 from where_pkg.config import refused
 from where_pkg.detections import FusedHuman
-from where_pkg.evaluation.live_truth import MATCH_M, UnitFrame, truth_frames
+from where_pkg.evaluation.live_truth import MATCH_M, UnitFrame, split_at_jumps, truth_frames
 from where_pkg.evaluation.metrics import METRICS, RunResult, RunScorer
 from where_pkg.layout import Layout, named_layout
 from where_pkg.live.admission import LiveFusion
@@ -107,7 +107,8 @@ class RunRecording:
         if not self.people:
             raise ValueError(f"{self.source}: no {PEOPLE_TOPIC} message (the simulated world "
                              f"publishes it: psn.launch source:=sim)")
-        truth, skipped = truth_frames([w[0] for w in self.where], self.people, self.units,
+        truth, skipped = truth_frames([w[0] for w in self.where], split_at_jumps(self.people),
+                                      self.units,
                                       self.layout, match_m,
                                       where_received=[w[1] for w in self.where],
                                       where_frames=[w[3] for w in self.where])
