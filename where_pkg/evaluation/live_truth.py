@@ -34,6 +34,10 @@ from ..records import TruthFrame, TruthPerson
 #: the rostests' figure (test/psn_checks.py).
 MATCH_M = 0.6
 
+#: How far a unit frame's stamp named on /where may be from the frame's own (it went through
+#: a float and back to a ROS time), s.
+SAME_STAMP_S = 1e-6
+
 #: Why a /where message got no truth (keys of the skipped counter of ``truth_frames``).
 SKIP_WARMUP = "warm-up"           # within max_age of the first unit frame: earlier ones unknown
 SKIP_NO_PEOPLE = "no /sim/people"  # no world frame within half a period of a needed stamp
@@ -123,22 +127,17 @@ class _Latest:
                         for f in frames), key=lambda item: item[:2])
         self.received = [r for r, _, _ in keyed]
         self.frames = [f for _, _, f in keyed]
-        by_stamp = sorted(self.frames, key=lambda f: f.stamp)   # stable: the last received last
-        self.stamps = [f.stamp for f in by_stamp]
-        self.by_stamp = by_stamp
+        self.by_stamp = sorted(self.frames, key=lambda f: f.stamp)   # stable: last received last
+        self.stamps = [f.stamp for f in self.by_stamp]
 
     def first(self) -> float:
         return self.received[0] if self.received else math.inf
 
-    #: How far a stamp named on /where may be from the frame's (it went through a float and
-    #: back to a ROS time), s.
-    SAME_STAMP = 1e-6
-
     def stamped(self, stamp: float) -> UnitFrame | None:
         """The frame stamped ``stamp`` (the last received of those, should a unit send one
         stamp twice), or None."""
-        k = bisect.bisect_right(self.stamps, stamp + self.SAME_STAMP)
-        if k and abs(self.stamps[k - 1] - stamp) <= self.SAME_STAMP:
+        k = bisect.bisect_right(self.stamps, stamp + SAME_STAMP_S)
+        if k and abs(self.stamps[k - 1] - stamp) <= SAME_STAMP_S:
             return self.by_stamp[k - 1]
         return None
 

@@ -17,7 +17,7 @@ from typing import Any, Callable, Collection, Mapping
 
 from where_pkg.config import ConfigError
 from where_pkg.layout import Layout, layout_from_dict
-from where_pkg.evaluation.live_truth import MATCH_M, seen_count
+from where_pkg.evaluation.live_truth import MATCH_M, SAME_STAMP_S, seen_count
 
 
 def rate_hz(value: Any, key: str) -> float:
@@ -213,9 +213,10 @@ class TruthWatcher:
             for sid, recent in self.recent.items():
                 if fused is not None and sid not in fused:
                     continue          # the fusion held no live frame of it
-                named = [m for m in recent if fused is not None
-                         and abs(m.header.stamp.to_sec() - fused[sid]) <= 1e-6]
-                chosen.append((sid, (named or recent)[-1]))
+                named = None if fused is None else next(
+                    (m for m in reversed(recent)
+                     if abs(m.header.stamp.to_sec() - fused[sid]) <= SAME_STAMP_S), None)
+                chosen.append((sid, recent[-1] if named is None else named))
             frames = [(sid, round(m.header.stamp.to_sec(), 6), detections_from_msg(m))
                       for sid, m in chosen]
             return seen_count(frames, self.people, self.layout, self.match_m)

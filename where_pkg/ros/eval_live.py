@@ -108,8 +108,7 @@ class RunRecording:
             raise ValueError(f"{self.source}: no {PEOPLE_TOPIC} message (the simulated world "
                              f"publishes it: psn.launch source:=sim)")
         truth, skipped = truth_frames([w[0] for w in self.where], split_at_jumps(self.people),
-                                      self.units,
-                                      self.layout, match_m,
+                                      self.units, self.layout, match_m,
                                       where_received=[w[1] for w in self.where],
                                       where_frames=[w[3] for w in self.where])
         out = [(w[2], frame) for w, frame in zip(self.where, truth) if frame is not None]

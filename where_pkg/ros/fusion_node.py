@@ -116,8 +116,8 @@ from where_pkg.config import ConfigError, parse_settings, refused, setting, sett
 from where_pkg.live.admission import LiveConfig, UnitHealth, body_frame, optical_frame
 from where_pkg.msg import DetectionArray, WhereArray
 from where_pkg.visualisation.top_view import TopView
-from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
-                                  read_private_params, refuse_unknown_params)
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, read_private_params,
+                                  refuse_unknown_params)
 from where_pkg.heap import freeze_start_up
 from where_pkg.detections import DetectionError
 from where_pkg.ros.convert import (detection_array_from_bytes, detections_from_msg, frame_of,
@@ -361,8 +361,9 @@ class FusionNode:
 
     def fuse_and_publish(self, arrived: float, now: float, stamp, detections, received,
                          used, unit_stamps) -> None:
-        """One fusion of the frames taken under the lock: /where, and markers and the top
-        view when due."""
+        """One fusion of the frames taken under the lock: /where naming the frames fused,
+        markers and the top view when due and subscribed, then the learning the rule put
+        off."""
         started = time.perf_counter()
         humans, stamp = self.core.fuse(now, stamp, detections, used)
         fused = time.perf_counter()

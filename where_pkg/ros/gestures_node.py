@@ -42,8 +42,7 @@ from where_pkg.gestures import (DEFAULT_CONFIG, GestureEngine, load_evaluators,
                                 read_gesture_config)
 from where_pkg.config import ConfigError, parse_settings, refused, setting, settings_keys
 from where_pkg.msg import Gesture, WhereArray
-from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
-                                  read_private_params)
+from where_pkg.ros.common import exit_on_help, init_node, layout_from_param, read_private_params
 from where_pkg.heap import freeze_start_up
 from where_pkg.ros.convert import gesture_to_msg, records_from_where_msg
 

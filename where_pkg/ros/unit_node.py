@@ -105,8 +105,8 @@ from where_pkg.live.stages import StageTimes
 from where_pkg.openni.playback import PlaybackClock, wait_until_due
 from where_pkg.paths import CONFIG_DIR
 from where_pkg.msg import DetectionArray
-from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param,
-                                  rate_hz, read_private_params, refuse_unknown_params, spin_at)
+from where_pkg.ros.common import (exit_on_help, init_node, layout_from_param, rate_hz,
+                                  read_private_params, refuse_unknown_params, spin_at)
 from where_pkg.heap import freeze_start_up
 from where_pkg.ros.convert import (camera_info_to_msg, depth_to_image_msg,
                                    detections_from_msg, detections_to_msg)

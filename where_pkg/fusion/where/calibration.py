@@ -122,11 +122,11 @@ class OffsetEstimator(FadingPairs):
         return np.stack([cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]])
 
     def add(self, a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
-            va: np.ndarray, vb: np.ndarray) -> bool:
+            va: np.ndarray, vb: np.ndarray) -> None:
         """Keep the pairs (sensor a[k] saw pa[k] moving va[k], sensor b[k] saw pb[k] moving
         vb[k]) of one frame; they are folded in at the next solution (so a frame costs next
-        to nothing), which ``settle`` makes. True when one is due."""
-        return self.queue(a, b, pa, pb, va, vb)
+        to nothing), which ``settle`` makes."""
+        self.queue(a, b, pa, pb, va, vb)
 
     def _fold(self) -> None:
         """Fade the accumulated equations by the frames gone by, add the pending pairs."""

@@ -41,16 +41,15 @@ class FadingPairs:
         #: A solution is due (``queue`` said so) and ``settle`` has not made it yet.
         self.due = False
 
-    def queue(self, *arrays: np.ndarray) -> bool:
-        """Keep one frame's pairs (arrays of one length each, per pair); True when it is
+    def queue(self, *arrays: np.ndarray) -> None:
+        """Keep one frame's pairs (arrays of one length each, per pair); ``due`` once it is
         time to fold and solve."""
         if len(arrays[0]):
             self.pending.append((self.frames, *arrays))
         self.frames += 1
         every = self.RESOLVE_EVERY if self.frames > self.WARM_UP else self.RESOLVE_EARLY
-        due = self.frames <= self.RESOLVE_FIRST or self.frames % every == 0
-        self.due = self.due or due
-        return due
+        if self.frames <= self.RESOLVE_FIRST or self.frames % every == 0:
+            self.due = True
 
     def settle(self) -> bool:
         """Fold in the pending pairs and solve, if a solution is due; True if it was."""
