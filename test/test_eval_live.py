@@ -212,8 +212,8 @@ def write_run_bag(path, layout, seconds=1.0, where_topic="/where", people_topic=
                                                                 seen_now[sid]),
                           rospy.Time.from_sec(stamp + 0.002))
             fused = [FusedHuman(seen_now["id2"][0], (2.5, 0.02, 1.0), (seen_now["id1"][0],),
-                                name="w01"),
-                     FusedHuman(seen_now["id2"][1], (2.5, -1.5, 1.0), name="w02")]
+                                name="w01", track=1),
+                     FusedHuman(seen_now["id2"][1], (2.5, -1.5, 1.0), name="w02", track=2)]
             where = where_to_msg(fused[:fused_count], t, "where",
                                  fused_frames={sid: stamp for sid in units})
             if where_type is not None:
@@ -228,7 +228,7 @@ def test_read_bag_pairs_each_where_with_its_truth(paper_layout, tmp_path, capsys
     pairs = read_bag(path, PAPER)
     assert len(pairs) == 30 - 15 and "15 skipped (warm-up)" in capsys.readouterr().err
     fused, truth = pairs[0]
-    assert [h.name for h in fused] == ["w01", "w02"]
+    assert [(h.name, h.track) for h in fused] == [("w01", 1), ("w02", 2)]
     assert {p.id: p.seen_by for p in truth.people} == {"h01": ("id1", "id2"), "h02": ("id2",)}
     assert truth.sources == {("id1", "p01"): "h01", ("id2", "p07"): "h01",
                              ("id2", "p08"): "h02"}
@@ -239,8 +239,9 @@ def test_read_bag_pairs_each_where_with_its_truth(paper_layout, tmp_path, capsys
 
 def test_a_bag_recorded_before_where_named_its_frames_is_scored_by_receive_times(
         paper_layout, tmp_path, capsys):
-    # WhereArray as it was before units and unit_stamps, as such a bag stores it.
-    old_text = re.sub(r"^(string\[\] units|time\[\] unit_stamps) .*\n", "",
+    # WhereArray as it was before units, unit_stamps and FusedHuman's track, as such a bag
+    # stores it.
+    old_text = re.sub(r"^(string\[\] units|time\[\] unit_stamps|uint32 track) .*\n", "",
                       WhereArray._full_text, flags=re.M)
     old_where = genpy.dynamic.generate_dynamic(WhereArray._type, old_text)[WhereArray._type]
     assert "units" not in old_where.__slots__ and old_where._md5sum != WhereArray._md5sum
@@ -250,6 +251,7 @@ def test_a_bag_recorded_before_where_named_its_frames_is_scored_by_receive_times
     assert len(pairs) == 30 - 15 and "15 skipped (warm-up)" in capsys.readouterr().err
     seen_by = {p.id: p.seen_by for p in pairs[0][1].people}
     assert seen_by == {"h01": ("id1", "id2"), "h02": ("id2",)}
+    assert [(h.name, h.track) for h in pairs[0][0]] == [("w01", 0), ("w02", 0)]
     assert score_pairs(pairs).to_dict()["count_exact_rate"] == 1.0
 
 

@@ -1,6 +1,7 @@
 """Tests of where_pkg.evaluation: run metrics on hand-made cases with known answers, suites,
 reports, and a tiny suite end to end through the where_eval command."""
 import csv
+import dataclasses
 import math
 import os
 import subprocess
@@ -111,6 +112,19 @@ def test_unnamed_humans_are_new_each_frame():
               for k in range(4)]
     r = score(frames)
     assert r.moda == 1.0 and r.switches == 3 and r.idf1 == pytest.approx(0.25)
+
+
+def test_a_track_is_one_identity_before_and_after_its_name():
+    """Two unnamed frames of a tentative track, then its name: one identity throughout; a
+    track that starts afresh is someone else (a switch)."""
+    def frames(tracks_and_names):
+        return [([dataclasses.replace(human(0.0, 0.0, name, ("id1", "p01")), track=track)],
+                 TruthFrame(k / 30, (person("h01", 0.0, 0.0),), {("id1", "p01"): "h01"}))
+                for k, (track, name) in enumerate(tracks_and_names)]
+    born = score(frames([(5, ""), (5, ""), (5, "w01"), (5, "w01")]))
+    assert born.switches == 0 and born.idf1 == pytest.approx(1.0)
+    broken = score(frames([(5, ""), (5, ""), (6, ""), (6, ""), (6, "w01"), (6, "w01")]))
+    assert broken.switches == 1 and broken.idf1 == pytest.approx(4 / 6)
 
 
 def test_geometric_merges_and_duplicates_without_provenance():

@@ -57,6 +57,23 @@ def test_name_given_after_birth_frames_hits():
     assert names == ["", "", "", "w01", "w01", "w01"]
 
 
+def test_a_track_keeps_its_id_from_its_first_frame_to_its_end():
+    """The id is there while the track is tentative and the same once named; a second
+    person, a track begun afresh and a new person after the first ended get new ids."""
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3, death_s=1.0))
+    first = [tracker.update(k / 30, [human(2.0, 0.0)])[0] for k in range(5)]
+    assert [h.name for h in first] == ["", "", "w01", "w01", "w01"]
+    assert len({h.track for h in first}) == 1 and first[0].track > 0
+    two = tracker.update(5 / 30, [human(2.0, 0.0), human(4.0, 0.0, ("id2", "p01"))])
+    assert two[0].track == first[0].track and two[1].track not in (0, first[0].track)
+    tracker.update(6 / 30, [human(2.0, 0.0)])          # the newcomer missed once: dropped
+    again = tracker.update(7 / 30, [human(2.0, 0.0), human(4.0, 0.0, ("id2", "p01"))])
+    tracker.update(3.0, [])                             # everyone ended
+    later = tracker.update(3.1, [human(2.0, 0.0)])
+    ids = [first[0].track, two[1].track, again[1].track, later[0].track]
+    assert len(set(ids)) == 4
+
+
 def test_tentative_track_missed_once_is_dropped():
     tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3))
     tracker.update(0.0, [human(2.0, 0.0)])

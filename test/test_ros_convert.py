@@ -10,6 +10,7 @@ from where_pkg.detections import Detection, FusedHuman
 from where_pkg.gestures.core import GestureEvent
 from where_pkg.ros.convert import (camera_info_to_msg, depth_from_image_msg, depth_to_image_msg,
                                    detections_from_msg, detections_to_msg, fused_frames_from_msg,
+                                   fused_from_msg,
                                    gesture_from_msg, gesture_to_msg, human_from_msg, human_to_msg,
                                    where_to_msg)
 from where_pkg.msg import WhereArray
@@ -90,13 +91,15 @@ def test_camera_info_projects_as_the_intrinsics_do():
     assert (u_ros / w, v_ros / w) == pytest.approx((u - 0.5, v - 0.5))
 
 
-def test_where_array_carries_global_name_velocity_and_psn_joints():
+def test_where_array_carries_global_name_track_velocity_and_psn_joints():
     named = FusedHuman(DET, (2.0, 1.0, 1.1), (), joints=((2.0, 1.1, 1.7),), name="w07",
-                       velocity=(0.5, -0.25, 0.0))
-    unjointed = FusedHuman(DET, (3.0, 1.0, 1.1))      # joints not put in psn: none sent
+                       velocity=(0.5, -0.25, 0.0), track=12)
+    unjointed = FusedHuman(DET, (3.0, 1.0, 1.1), track=13)   # joints not put in psn: none
     msg = where_to_msg([named, unjointed], rospy.Time(3), "where")
     first, second = msg.humans
     assert first.name == "w07" and (first.velocity.x, first.velocity.y) == (0.5, -0.25)
     assert [(j.x, j.y, j.z) for j in first.human.joints] == [(2.0, 1.1, 1.7)]
     assert first.human.joint_names == ["head"]
     assert second.name == "" and second.human.joints == [] and second.human.joint_names == []
+    assert (first.track, second.track) == (12, 13)
+    assert [(h.name, h.track) for h in fused_from_msg(msg)] == [("w07", 12), ("", 13)]

@@ -58,6 +58,10 @@ class FusedHuman:
     #: The global tracker's name for the person ("" until confirmed) and velocity, psn m/s.
     name: str = ""
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: The global tracker's id of the person's track, the same from their first frame on,
+    #: tentative or named (0: not tracked). Names are given only to confirmed tracks; the
+    #: id says that an unnamed human is the one of the frame before.
+    track: int = 0
 
 
 @dataclass

@@ -2,9 +2,12 @@
 IDF1 from ``motmetrics``, so the tracking metrics are the community's implementation, not ours.
 
 Ground truth objects are the people at least one unit reported (nobody can fuse a person no
-unit saw); hypotheses are the fused humans, identified by their global name. Fused humans
-without a name (a track not yet confirmed, or a method run without a tracker) count as a new
-identity each frame, which IDF1 and switches then penalise, as they should.
+unit saw); hypotheses are the fused humans, identified by the global tracker's track (``track``: the
+same from a person's first frame, before and after the tracker names them). Fused humans
+with neither a track nor a name (a method run without a tracker) count as a new identity
+each frame, which IDF1 and switches then penalise, as they should; a /where recorded before
+it carried ``track`` is identified by the name, so each birth there costs two switches (its
+unnamed frames are new identities).
 """
 from __future__ import annotations
 
@@ -88,7 +91,8 @@ class RunScorer:
         truth_ids = [self._truth_ids.setdefault(p.id, len(self._truth_ids)) for p in seen]
         hypotheses = []
         for human in fused:
-            key = human.name or object()      # an unnamed human is nobody seen before
+            # Tracks and names are two kinds of keys (int, str): they never collide.
+            key = human.track or human.name or object()   # neither: nobody seen before
             hypotheses.append(self._track_ids.setdefault(key, len(self._track_ids)))
         if seen and fused:
             a = np.array([p.floor[:2] for p in seen], dtype=float)

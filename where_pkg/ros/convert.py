@@ -157,7 +157,7 @@ def where_to_msg(humans: Sequence[FusedHuman], stamp, method: str, frame_id: str
         if kept.joints and not human.joints:     # none in psn: none rather than optical ones
             kept = replace(kept, joints=(), joint_names=())
         vx, vy, vz = human.velocity
-        out.humans.append(_message(FusedHumanMsg, name=human.name,
+        out.humans.append(_message(FusedHumanMsg, name=human.name, track=human.track,
                                    velocity=_message(Vector3, x=float(vx), y=float(vy),
                                                      z=float(vz)),
                                    human=human_to_msg(kept, human.position,
@@ -243,15 +243,17 @@ def gesture_from_msg(msg: Gesture) -> GestureEvent:
 
 def fused_from_msg(msg: WhereArray) -> list[FusedHuman]:
     """The fused set of a /where message, for scoring: each person's psn position, global
-    name, velocity and psn joints; ``kept`` and ``merged`` as the detections they name
-    (their (sensor, name) is the provenance). The kept detection's optical position is not
-    on /where: its ``position`` here is the psn one, like the message's."""
+    name, track (0 in a bag recorded before /where had it), velocity and psn joints;
+    ``kept`` and ``merged`` as the detections they name (their (sensor, name) is the
+    provenance). The kept detection's optical position is not on /where: its ``position``
+    here is the psn one, like the message's."""
     out = []
     for fused in msg.humans:
         kept = human_from_msg(fused.human)
         v = fused.velocity
         out.append(FusedHuman(kept, kept.position, tuple(human_from_msg(d) for d in fused.merged),
-                              kept.joints, fused.name, (v.x, v.y, v.z)))
+                              kept.joints, fused.name, (v.x, v.y, v.z),
+                              getattr(fused, "track", 0)))
     return out
 
 

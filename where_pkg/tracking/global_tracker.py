@@ -198,8 +198,9 @@ class GlobalTracker:
 
         Returns
         -------
-        One FusedHuman per input: name "" while its track is tentative; velocity (vx, vy, 0)
-        m/s on the floor.
+        One FusedHuman per input: name "" while its track is tentative; ``track`` its
+        track's id (from 1, never reused: the same while tentative and once named); velocity
+        (vx, vy, 0) m/s on the floor.
         """
         stamp = float(stamp)
         if not math.isfinite(stamp):
@@ -239,7 +240,8 @@ class GlobalTracker:
         out = []
         for human, t in zip(humans, track_of.tolist()):
             vx, vy = self.state[t, 2:].tolist()
-            out.append(dataclasses.replace(human, name=self.names[t], velocity=(vx, vy, 0.0)))
+            out.append(dataclasses.replace(human, name=self.names[t], velocity=(vx, vy, 0.0),
+                                           track=self.ids[t] + 1))
         self._drop(keep)
         return out
 
