@@ -74,6 +74,61 @@ def test_a_track_keeps_its_id_from_its_first_frame_to_its_end():
     assert len(set(ids)) == 4
 
 
+def tall(x, y, z, unit="id1", name="p01"):
+    """A fused human at floor (x, y) whose torso centre is ``z`` high, one unit's report."""
+    return dataclasses.replace(human(x, y, (unit, name)), position=(float(x), float(y), z))
+
+
+def come_back(tracker, first, second, back):
+    """Two people standing 0.4 m apart for 2 s (``first`` and ``second``: callables of
+    frame k giving each one's fused human), unseen for 1 s, then the one human ``back``:
+    the name it gets, and the two names before."""
+    for k in range(60):
+        named = tracker.update(k / 30, [first(k), second(k)])
+    tracker.update(3.0, [])
+    return tracker.update(3.0 + 1 / 30, [back])[0].name, [h.name for h in named]
+
+
+@pytest.mark.parametrize("heights", [True, False])
+def test_who_comes_back_is_told_by_their_height(heights):
+    """Nearer to where the short one stood, but as tall as the other: the taller one, when
+    heights are evidence; the nearer one by position alone."""
+    tracker = GlobalTracker(GlobalTrackerConfig(heights=heights))
+    rng = np.random.default_rng(1)
+    got, (short, taller) = come_back(
+        tracker, lambda k: tall(2.0, -0.2, 0.95 + rng.normal(0, 0.02), name="p01"),
+        lambda k: tall(2.0, 0.2, 1.10 + rng.normal(0, 0.02), name="p02"),
+        tall(2.0, -0.05, 1.10, name="p09"))
+    assert got == (taller if heights else short)
+
+
+def test_each_units_height_offset_is_learnt_and_removed():
+    """id2 reports everyone 0.1 m higher than id1; each person is seen by one unit at a
+    time, by both in turn. The short one, back in id2's view as high as the taller one in
+    id1's, is the short one."""
+    tracker = GlobalTracker()
+
+    def seen(x, y, z, name):
+        return lambda k: (tall(x, y, z, "id1", name) if k % 2 else
+                          tall(x, y, z + 0.1, "id2", name))
+    got, (short, taller) = come_back(tracker, seen(2.0, -0.2, 0.95, "p01"),
+                                     seen(2.0, 0.2, 1.05, "p02"),
+                                     tall(2.0, 0.0, 1.05, "id2", "p09"))
+    assert got == short
+    assert tracker.heights.offset["id2"][0] - tracker.heights.offset["id1"][0] == \
+        pytest.approx(0.1, abs=0.01)
+
+
+def test_heights_that_do_not_differ_are_no_evidence():
+    """Units that report floor points (z 0 for everyone) give every track the same cost."""
+    tracker = GlobalTracker()
+    for k in range(30):
+        tracker.update(k / 30, [tall(1.0, 0.0, 0.0, name="p01"), tall(2.0, 0.0, 0.0, name="p02"),
+                                tall(3.0, 0.0, 0.0, name="p03")])
+    cost = tracker.heights.cost(np.arange(3), np.zeros(2))
+    assert not cost.any()
+
+
 def test_tentative_track_missed_once_is_dropped():
     tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3))
     tracker.update(0.0, [human(2.0, 0.0)])

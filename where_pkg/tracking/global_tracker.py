@@ -32,6 +32,12 @@ was not kept coasts and must find its unit names again when the two part), so on
 occluded in one view while another view still sees them keeps their name, and so do two
 people whose paths cross.
 
+Height: with ``heights`` (the default), a track's known torso height enters each pair's cost
+as minus twice the log-likelihood ratio of the human's height being that track's rather than
+anyone's (where_pkg.tracking.heights learns each unit's height offset, the spread of one
+report and the spread among people from the stream). Position and motion fail when someone
+turns or pauses unseen; two people's heights still differ.
+
 Confirmed (named) tracks are associated first, then tentative ones with the humans left,
 then the rest start tentative tracks. A tentative track is named after ``birth_frames``
 consecutive hits (dropped on its first miss); a named track ends ``death_s`` seconds after it
@@ -48,6 +54,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .heights import HeightModel
 from .kalman import innovation, kalman_correct, predict_continuous
 from ..detections import FusedHuman
 from ..config import parse_settings, require
@@ -91,6 +98,8 @@ class GlobalTrackerConfig:
     merge_error : chance that a detection the fusion rule merged into a human is someone
         else's (two people close together, seen by different units): a shared unit name of
         a merged detection weighs less than that of the kept one, which the human *is*.
+    heights : whether a person's height (their torso's, learnt per track, each unit's
+        offset removed: where_pkg.tracking.heights) is evidence of who they are.
     """
 
     gate: float = 0.8
@@ -104,6 +113,7 @@ class GlobalTrackerConfig:
     new_density: float = 1e-3
     unit_swap: float = 0.01
     merge_error: float = 0.1
+    heights: bool = True
 
     def validate(self, where: str) -> None:
         """ConfigError naming the key and value of a setting out of range."""
@@ -166,6 +176,7 @@ class GlobalTracker:
         noise = config.noise ** 2
         speed = (0.5 * config.max_speed) ** 2   # a new track's velocity: up to walking speed
         self._new_cov = np.diag([noise, noise, speed, speed])
+        self.heights = HeightModel()
         self._kept_bonus = 2.0 * math.log((1.0 - config.unit_swap) / config.unit_swap)
         self._merged_bonus = 2.0 * math.log((1.0 - config.unit_swap)
                                             / (config.unit_swap + config.merge_error))
@@ -216,14 +227,20 @@ class GlobalTracker:
             self.state, self.cov = predict_continuous(self.state, self.cov, dt, self.config.accel)
         self._drop(now - self.last_seen <= self.config.death_s)
         keys = [_unit_keys(h) for h in humans]
+        units = [tuple(dict.fromkeys(s for s, _ in k)) for k in keys]
+        raw = np.array([h.position[2] for h in humans], dtype=float).reshape(n)
+        heights = self.heights.corrected(raw, units)
         named = np.array([bool(name) for name in self.names], dtype=bool)
         track_of = np.full(n, -1, dtype=np.intp)
         for subset in (np.flatnonzero(named), np.flatnonzero(~named)):
             free = np.flatnonzero(track_of < 0)
-            rows, cols = self._associate(subset, free, points, keys, now)
+            rows, cols = self._associate(subset, free, points, keys, heights, now)
             track_of[free[cols]] = subset[rows]
         matched = track_of[track_of >= 0]
         self._correct(matched, points[track_of >= 0])
+        if self.config.heights:
+            got = np.flatnonzero(track_of >= 0)
+            self.heights.learn(matched, heights[got], raw[got], [units[k] for k in got])
         self.last_seen[matched] = now
         self.hits[matched] += 1
         seen = np.zeros(len(self.names), dtype=bool)
@@ -234,6 +251,7 @@ class GlobalTracker:
         new = np.flatnonzero(track_of < 0)
         track_of[new] = len(self.names) + np.arange(len(new))
         self._add(points[new], now)
+        self.heights.add(heights[new])
         self._own(keys, track_of, np.concatenate([seen, np.ones(len(new), dtype=bool)]), now)
         # A tentative track missed once has most likely been a false or split detection.
         keep = np.concatenate([seen | named, np.ones(len(new), dtype=bool)])
@@ -251,7 +269,7 @@ class GlobalTracker:
         return f"w{self.count:02d}"
 
     def _associate(self, tracks: np.ndarray, humans: np.ndarray, points: np.ndarray,
-                   keys: list[tuple[UnitKey, ...]], now: float
+                   keys: list[tuple[UnitKey, ...]], heights: np.ndarray, now: float
                    ) -> tuple[np.ndarray, np.ndarray]:
         """Positions in ``tracks`` and ``humans`` of the pairs: the least total cost (see the
         module docstring) over pairs inside the gates, tracks unseen and humans new."""
@@ -268,6 +286,8 @@ class GlobalTracker:
         cost = (syy[:, None] * dx * dx - 2.0 * sxy[:, None] * dx * dy
                 + sxx[:, None] * dy * dy) / det + np.log(det) + _LOG_2PI2
         cost -= 2.0 * math.log(cfg.detect_prob)
+        if cfg.heights:
+            cost += self.heights.cost(tracks, heights[humans])
         row = {self.ids[k]: r for r, k in enumerate(tracks.tolist())}
         for c, h in enumerate(humans.tolist()):
             for k, key in enumerate(keys[h]):
@@ -343,6 +363,7 @@ class GlobalTracker:
         self.names = [n for n, k in zip(self.names, keep) if k]
         self.state, self.cov = self.state[keep], self.cov[keep]
         self.last_seen, self.hits = self.last_seen[keep], self.hits[keep]
+        self.heights.keep(keep)
 
 
 def _unit_keys(human: FusedHuman) -> tuple[UnitKey, ...]:
