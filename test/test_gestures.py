@@ -6,6 +6,7 @@ depth detector on a rendered Kinect (the joints it reports, mapped to psn).
 """
 from __future__ import annotations
 
+import copy
 import logging
 import math
 from pathlib import Path
@@ -132,6 +133,23 @@ def test_raise_hand_through_the_depth_detector():
     decided, event = events[0]
     assert owners[event.person] == "h01"
     assert 1.5 <= decided <= 2.5
+
+
+def test_wave_through_the_depth_detector():
+    """A person facing the unit waves the right forearm at 2 Hz for 3 s beside one standing
+    and one walking: one wave, theirs, no raise_hand, and never reported twice (the waving
+    hand, as high as a head, was once a second person beside them)."""
+    spec = copy.deepcopy(DEPTH_SCENARIO)
+    spec["people"][0]["gestures"] = [{"arm": "right", "t": [1.0, 4.0], "kind": "wave"}]
+    scenario = scenario_from_dict(spec, source="depth wave", base_dir=CONFIG)
+    engine = GestureEngine(load_evaluators({"wave": {}, "raise_hand": {}}))
+    events, owners = [], {}
+    for stamp, records, truth in depth_frames(scenario):
+        owners.update(truth)
+        assert list(truth.values()).count("h01") <= 1, (stamp, truth)
+        events += [(stamp, e) for e in engine.update(stamp, records)]
+    assert [(e.gesture, owners[e.person]) for _, e in events] == [("wave", "h01")], events
+    assert 1.0 <= events[0][0] <= 3.0
 
 
 # -- the pieces ---------------------------------------------------------------------------------

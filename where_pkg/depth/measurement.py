@@ -22,6 +22,9 @@ SHOULDER_RATIO, SHOULDER_OFFSET = 0.82, 0.18
 #: Points within this distance of the body axis (m) give the top of the head: a hand raised
 #: straight up is above the shoulder, farther out.
 HEAD_RADIUS = 0.10
+#: A point is part of a raised arm, however near the body, if it lies this much above the
+#: shoulder and this far from the body axis (m): clear of the shoulder's top and of the head.
+RAISED_ABOVE_SHOULDER, HEAD_CLEAR = 0.1, 0.2
 #: A hand is the part of an arm within this distance (m) of its farthest point from the shoulder.
 HAND_SPAN = 0.08
 #: A track is hidden behind a detection if its predicted centre lies in the detection's
@@ -228,6 +231,10 @@ class PersonMeasurer:
         cfg = self.config
         seg = p.seg
         away = (np.hypot(lat, along) > cfg.hand_reach) | (p.h > head_top[seg] + cfg.hand_above_head)
+        # A hand raised beside the head, closer than hand_reach (a wave swinging in): above
+        # the shoulder and clear of the head.
+        away |= (p.h > SHOULDER_RATIO * body[seg] + RAISED_ABOVE_SHOULDER) & \
+            (np.abs(lat) > HEAD_CLEAR)
         away &= (p.h > 0.55 * body[seg]) & ok[seg]
         # The image's right (+lat) is the left of a person facing the sensor.
         key = 2 * seg + (lat < 0)

@@ -54,6 +54,26 @@ class Pieces(NamedTuple):
         return self.total(values * mask) / np.maximum(self.total(mask), 1)
 
 
+#: Least share of two peaks' distance that must lie across the sensor's view for the lower
+#: to be judged a raised hand (see PieceGrid._raised_hand).
+HAND_ACROSS = 0.7
+#: How far below the top of a head its shoulders are at most, and how far below them a body
+#: reaches at least in the same floor cells (its chest), metres: together the depth of body
+#: that a head has under it and a raised hand has not.
+SHOULDER_DROP = 0.45
+BODY_BELOW = 0.4
+#: A raised hand's peak lies within HAND_NEAR_HEAD of its head's top (waving, or raised
+#: out to the side), or higher only within OVER_HEAD_REACH of it (raised over the
+#: shoulder), metres: a lower peak beside a head is a shorter person, a higher one farther
+#: out a taller one.
+HAND_NEAR_HEAD, OVER_HEAD_REACH = 0.1, 0.45
+#: Most visible surface a raised hand and its forearm show in the 25 cm square round the
+#: hand's peak, m^2 (a head and its shoulders show more).
+HAND_SURFACE = 0.05
+#: How far in front of a head (towards the sensor) its chest may lie on the floor, metres.
+UNDER_REACH = 0.25
+
+
 def _dilate3(mask: np.ndarray) -> np.ndarray:
     """3x3 binary dilation (bridges one-cell holes), by shifted ORs: cheaper than scipy's."""
     out = mask.copy()
@@ -65,8 +85,10 @@ def _dilate3(mask: np.ndarray) -> np.ndarray:
     return out
 
 
-def _cell_max(cell: np.ndarray, h: np.ndarray, size: int) -> np.ndarray:
-    """(size,) highest h of each cell, 0 where empty; h in [0, 4) m, to the millimetre.
+def _cell_extremes(cell: np.ndarray, h: np.ndarray, size: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(size,) highest and (size,) lowest h of each cell, 0 where empty; h in [0, 4) m, to
+    the millimetre.
 
     One sort of (cell, height) integer keys: much faster than ``np.maximum.at``.
     """
@@ -76,9 +98,11 @@ def _cell_max(cell: np.ndarray, h: np.ndarray, size: int) -> np.ndarray:
     last = np.empty(len(key), dtype=bool)
     last[:-1] = cells[1:] != cells[:-1]
     last[-1] = True
-    out = np.zeros(size)
-    out[cells[last]] = (key[last] & 4095) * 0.001
-    return out
+    first = np.roll(last, 1)
+    top, bottom = np.zeros(size), np.zeros(size)
+    top[cells[last]] = (key[last] & 4095) * 0.001
+    bottom[cells[first]] = (key[first] & 4095) * 0.001
+    return top, bottom
 
 
 class PieceGrid:
@@ -105,9 +129,11 @@ class PieceGrid:
         self.cell_of = ia * self.shape[1] + ib
         size = self.shape[0] * self.shape[1]
         self.area = np.bincount(self.cell_of, weights=area, minlength=size)
-        self.top = _cell_max(self.cell_of, h, size).reshape(self.shape)
+        top, bottom = _cell_extremes(self.cell_of, h, size)
+        self.top, self.bottom = top.reshape(self.shape), bottom.reshape(self.shape)
         self.occupied = self.area.reshape(self.shape) > 0
         self._cut_points = cut      # (N,) on the image's top row, or None
+        self._cut_cells: np.ndarray | None = None
         self._bridged: np.ndarray | None = None  # top with its holes filled, when needed
 
     def piece_of_points(self) -> np.ndarray:
@@ -206,7 +232,66 @@ class PieceGrid:
             mine = parts[p[0] - r0, p[1] - c0]
             if all(parts[q[0] - r0, q[1] - c0] != mine for q in kept):
                 kept.append(p)
+        if len(kept) > 1:
+            # A raised hand may be the highest peak, its head the lower one: each is judged.
+            heads = [p for k, p in enumerate(kept)
+                     if not self._raised_hand(p, kept[:k] + kept[k + 1:])]
+            kept = heads or kept[:1]
         return np.array(kept)
+
+    def _raised_hand(self, peak: np.ndarray, heads: list[np.ndarray]) -> bool:
+        """Whether ``peak`` is a raised hand rather than a head: it lies beside the nearest of
+        ``heads`` across the sensor's view, and no body stands under it (in its cell and the
+        eight round it, nothing reaches down from shoulder height to the chest: under a head
+        are a torso and legs, under a hand raised or waving out to the side is air).
+
+        The prominence test takes such a hand for a second person, as high as a head, its arm
+        dipping to the shoulder; it took half of the body's cells and was reported beside it.
+        One person behind another lies along the ray and is not judged here: their body may
+        be hidden by the nearer one.
+        """
+        head = min(heads, key=lambda q: float(np.sum((peak - q) ** 2)))
+        height = self.top[peak[0], peak[1]]
+        over = height - self.top[head[0], head[1]]
+        far = float(np.hypot(*(peak - head))) * self.config.cell
+        if over < -HAND_NEAR_HEAD or (over > HAND_NEAR_HEAD and far > OVER_HEAD_REACH) or \
+                self._cut(peak) or self._cut(head):
+            # Lower than a raised hand, higher than a hand that far out (a taller person),
+            # or a top the image cuts: not judged.
+            return False
+        sensor = -np.array(self.origin, dtype=float) - 0.5     # the sensor's floor cell
+        ray = peak - sensor
+        ray /= max(float(np.hypot(*ray)), 1e-9)
+        apart = peak - head
+        across = abs(float(apart[0] * -ray[1] + apart[1] * ray[0]))
+        if across < HAND_ACROSS * float(np.hypot(*apart)):
+            return False
+        # The cells round the peak, and those in front of it up to UNDER_REACH towards the
+        # sensor: a head's face is behind its chest, some cells nearer along the ray.
+        toward = np.arange(0, int(round(UNDER_REACH / self.config.cell)) + 1)[:, None] * -ray
+        beside = np.array([[0.0, 0.0], [-ray[1], ray[0]], [ray[1], -ray[0]], [1, 0], [-1, 0],
+                           [0, 1], [0, -1]])
+        cells = np.rint(peak + (toward[:, None, :] + beside[None, :, :]).reshape(-1, 2))
+        cells = cells.astype(np.intp)
+        cells = cells[((cells >= 0) & (cells < np.array(self.shape))).all(axis=1)]
+        occupied = self.occupied[cells[:, 0], cells[:, 1]]
+        lowest = self.bottom[cells[:, 0], cells[:, 1]][occupied].min()
+        if lowest <= height - SHOULDER_DROP - BODY_BELOW:
+            return False
+        # A hand and forearm show less surface round the peak than a head and shoulders
+        # whose body is hidden (from a unit high on a wall, by someone in front).
+        rows = slice(max(peak[0] - 2, 0), peak[0] + 3)
+        cols = slice(max(peak[1] - 2, 0), peak[1] + 3)
+        return float(self.area.reshape(self.shape)[rows, cols].sum()) < HAND_SURFACE
+
+    def _cut(self, cell: np.ndarray) -> bool:
+        """Whether the image's top row cuts what lies in ``cell`` (its top is not the body's)."""
+        if self._cut_points is None:
+            return False
+        if self._cut_cells is None:
+            self._cut_cells = np.bincount(self.cell_of, weights=self._cut_points,
+                                          minlength=self.top.size).reshape(self.shape) > 0
+        return bool(self._cut_cells[cell[0], cell[1]])
 
     def _merge_small(self, piece_of_cell: np.ndarray, centres: np.ndarray,
                      comp_of_piece: np.ndarray) -> None:

@@ -214,9 +214,10 @@ def reversals(signal: list[float], amplitude: float) -> int:
 
 class Wave(_Occurring):
     """A hand above the shoulder swinging side to side: over the trailing stretch (at most
-    ``window`` s) in which the hand stayed above shoulder level, its horizontal offset from
-    the torso, along the direction it varies most (the person's facing is not known),
-    reverses direction at least ``min_reversals`` times by ``amplitude`` or more.
+    ``window`` s) in which the hand was not seen below shoulder level, its horizontal offset
+    from the torso, along the direction it varies most (the person's facing is not known),
+    reverses direction at least ``min_reversals`` times by ``amplitude`` or more. Frames
+    without the hand are left out.
 
     Shoulder level: the shoulder joint on that side when reported, else ``shoulder_ratio``
     of the stature (:func:`stature`). The torso is subtracted, so walking is no swing.
@@ -262,12 +263,15 @@ class Wave(_Occurring):
                 continue            # the cheap test first: most people's hands are down
             first = int(np.searchsorted(stamps, stamps[-1] - self.window))
             rows = slice(first, len(stamps))
-            up = hand[rows, 2] > self._shoulder(track, name, rows)
-            down = np.flatnonzero(~up)
+            # A frame without the hand (hidden, or not told from the body for a frame) does
+            # not end the stretch: only the hand seen below the shoulder does.
+            seen = np.isfinite(hand[rows, 2])
+            down = np.flatnonzero(seen & ~(hand[rows, 2] > self._shoulder(track, name, rows)))
             begin = first + (int(down[-1]) + 1 if len(down) else 0)
-            if len(stamps) - begin < 3:
+            kept = begin + np.flatnonzero(np.isfinite(hand[begin:, 2]))
+            if len(kept) < 3:
                 continue
-            offset = hand[begin:, :2] - track.positions[begin:, :2]
+            offset = hand[kept, :2] - track.positions[kept, :2]
             offset = offset - offset.mean(axis=0)
             cxx, cyy = float(offset[:, 0] @ offset[:, 0]), float(offset[:, 1] @ offset[:, 1])
             cxy = float(offset[:, 0] @ offset[:, 1])
