@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""rostest node for test_gestures.test: one raise_hand event for the person who raises an
-arm, none for anyone else, and the broken evaluator plug-in disabled with a log message.
+"""rostest node for test_gestures.test and test_gestures_wave.test: one event of the
+gesture ``~gesture`` (raise_hand, default, or wave) for the person who performs it, none
+for anyone else, and (``~broken``, default true) the broken evaluator plug-in disabled
+with a log message.
 
-The raises are taken from the truth (/sim/people: the scripted raiser's hand above the top
-of their head); the raiser's /where name is that of the /where person nearest to them
-during the first raise that begins once /where has been running for WARM_UP_S. Only named
-people are evaluated (where_pkg.gestures): if /where names are empty, the global tracker
-is not running and the check says so.
+The gestures are taken from the truth (/sim/people: the scripted person's hand above the
+top of their head for raise_hand, above their shoulder for wave); their /where name is that
+of the /where person nearest to them during the first gesture that begins once /where has
+been running for WARM_UP_S. Only named people are evaluated (where_pkg.gestures): if /where
+names are empty, the global tracker is not running and the check says so.
 """
 import sys
 import threading
@@ -33,6 +35,8 @@ class GesturesCheck(unittest.TestCase):
         scenario = load_named_scenario(rospy.get_param("/sim/scenario"))
         ids = [f"h{i + 1:02d}" for i in range(scenario.n_people)]
         self.raiser = ids[[bool(p.gestures) for p in scenario.scripted].index(True)]
+        self.gesture = rospy.get_param("~gesture", "raise_hand")
+        self.check_broken = rospy.get_param("~broken", True)
         self.lock = threading.Lock()
         self.truth = []         # (stamp, {id: (x, y)}, raiser's hand above the head)
         self.where = []         # (stamp, [(name, x, y)])
@@ -51,7 +55,11 @@ class GesturesCheck(unittest.TestCase):
         for h in msg.humans:
             if h.name == self.raiser:
                 joints = dict(zip(h.joint_names, h.joints))
-                up = max(joints["right_hand"].z, joints["left_hand"].z) > joints["head"].z
+                if self.gesture == "wave":
+                    up = any(joints[f"{side}_hand"].z > joints[f"{side}_shoulder"].z
+                             for side in ("left", "right"))
+                else:
+                    up = max(joints["right_hand"].z, joints["left_hand"].z) > joints["head"].z
         with self.lock:
             self.truth.append((msg.header.stamp.to_sec(), where, up))
 
@@ -108,28 +116,30 @@ class GesturesCheck(unittest.TestCase):
                         f"nobody on /where within {MATCH_M} m of {self.raiser} at {truth}")
         return frame[int(np.argmin(dist))][0]
 
-    def test_one_raise_for_the_raiser(self):
+    def test_one_event_for_the_gesturer(self):
         first = self.wait_for(lambda: self.where and self.where[0][0], 90.0, "no /where")
         start, end = self.wait_for(
             lambda: next(((a, b) for a, b in self.raises() if a > first + WARM_UP_S
                           and b is not None), None), 90.0,
-            "the scripted person never raised an arm after /where started")
+            f"the scripted person never made a {self.gesture} after /where started")
         time.sleep(AFTER_S)
         name = self.name_at(0.5 * (start + end))
         self.assertNotEqual(name, "", "names on /where are empty: the global tracker has not "
                             "landed in where_fusion, and where_gestures evaluates named people "
                             "only")
         with self.lock:
-            events = [e for e in self.events if e.gesture == "raise_hand"]
+            events = [e for e in self.events if e.gesture == self.gesture]
             logs = list(self.logs)
         window = [e for e in events if start - 0.5 <= e.start.to_sec() <= end + AFTER_S]
         mine = [e for e in window if e.person == name]
         seen = [(e.person, e.start.to_sec()) for e in window]
-        self.assertEqual(len(mine), 1, f"raise_hand events for {name} during the raise "
+        self.assertEqual(len(mine), 1, f"{self.gesture} events for {name} during the gesture "
                          f"{start:.2f}..{end:.2f}: {seen}")
         self.assertGreaterEqual(mine[0].header.stamp.to_sec(), start - 0.1)
         others = [(e.person, e.start.to_sec()) for e in events if e.person != name]
-        self.assertEqual(others, [], "raise_hand events for people who never raised an arm")
+        self.assertEqual(others, [], f"{self.gesture} events for people who made none")
+        if not self.check_broken:
+            return
         # The plug-in is disabled at the first named person, maybe before this node had
         # subscribed to /rosout_agg: its state is judged on /diagnostics, and its log
         # message must not repeat.

@@ -212,12 +212,17 @@ def reversals(signal: list[float], amplitude: float) -> int:
     return count
 
 
+#: How far below the shoulder a hand must be seen for a wave's stretch to end, metres (a
+#: hand's reported height errs by a few centimetres; a lowered arm is half a metre lower).
+HAND_DOWN_M = 0.1
+
+
 class Wave(_Occurring):
     """A hand above the shoulder swinging side to side: over the trailing stretch (at most
-    ``window`` s) in which the hand was not seen below shoulder level, its horizontal offset
-    from the torso, along the direction it varies most (the person's facing is not known),
-    reverses direction at least ``min_reversals`` times by ``amplitude`` or more. Frames
-    without the hand are left out.
+    ``window`` s) in which the hand was not seen clearly below shoulder level (by
+    HAND_DOWN_M), its horizontal offset from the torso, along the direction it varies most
+    (the person's facing is not known), reverses direction at least ``min_reversals`` times
+    by ``amplitude`` or more. Frames without the hand are left out.
 
     Shoulder level: the shoulder joint on that side when reported, else ``shoulder_ratio``
     of the stature (:func:`stature`). The torso is subtracted, so walking is no swing.
@@ -264,9 +269,11 @@ class Wave(_Occurring):
             first = int(np.searchsorted(stamps, stamps[-1] - self.window))
             rows = slice(first, len(stamps))
             # A frame without the hand (hidden, or not told from the body for a frame) does
-            # not end the stretch: only the hand seen below the shoulder does.
+            # not end the stretch, nor a hand a few centimetres low at the bottom of a swing:
+            # only the hand seen clearly below the shoulder does.
             seen = np.isfinite(hand[rows, 2])
-            down = np.flatnonzero(seen & ~(hand[rows, 2] > self._shoulder(track, name, rows)))
+            low = self._shoulder(track, name, rows) - HAND_DOWN_M
+            down = np.flatnonzero(seen & ~(hand[rows, 2] > low))
             begin = first + (int(down[-1]) + 1 if len(down) else 0)
             kept = begin + np.flatnonzero(np.isfinite(hand[begin:, 2]))
             if len(kept) < 3:
