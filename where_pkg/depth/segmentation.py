@@ -218,9 +218,8 @@ class PieceGrid:
                     # unknown, at least what is seen: no dip there, nor in the empty cells
                     # beside (the cut row's points are as sparse as the others). One body's
                     # cut outline, with a peak at each end, is then one person.
-                    if self._cut_points is not None:
-                        cut = np.bincount(self.cell_of, weights=self._cut_points,
-                                          minlength=self.top.size).reshape(self.shape) > 0
+                    cut = self._cut_grid()
+                    if cut is not None:
                         self._bridged[cut | (_dilate3(cut) & ~self.occupied)] = np.inf
                 region = _dilate3(labels == comp)
                 rows, cols = np.nonzero(region)
@@ -241,9 +240,10 @@ class PieceGrid:
 
     def _raised_hand(self, peak: np.ndarray, heads: list[np.ndarray]) -> bool:
         """Whether ``peak`` is a raised hand rather than a head: it lies beside the nearest of
-        ``heads`` across the sensor's view, and no body stands under it (in its cell and the
-        eight round it, nothing reaches down from shoulder height to the chest: under a head
-        are a torso and legs, under a hand raised or waving out to the side is air).
+        ``heads`` across the sensor's view, about as high, no body stands under it (round its
+        cell and in front of it towards the sensor, nothing reaches down from shoulder height
+        to the chest: under a head are a torso and legs, under a hand raised or waving out to
+        the side is air), and it shows less surface round it than a head and shoulders.
 
         The prominence test takes such a hand for a second person, as high as a head, its arm
         dipping to the shoulder; it took half of the body's cells and was reported beside it.
@@ -254,8 +254,9 @@ class PieceGrid:
         height = self.top[peak[0], peak[1]]
         over = height - self.top[head[0], head[1]]
         far = float(np.hypot(*(peak - head))) * self.config.cell
-        if over < -HAND_NEAR_HEAD or (over > HAND_NEAR_HEAD and far > OVER_HEAD_REACH) or \
-                self._cut(peak) or self._cut(head):
+        cut = self._cut_grid()
+        if over < -HAND_NEAR_HEAD or (over > HAND_NEAR_HEAD and far > OVER_HEAD_REACH) or (
+                cut is not None and (cut[peak[0], peak[1]] or cut[head[0], head[1]])):
             # Lower than a raised hand, higher than a hand that far out (a taller person),
             # or a top the image cuts: not judged.
             return False
@@ -284,14 +285,15 @@ class PieceGrid:
         cols = slice(max(peak[1] - 2, 0), peak[1] + 3)
         return float(self.area.reshape(self.shape)[rows, cols].sum()) < HAND_SURFACE
 
-    def _cut(self, cell: np.ndarray) -> bool:
-        """Whether the image's top row cuts what lies in ``cell`` (its top is not the body's)."""
+    def _cut_grid(self) -> np.ndarray | None:
+        """The cells holding points of the image's top row (what lies there is cut: its top
+        is not the body's), or None when no row is taken as cut."""
         if self._cut_points is None:
-            return False
+            return None
         if self._cut_cells is None:
             self._cut_cells = np.bincount(self.cell_of, weights=self._cut_points,
                                           minlength=self.top.size).reshape(self.shape) > 0
-        return bool(self._cut_cells[cell[0], cell[1]])
+        return self._cut_cells
 
     def _merge_small(self, piece_of_cell: np.ndarray, centres: np.ndarray,
                      comp_of_piece: np.ndarray) -> None:
