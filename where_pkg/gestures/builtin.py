@@ -215,6 +215,8 @@ def reversals(signal: list[float], amplitude: float) -> int:
 #: How far below the shoulder a hand must be seen for a wave's stretch to end, metres (a
 #: hand's reported height errs by a few centimetres; a lowered arm is half a metre lower).
 HAND_DOWN_M = 0.1
+#: Longest a waving hand may go unreported and still be taken as up, s.
+HAND_GAP_S = 0.5
 
 
 class Wave(_Occurring):
@@ -260,11 +262,25 @@ class Wave(_Occurring):
             return self.shoulder_ratio * z
         return self.shoulder_ratio * float(track.positions[-1, 2]) / self.torso_ratio
 
+    def _hand_up(self, hand: np.ndarray, stamps: np.ndarray, track: PersonTrack,
+                 name: str) -> bool:
+        """Whether the hand's newest report within HAND_GAP_S is above the shoulder, less
+        HAND_DOWN_M when it is not the newest frame's (a hand lost for a few frames, or a few
+        centimetres low at the bottom of a swing, is still up)."""
+        shoulder = self._last_shoulder(track, name)
+        if float(hand[-1, 2]) > shoulder:
+            return True
+        if math.isfinite(float(hand[-1, 2])):
+            return float(hand[-1, 2]) > shoulder - HAND_DOWN_M
+        first = int(np.searchsorted(stamps, stamps[-1] - HAND_GAP_S))
+        seen = np.flatnonzero(np.isfinite(hand[first:, 2]))
+        return bool(len(seen)) and float(hand[first + seen[-1], 2]) > shoulder - HAND_DOWN_M
+
     def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
         stamps = track.stamps
         for name in self.hands:
             hand = track.joint(name)
-            if hand is None or not float(hand[-1, 2]) > self._last_shoulder(track, name):
+            if hand is None or not self._hand_up(hand, stamps, track, name):
                 continue            # the cheap test first: most people's hands are down
             first = int(np.searchsorted(stamps, stamps[-1] - self.window))
             rows = slice(first, len(stamps))
