@@ -264,9 +264,9 @@ class Wave(_Occurring):
 
     def _hand_up(self, hand: np.ndarray, stamps: np.ndarray, track: PersonTrack,
                  name: str) -> bool:
-        """Whether the hand's newest report within HAND_GAP_S is above the shoulder, less
-        HAND_DOWN_M when it is not the newest frame's (a hand lost for a few frames, or a few
-        centimetres low at the bottom of a swing, is still up)."""
+        """Whether the hand is up: above the shoulder in the newest frame, or its newest
+        report within HAND_GAP_S above the shoulder less HAND_DOWN_M (a hand lost for a few
+        frames, or a few centimetres low at the bottom of a swing, is still up)."""
         shoulder = self._last_shoulder(track, name)
         if float(hand[-1, 2]) > shoulder:
             return True
