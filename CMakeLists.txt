@@ -59,5 +59,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/test_units_detections.test)
   add_rostest(test/test_gestures.test)
   add_rostest(test/test_gestures_wave.test)
+  add_rostest(test/test_gestures_dwell.test)
+  add_rostest(test/test_gestures_approach.test)
   # test_oni_psn.test needs recordings made first (oni_dir:=...); tools/test.sh makes them.
 endif()

@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""rostest node for test_gestures.test and test_gestures_wave.test: one event of the
-gesture ``~gesture`` (raise_hand, default, or wave) for the person who performs it, none
-for anyone else, and (``~broken``, default true) the broken evaluator plug-in disabled
-with a log message.
+"""rostest node for the test_gestures*.test files: one event of the gesture ``~gesture``
+(raise_hand, default; wave, dwell or approach) for the person who performs it, none for
+anyone else, and (``~broken``, default true) the broken evaluator plug-in disabled with a
+log message.
 
-The gestures are taken from the truth (/sim/people: the scripted person's hand above the
-top of their head for raise_hand, above their shoulder for wave); their /where name is that
-of the /where person nearest to them during the first gesture that begins once /where has
-been running for WARM_UP_S. Only named people are evaluated (where_pkg.gestures): if /where
-names are empty, the global tracker is not running and the check says so.
+The gestures are taken from the truth (/sim/people) by their own geometry, not by the
+evaluators: the performer's hand above the top of their head for raise_hand, above their
+shoulder for wave; for dwell, standing (truth speed below STILL_MPS) in the evaluator's
+zone; for approach, closing on the evaluator's target at APPROACH_MPS or more. The
+performer is ``~person`` (default: the first scripted person with gestures). Their /where
+name is that of the /where person nearest to them during the first gesture that begins
+once /where has been running for WARM_UP_S. Only named people are evaluated
+(where_pkg.gestures): if /where names are empty, the global tracker is not running and the
+check says so.
 """
 import sys
 import threading
@@ -22,23 +26,36 @@ import rostest
 from rosgraph_msgs.msg import Log
 
 from where_pkg.msg import DetectionArray, Gesture, WhereArray
+from where_pkg.gestures.builtin import Zone
 from where_pkg.sim.single import load_named_scenario
 
 WARM_UP_S = 4.0     # /where running this long before the raise that is checked
 AFTER_S = 2.5       # wait this long after the raise ends for its event
 MATCH_M = 0.6       # the raiser's /where person is within this of them
 NODE = "/where_gestures"
+STILL_MPS = 0.1     # dwell: the performer's truth floor speed below this is standing
+APPROACH_MPS = 0.3  # approach: the truth closing speed on the target at least this
 
 
 class GesturesCheck(unittest.TestCase):
     def setUp(self):
         scenario = load_named_scenario(rospy.get_param("/sim/scenario"))
         ids = [f"h{i + 1:02d}" for i in range(scenario.n_people)]
-        self.raiser = ids[[bool(p.gestures) for p in scenario.scripted].index(True)]
         self.gesture = rospy.get_param("~gesture", "raise_hand")
+        self.raiser = rospy.get_param("~person", "") or ids[
+            [bool(p.gestures) for p in scenario.scripted].index(True)]
+        settings = rospy.get_param(f"{NODE}/evaluators/{self.gesture}", {})
+        self.zone = Zone(settings["zone"]) if self.gesture == "dwell" else None
+        self.target = None
+        if self.gesture == "approach":
+            target = settings["target"]
+            if isinstance(target, str):     # a sensor id: its floor point in the layout
+                target = rospy.get_param(f"/psn/sensors/{target}/position")
+            self.target = np.array(target[:2], dtype=float)
+        self.previous = None    # the performer's last truth (stamp, floor point)
         self.check_broken = rospy.get_param("~broken", True)
         self.lock = threading.Lock()
-        self.truth = []         # (stamp, {id: (x, y)}, raiser's hand above the head)
+        self.truth = []         # (stamp, {id: (x, y)}, the performer doing the gesture)
         self.where = []         # (stamp, [(name, x, y)])
         self.events = []        # Gesture messages
         self.logs = []          # rosout messages of the gesture node
@@ -50,18 +67,33 @@ class GesturesCheck(unittest.TestCase):
         rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics, queue_size=20)
 
     def on_people(self, msg):
+        stamp = msg.header.stamp.to_sec()
         where = {h.name: (h.position.x, h.position.y) for h in msg.humans}
         up = False
         for h in msg.humans:
             if h.name == self.raiser:
-                joints = dict(zip(h.joint_names, h.joints))
-                if self.gesture == "wave":
-                    up = any(joints[f"{side}_hand"].z > joints[f"{side}_shoulder"].z
-                             for side in ("left", "right"))
-                else:
-                    up = max(joints["right_hand"].z, joints["left_hand"].z) > joints["head"].z
+                up = self.performing(stamp, h)
         with self.lock:
-            self.truth.append((msg.header.stamp.to_sec(), where, up))
+            self.truth.append((stamp, where, up))
+
+    def performing(self, stamp, human):
+        """Whether the truth ``human`` (the performer) is doing the gesture at ``stamp``."""
+        joints = dict(zip(human.joint_names, human.joints))
+        floor = np.array([human.position.x, human.position.y])
+        previous, self.previous = self.previous, (stamp, floor)
+        if self.gesture == "wave":
+            return any(joints[f"{side}_hand"].z > joints[f"{side}_shoulder"].z
+                       for side in ("left", "right"))
+        if self.gesture == "raise_hand":
+            return max(joints["right_hand"].z, joints["left_hand"].z) > joints["head"].z
+        if previous is None or stamp <= previous[0]:
+            return False
+        velocity = (floor - previous[1]) / (stamp - previous[0])
+        if self.gesture == "dwell":
+            return (float(np.hypot(*velocity)) < STILL_MPS
+                    and self.zone.contains(float(floor[0]), float(floor[1])))
+        towards = self.target - floor
+        return float(velocity @ towards) / float(np.hypot(*towards)) >= APPROACH_MPS
 
     def on_where(self, msg):
         with self.lock:
@@ -84,8 +116,8 @@ class GesturesCheck(unittest.TestCase):
             with self.lock:
                 self.logs.append(msg.msg)
 
-    def raises(self):
-        """(start, end) of the truth raises seen so far (end None while going on)."""
+    def performances(self):
+        """(start, end) of the truth performances seen so far (end None while going on)."""
         out, start = [], None
         with self.lock:
             rows = [(t, up) for t, _, up in self.truth]
@@ -119,7 +151,7 @@ class GesturesCheck(unittest.TestCase):
     def test_one_event_for_the_gesturer(self):
         first = self.wait_for(lambda: self.where and self.where[0][0], 90.0, "no /where")
         start, end = self.wait_for(
-            lambda: next(((a, b) for a, b in self.raises() if a > first + WARM_UP_S
+            lambda: next(((a, b) for a, b in self.performances() if a > first + WARM_UP_S
                           and b is not None), None), 90.0,
             f"the scripted person never made a {self.gesture} after /where started")
         time.sleep(AFTER_S)
@@ -130,12 +162,13 @@ class GesturesCheck(unittest.TestCase):
         with self.lock:
             events = [e for e in self.events if e.gesture == self.gesture]
             logs = list(self.logs)
-        window = [e for e in events if start - 0.5 <= e.start.to_sec() <= end + AFTER_S]
+        # Judged by when an event is reported: approach dates its start back to the first
+        # frame of its window, which may be before the walk began.
+        window = [e for e in events if start - 0.1 <= e.header.stamp.to_sec() <= end + AFTER_S]
         mine = [e for e in window if e.person == name]
-        seen = [(e.person, e.start.to_sec()) for e in window]
+        seen = [(e.person, e.header.stamp.to_sec()) for e in window]
         self.assertEqual(len(mine), 1, f"{self.gesture} events for {name} during the gesture "
                          f"{start:.2f}..{end:.2f}: {seen}")
-        self.assertGreaterEqual(mine[0].header.stamp.to_sec(), start - 0.1)
         others = [(e.person, e.start.to_sec()) for e in events if e.person != name]
         self.assertEqual(others, [], f"{self.gesture} events for people who made none")
         if not self.check_broken:
