@@ -34,6 +34,7 @@ class PsnChecks(unittest.TestCase):
         self.where = []         # (received time, WhereArray, truth count)
         self.unit_levels = []   # (time, {unit: level})
         self.unit_values = {}   # unit: its last /diagnostics values
+        self.fusion_values = {}  # the fusion's last /diagnostics values
         self.unit_frames = []   # (received time, unit) of every unit frame
         self.truth = TruthWatcher(self.layout, MATCH_M, on_unit=self.on_unit)
         rospy.Subscriber("/where", WhereArray, self.on_where, queue_size=200)
@@ -57,6 +58,8 @@ class PsnChecks(unittest.TestCase):
                 if status.name.startswith("where_fusion: unit"):
                     self.unit_values[status.hardware_id] = {v.key: v.value
                                                             for v in status.values}
+                elif status.name == "where_fusion: fusion":
+                    self.fusion_values = {v.key: v.value for v in status.values}
 
     def wait_for_where(self, seconds=20.0):
         deadline = time.monotonic() + seconds
@@ -97,6 +100,10 @@ class PsnChecks(unittest.TestCase):
         for unit, value in values.items():
             self.assertGreater(int(value.get("learnt_pairs", "0")), 0, f"{unit}: {value}")
             self.assertLess(float(value["learnt_sigma_along_m"]), 1.0, f"{unit}: {value}")
+        # The global names revised so far (a count, from the tracker's look-ahead).
+        with self.lock:
+            fusion = dict(self.fusion_values)
+        self.assertGreaterEqual(int(fusion.get("name_revisions", "-1")), 0, fusion)
 
     def check_rate(self):
         """/where comes once per set of new frames: at the units' rate (between 80 % of the

@@ -9,6 +9,7 @@ import yaml
 
 from where_pkg.detections import Detection, FusedHuman
 from where_pkg.fusion import Fuser
+from where_pkg.tracking.heights import HeightModel
 from where_pkg.tracking.global_tracker import (GlobalTracker, GlobalTrackerConfig, Trails,
                                                global_tracker_config, name_number)
 from where_pkg.config import ConfigError
@@ -127,6 +128,71 @@ def test_heights_that_do_not_differ_are_no_evidence():
                                 tall(3.0, 0.0, 0.0, name="p03")])
     cost = tracker.heights.cost(np.arange(3), np.zeros(2))
     assert not cost.any()
+
+
+def swapped_return(tracker, rng, shorter, taller):
+    """Two people 0.5 m apart, torso heights ``shorter`` and ``taller`` (reports err by
+    2 cm), seen for 10 s by id1, then unseen for 0.17 s; the shorter one comes back where
+    the taller one stood (under a new unit name), the taller one 0.5 s later where the
+    shorter one stood, and both stay for 3 s. The shorter one's name before, just after
+    the return and at the end, the taller one's at the end, and the taller one's before."""
+    def report(y, z, name):
+        return tall(2.0, y + rng.normal(0, 0.01), z + rng.normal(0, 0.02), name=name)
+    for k in range(300):
+        before = tracker.update(k / 30, [report(-0.25, shorter, "p01"),
+                                         report(0.25, taller, "p02")])
+    for k in range(305, 400):
+        humans = [report(0.25, shorter, "p09")] + (
+            [report(-0.25, taller, "p10")] if k >= 320 else [])
+        out = tracker.update(k / 30, humans)
+        if k == 306:
+            just_after = out[0].name
+    return before[0].name, just_after, out[0].name, out[1].name, before[1].name
+
+
+@pytest.mark.parametrize("lag", [2.0, 0.0])
+def test_a_wrong_name_after_an_absence_is_revised_by_the_heights_after(lag):
+    """Position says the shorter one, back first where the taller one stood, is the taller
+    one; their heights differ by four reports' sigmas, which one frame does not outweigh.
+    The frames after do: with the look-ahead both have their own names at the end and the
+    revision is counted; without it, they keep each other's."""
+    tracker = GlobalTracker(GlobalTrackerConfig(lag=lag))
+    short, early, late, tall_late, taller = swapped_return(
+        tracker, np.random.default_rng(3), 1.00, 1.08)
+    assert early == taller                  # the frame's own decision: by position
+    if lag:
+        assert (late, tall_late, tracker.revisions) == (short, taller, 1)
+    else:
+        assert (late, tall_late, tracker.revisions) == (taller, short, 0)
+
+
+def test_people_as_tall_as_each_other_are_not_revised():
+    """The same return with heights 1 cm apart, less than a report errs: the frame's
+    decision stands, however many frames follow."""
+    tracker = GlobalTracker()
+    short, early, late, tall_late, taller = swapped_return(
+        tracker, np.random.default_rng(3), 1.03, 1.04)
+    assert (early, late, tracker.revisions) == (taller, taller, 0)
+
+
+def test_a_mean_of_drifting_reports_is_no_surer_than_their_drift():
+    """Sixty reports that look like the other track of two 5 cm apart: proof when reports
+    err frame by frame, none when they also stray by 5 cm for a second at a time (which
+    units see someone, how much of them), as the model learns from the stream itself."""
+    def model(drift):
+        heights, rng = HeightModel(), np.random.default_rng(5)
+        people = np.array([0.95, 1.00, 1.05, 1.12])
+        heights.add(people)
+        for k in range(600):
+            swing = drift * np.sin(np.pi * k / 30 + np.arange(4) * 1.7)
+            got = people + swing + rng.normal(0, 0.02, 4)
+            heights.learn(np.arange(4), got, got, [("id1",)] * 4)
+        return heights
+    for drift, decisive in ((0.0, True), (0.05, False)):
+        heights = model(drift)
+        means = (float(heights.mean[1]), float(heights.mean[2]))
+        evidence = heights.swap_evidence(means, (600, 600), ((means[1] * 60, 60), (0.0, 0)))
+        assert (evidence > 2 * math.log(1000)) == decisive, (drift, evidence, heights.drift2)
 
 
 def test_tentative_track_missed_once_is_dropped():

@@ -19,7 +19,7 @@ from .suite import Suite
 CSV_FIELDS = ("group", "case", "x", "seed", "method", "sensors", "people", "frames", "truth",
               "count_exact_rate", "count_mae", "moda", "mota", "idf1", "precision", "recall",
               "false_merges", "duplicates", "rmse", "switches", "switches_per_person_min",
-              "person_minutes", "misses", "false_positives")
+              "person_minutes", "misses", "false_positives", "name_revisions")
 #: Metrics summed over seeds in tables (the rest are averaged).
 SUMMED = {"false_merges", "duplicates", "switches", "frames"}
 

@@ -58,7 +58,7 @@ def score_frames(layout: Layout, frames: Sequence[SimFrame], methods: Sequence[s
         for frame in frames:
             scorer.add(tracker.update(frame.stamp, fuser.fuse(frame.detections)), frame)
         rows.append({**(identity or {}), "method": method, "sensors": len(layout.sensor_ids),
-                     **scorer.result().to_dict()})
+                     **scorer.result().to_dict(), "name_revisions": tracker.revisions})
     return rows
 
 

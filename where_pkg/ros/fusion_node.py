@@ -407,9 +407,10 @@ class FusionNode:
         out.header.stamp = rospy.Time.now()
         out.status = [unit_status(unit, self.live.config, learnt.get(unit.sensor))
                       for unit in health]
-        sets = {"sets_superseded": self.superseded, "sets_not_newer": self.live.not_newer}
+        counts = {"sets_superseded": self.superseded, "sets_not_newer": self.live.not_newer,
+                  "name_revisions": self.core.tracker.revisions}
         out.status.append(fusion_status(self.core.method, self.fusion_errors, delay,
-                                        self.stages, sets))
+                                        self.stages, counts))
         self.diag_pub.publish(out)
 
 

@@ -38,6 +38,18 @@ anyone's (where_pkg.tracking.heights learns each unit's height offset, the sprea
 report and the spread among people from the stream). Position and motion fail when someone
 turns or pauses unseen; two people's heights still differ.
 
+Look-ahead: each frame decides at once, so when two named tracks hardly chose (two people
+passing close, or one back where another was while the other is unseen: the frame's
+assignment less than ``2 ln 1000`` cheaper than the two swapped) the tracker keeps the other
+hypothesis open until ``lag`` seconds after they were last that close. Once they are apart,
+the mean height of each one's humans since is weighed against each track's height as it
+was before (later reports may be the other person's), each mean erring by how far a short
+run of one person's reports strays (learnt: where_pkg.tracking.heights). When that favours
+the swap by the odds the frame had against it times 1000, the two swap their names and ids
+(a *revision*, counted in ``revisions``), their heights go back to what they were, and their
+unit names follow. The name given is always the current best, positions are never delayed,
+and a revision changes names from its frame on.
+
 Confirmed (named) tracks are associated first, then tentative ones with the humans left,
 then the rest start tentative tracks. A tentative track is named after ``birth_frames``
 consecutive hits (dropped on its first miss); a named track ends ``death_s`` seconds after it
@@ -61,6 +73,10 @@ from ..config import parse_settings, require
 
 #: Cost of a track-human pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
+#: Minus twice the log of 1000: two named tracks whose swapped assignment costs less than
+#: this more are ambiguous; a revision needs the evidence after to favour the swap by this
+#: much beyond that margin.
+_DECISIVE = 2.0 * math.log(1000.0)
 #: ``2 ln(2 pi)``: the constant of minus twice the log of a 2-D normal density.
 _LOG_2PI2 = 2.0 * math.log(2.0 * math.pi)
 
@@ -100,6 +116,8 @@ class GlobalTrackerConfig:
         a merged detection weighs less than that of the kept one, which the human *is*.
     heights : whether a person's height (their torso's, learnt per track, each unit's
         offset removed: where_pkg.tracking.heights) is evidence of who they are.
+    lag : seconds after two named tracks were last ambiguous during which their later
+        heights may still revise who is who (see the module); 0: never revise.
     """
 
     gate: float = 0.8
@@ -114,6 +132,7 @@ class GlobalTrackerConfig:
     unit_swap: float = 0.01
     merge_error: float = 0.1
     heights: bool = True
+    lag: float = 2.0
 
     def validate(self, where: str) -> None:
         """ConfigError naming the key and value of a setting out of range."""
@@ -121,6 +140,7 @@ class GlobalTrackerConfig:
             value = getattr(self, key)
             require(value > 0, where, key, value, "must be > 0")
         require(self.gate_growth >= 0, where, "gate_growth", self.gate_growth, "must be >= 0")
+        require(self.lag >= 0, where, "lag", self.lag, "must be >= 0 s")
         require(self.birth_frames >= 1, where, "birth_frames", self.birth_frames,
                 "must be >= 1 frame")
         for key in ("detect_prob", "unit_swap", "merge_error"):
@@ -146,6 +166,19 @@ class GlobalTrack:
     last_seen: float
     hits: int
     units: tuple[UnitKey, ...]
+
+
+@dataclass
+class _Ambiguity:
+    """Two named tracks that passed close (see the module's look-ahead): each one's height
+    row as it was then, the margin of the assignment that made it (minus twice the log
+    odds against the swap), and when they were last close."""
+
+    rows: tuple[tuple[float, int], tuple[float, int]]
+    margin: float
+    last: float
+    #: Per track of the two, the sum of its humans' corrected heights since, and how many.
+    sums: list[list[float]] = dataclasses.field(default_factory=lambda: [[0.0, 0], [0.0, 0]])
 
 
 class GlobalTracker:
@@ -177,6 +210,10 @@ class GlobalTracker:
         speed = (0.5 * config.max_speed) ** 2   # a new track's velocity: up to walking speed
         self._new_cov = np.diag([noise, noise, speed, speed])
         self.heights = HeightModel()
+        #: (id, id) of two named tracks, the smaller first -> their open ambiguity.
+        self.ambiguities: dict[tuple[int, int], _Ambiguity] = {}
+        #: Names revised by the look-ahead since the start.
+        self.revisions = 0
         self._kept_bonus = 2.0 * math.log((1.0 - config.unit_swap) / config.unit_swap)
         self._merged_bonus = 2.0 * math.log((1.0 - config.unit_swap)
                                             / (config.unit_swap + config.merge_error))
@@ -232,10 +269,16 @@ class GlobalTracker:
         heights = self.heights.corrected(raw, units)
         named = np.array([bool(name) for name in self.names], dtype=bool)
         track_of = np.full(n, -1, dtype=np.intp)
-        for subset in (np.flatnonzero(named), np.flatnonzero(~named)):
-            free = np.flatnonzero(track_of < 0)
-            rows, cols = self._associate(subset, free, points, keys, heights, now)
-            track_of[free[cols]] = subset[rows]
+        free = np.arange(n)
+        rows, cols, cost = self._associate(np.flatnonzero(named), free, points, keys, heights,
+                                           now)
+        track_of[cols] = np.flatnonzero(named)[rows]
+        if self.config.heights and self.config.lag > 0:
+            self._look_back(np.flatnonzero(named), rows, cols, cost, heights, now)
+        free = np.flatnonzero(track_of < 0)
+        rows, cols, _ = self._associate(np.flatnonzero(~named), free, points, keys, heights,
+                                        now)
+        track_of[free[cols]] = np.flatnonzero(~named)[rows]
         matched = track_of[track_of >= 0]
         self._correct(matched, points[track_of >= 0])
         if self.config.heights:
@@ -270,13 +313,14 @@ class GlobalTracker:
 
     def _associate(self, tracks: np.ndarray, humans: np.ndarray, points: np.ndarray,
                    keys: list[tuple[UnitKey, ...]], heights: np.ndarray, now: float
-                   ) -> tuple[np.ndarray, np.ndarray]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions in ``tracks`` and ``humans`` of the pairs: the least total cost (see the
-        module docstring) over pairs inside the gates, tracks unseen and humans new."""
+        module docstring) over pairs inside the gates, tracks unseen and humans new; and the
+        (T, N) cost of every pair (``_INFEASIBLE`` outside the gates)."""
         empty = np.zeros(0, dtype=np.intp)
         t, n = len(tracks), len(humans)
         if not t or not n:
-            return empty, empty
+            return empty, empty, np.zeros((t, n))
         cfg = self.config
         state, pts = self.state[tracks], points[humans]
         sxx, sxy, syy = innovation(self.cov[tracks], cfg.noise ** 2)
@@ -308,7 +352,80 @@ class GlobalTracker:
         ok = (rows < t) & (cols < n)
         rows, cols = rows[ok], cols[ok]
         ok = ~outside[rows, cols]
-        return rows[ok], cols[ok]
+        return rows[ok], cols[ok], cost
+
+    def _look_back(self, slots: np.ndarray, rows: np.ndarray, humans: np.ndarray,
+                   cost: np.ndarray, heights: np.ndarray, now: float) -> None:
+        """The look-ahead (see the module) over this frame's named tracks ``slots``: track
+        ``slots[rows[k]]`` took human ``humans[k]``; ``cost[r, h]``: ``slots[r]`` taking h.
+        Opens an ambiguity for each two tracks that hardly chose (the two swapped, or the
+        human given to an unseen track instead), weighs the heights of the open ones, and
+        swaps the names of those the heights decide are the other way round."""
+        chosen = cost[rows, humans]
+        close = {}
+        pairs = cost[:, humans]
+        swapped = pairs[rows]
+        swapped = swapped + swapped.T - chosen[:, None] - chosen[None, :]
+        unseen = np.ones(len(slots), dtype=bool)
+        unseen[rows] = False
+        unseen = np.flatnonzero(unseen)
+        instead = pairs[unseen] - chosen[None, :]
+        for j, k in zip(*np.nonzero(np.triu(swapped < _DECISIVE, 1))):
+            self._note_close(close, slots[rows[j]], slots[rows[k]], float(swapped[j, k]))
+        for u, k in zip(*np.nonzero(instead < _DECISIVE)):
+            self._note_close(close, slots[unseen[u]], slots[rows[k]], float(instead[u, k]))
+        if not close and not self.ambiguities:
+            return
+        slot_of = {self.ids[t]: (t, None) for t in slots.tolist()}
+        slot_of.update({self.ids[slots[r]]: (slots[r], float(heights[h]))
+                        for r, h in zip(rows.tolist(), humans.tolist())})
+        revised: set[int] = set()
+        for pair, ambiguity in list(self.ambiguities.items()):
+            if pair not in self.ambiguities:
+                continue            # dropped by a revision this frame
+            if pair in close:
+                ambiguity.last = now
+            elif now - ambiguity.last > self.config.lag:
+                del self.ambiguities[pair]
+                continue
+            (ta, ha), (tb, hb) = slot_of[pair[0]], slot_of[pair[1]]
+            for side, height in zip(ambiguity.sums, (ha, hb)):
+                if height is not None:
+                    side[0] += height
+                    side[1] += 1
+            if pair in close:
+                continue            # still close: the next frames may swap them back
+            evidence = self.heights.swap_evidence(
+                (ambiguity.rows[0][0], ambiguity.rows[1][0]),
+                (ambiguity.rows[0][1], ambiguity.rows[1][1]),
+                tuple(tuple(side) for side in ambiguity.sums)) - ambiguity.margin
+            if evidence > _DECISIVE:
+                self._revise(ta, tb, ambiguity)
+                revised.update(pair)
+        for (a, b), margin in close.items():
+            if (a, b) not in self.ambiguities and not revised & {a, b}:
+                rows_then = (self.heights.row(slot_of[a][0]), self.heights.row(slot_of[b][0]))
+                self.ambiguities[(a, b)] = _Ambiguity(rows_then, margin, now)
+
+    def _note_close(self, close: dict, ta: int, tb: int, margin: float) -> None:
+        """Keep the least ``margin`` of tracks (slots) ``ta`` and ``tb`` in ``close``, by
+        their ids, the smaller first."""
+        a, b = sorted((self.ids[ta], self.ids[tb]))
+        close[(a, b)] = min(margin, close.get((a, b), math.inf))
+
+    def _revise(self, ta: int, tb: int, ambiguity: _Ambiguity) -> None:
+        """Tracks ``ta`` and ``tb`` (slots) are each other's person: swap their names, ids
+        and unit names; each gets the other's height as it was before the ambiguity."""
+        a, b = self.ids[ta], self.ids[tb]
+        self.names[ta], self.names[tb] = self.names[tb], self.names[ta]
+        self.ids[ta], self.ids[tb] = b, a
+        self.heights.set_row(ta, ambiguity.rows[1])
+        self.heights.set_row(tb, ambiguity.rows[0])
+        swap = {a: b, b: a}
+        self.owner = {key: swap.get(tid, tid) for key, tid in self.owner.items()}
+        self.ambiguities = {pair: amb for pair, amb in self.ambiguities.items()
+                            if a not in pair and b not in pair}
+        self.revisions += 1
 
     def _correct(self, rows: np.ndarray, points: np.ndarray) -> None:
         """Kalman update of the matched tracks with their humans' floor positions."""
@@ -359,6 +476,8 @@ class GlobalTracker:
             return
         gone = {tid for tid, k in zip(self.ids, keep.tolist()) if not k}
         self.owner = {key: tid for key, tid in self.owner.items() if tid not in gone}
+        self.ambiguities = {pair: amb for pair, amb in self.ambiguities.items()
+                            if pair[0] not in gone and pair[1] not in gone}
         self.ids = [i for i, k in zip(self.ids, keep) if k]
         self.names = [n for n, k in zip(self.names, keep) if k]
         self.state, self.cov = self.state[keep], self.cov[keep]

@@ -29,6 +29,8 @@ OFFSET_STEP = 0.1
 #: Largest share of the cost one report's height may add or take, in squared sigmas: a
 #: person bending, or a report half hidden, must not outweigh where they are.
 CAP = 16.0
+#: Reports a track's drift (the running mean of its reports' misses) averages over.
+DRIFT_REPORTS = 15
 
 
 class HeightModel:
@@ -50,6 +52,13 @@ class HeightModel:
         self.offset: dict[str, list[float]] = {}     # sensor -> [offset m, reports]
         self.noise2 = self.PRIOR_NOISE ** 2
         self.noise_count = 0
+        #: Each track's drift: the running mean of its last ``DRIFT_REPORTS`` misses.
+        self.drift = np.zeros(0)
+        #: The variance of the drifts: how far the mean of a short run of one person's
+        #: reports strays from their height (which units see them, how much of them).
+        self.drift2 = self.PRIOR_NOISE ** 2
+        self.drift_count = WINDOW       # the prior weighs as much as a window of drifts
+        self._spread2: float | None = None  # the people's spread, until the heights change
 
     def corrected(self, heights: np.ndarray, sensors: Sequence[Sequence[str]]) -> np.ndarray:
         """Each human's height with the mean offset of the units it stands for removed."""
@@ -78,11 +87,50 @@ class HeightModel:
                       - np.minimum(people, CAP)[None, :] - math.log(spread2))
         return out
 
+    def swap_evidence(self, means: tuple[float, float], counts: tuple[int, int],
+                      sums: tuple[tuple[float, int], tuple[float, int]]) -> float:
+        """Minus twice the log-likelihood ratio of two tracks' humans since some frame (per
+        track the ``sums`` of their corrected heights and how many) being the tracks' people
+        (``means``, ``counts``: the tracks' heights as they were) against each being the
+        other's. Compared as means, each erring by the drift of a run of reports
+        (``drift2``) and the noise of so many: reports err alike from frame to frame, and
+        many frames of a small difference are no proof. Above 0, the heights say they are
+        the other way round; 0 when heights tell nothing (a track not known, people no more
+        different than one report errs, or the two tracks' heights not)."""
+        if min(counts) < MIN_REPORTS:
+            return 0.0
+        if self._spread2 is None:
+            self._spread2 = self._people()[1]
+        if (self._spread2 <= self.noise2
+                or (means[0] - means[1]) ** 2 <= self.noise2):
+            return 0.0
+        evidence = 0.0
+        for k, (total, n) in enumerate(sums):
+            if n:
+                seen = total / n
+                # Both means stray: the one since, and the track's as it was (a running
+                # mean of a few seconds).
+                var = 2.0 * self.drift2 + self.noise2 * (1.0 / n + 1.0 / min(counts[k], WINDOW))
+                evidence += min(max(((seen - means[k]) ** 2 - (seen - means[1 - k]) ** 2) / var,
+                                    -CAP), CAP)
+        return evidence
+
+    def row(self, track: int) -> tuple[float, int]:
+        """A track's height and report count as they are now (to restore with ``set_row``)."""
+        return float(self.mean[track]), int(self.count[track])
+
+    def set_row(self, track: int, row: tuple[float, int]) -> None:
+        """Give a track the height and report count of ``row`` (its drift starts afresh)."""
+        self._spread2 = None
+        self.mean[track], self.count[track] = row
+        self.drift[track] = 0.0
+
     def learn(self, tracks: np.ndarray, heights: np.ndarray, raw: np.ndarray,
               sensors: Sequence[Sequence[str]]) -> None:
         """Add the matched humans' corrected ``heights`` to their ``tracks``; learn the
         noise and each unit's offset from the known tracks (``raw``: the humans'
         uncorrected heights)."""
+        self._spread2 = None
         for t, h, z, units in zip(tracks.tolist(), heights.tolist(), raw.tolist(), sensors):
             n = self.count[t]
             if n >= MIN_REPORTS:
@@ -90,6 +138,11 @@ class HeightModel:
                 # sigmas until learnt); only those within CAP sigmas teach the noise.
                 self._learn_offsets(z - self.mean[t], units)
                 residual = h - self.mean[t]
+                self.drift[t] += (residual - self.drift[t]) / DRIFT_REPORTS
+                if n >= MIN_REPORTS + DRIFT_REPORTS:
+                    self.drift_count += 1
+                    self.drift2 += (self.drift[t] ** 2 - self.drift2) / min(
+                        self.drift_count, 10 * WINDOW)
                 if residual * residual < CAP * self.noise2:
                     self.noise_count += 1
                     self.noise2 += (residual * residual - self.noise2) / min(
@@ -110,12 +163,15 @@ class HeightModel:
 
     def add(self, heights: np.ndarray) -> None:
         """New tracks, each with its first report's corrected height."""
+        self._spread2 = None
         self.mean = np.concatenate([self.mean, heights])
         self.count = np.concatenate([self.count, np.ones(len(heights), dtype=int)])
+        self.drift = np.concatenate([self.drift, np.zeros(len(heights))])
 
     def keep(self, keep: np.ndarray) -> None:
         """Only the tracks kept."""
-        self.mean, self.count = self.mean[keep], self.count[keep]
+        self._spread2 = None
+        self.mean, self.count, self.drift = self.mean[keep], self.count[keep], self.drift[keep]
 
     def _people(self) -> tuple[float, float]:
         """The centre and variance of the known tracks' heights (the prior spread until
