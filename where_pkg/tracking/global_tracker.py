@@ -67,7 +67,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .heights import HeightModel
-from .kalman import innovation, kalman_correct, predict_continuous
+from .kalman import kalman_correct, position_cost, predict_continuous
 from ..detections import FusedHuman
 from ..config import parse_settings, require
 
@@ -77,8 +77,6 @@ _INFEASIBLE = 1e9
 #: this more are ambiguous; a revision needs the evidence after to favour the swap by this
 #: much beyond that margin.
 _DECISIVE = 2.0 * math.log(1000.0)
-#: ``2 ln(2 pi)``: the constant of minus twice the log of a 2-D normal density.
-_LOG_2PI2 = 2.0 * math.log(2.0 * math.pi)
 
 UnitKey = tuple[str, str]   # (sensor, the unit's name for the person)
 
@@ -323,12 +321,7 @@ class GlobalTracker:
             return empty, empty, np.zeros((t, n))
         cfg = self.config
         state, pts = self.state[tracks], points[humans]
-        sxx, sxy, syy = innovation(self.cov[tracks], cfg.noise ** 2)
-        dx = pts[None, :, 0] - state[:, None, 0]                            # (T, N)
-        dy = pts[None, :, 1] - state[:, None, 1]
-        det = (sxx * syy - sxy * sxy)[:, None]
-        cost = (syy[:, None] * dx * dx - 2.0 * sxy[:, None] * dx * dy
-                + sxx[:, None] * dy * dy) / det + np.log(det) + _LOG_2PI2
+        cost = position_cost(state, self.cov[tracks], pts, cfg.noise)      # (T, N)
         cost -= 2.0 * math.log(cfg.detect_prob)
         if cfg.heights:
             cost += self.heights.cost(tracks, heights[humans])
@@ -339,7 +332,8 @@ class GlobalTracker:
                 if r is not None:
                     cost[r, c] -= self._kept_bonus if k == 0 else self._merged_bonus
         gate = cfg.gate + cfg.gate_growth * (now - self.last_seen[tracks])
-        outside = dx * dx + dy * dy > (gate * gate)[:, None]
+        far = np.sum((pts[None, :, :] - state[:, None, :2]) ** 2, axis=-1)
+        outside = far > (gate * gate)[:, None]
         cost[outside] = _INFEASIBLE
         # The choices "unseen" (a track's row) and "new" (a human's column) on the diagonals
         # of the blocks beside the pairs; off them, never.

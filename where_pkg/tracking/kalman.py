@@ -9,8 +9,12 @@ one step or in many gives the same uncertainty.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
+
+#: ``2 ln(2 pi)``: the constant of minus twice the log of a 2-D normal density.
+_LOG_2PI2 = 2.0 * math.log(2.0 * math.pi)
 
 
 @functools.lru_cache(maxsize=64)
@@ -67,6 +71,23 @@ def predict_continuous(state: np.ndarray, cov: np.ndarray, dt: float, accel: flo
 def innovation(cov: np.ndarray, noise2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The (2x2, symmetric) covariance of a detection about tracks' predictions: xx, xy, yy."""
     return cov[:, 0, 0] + noise2, cov[:, 0, 1], cov[:, 1, 1] + noise2
+
+
+def position_cost(state: np.ndarray, cov: np.ndarray, points: np.ndarray, noise: float,
+                  pairwise: bool = True) -> np.ndarray:
+    """Minus twice the log-likelihood of floor ``points`` (N, 2) measured with ``noise`` (m,
+    one sigma) about tracks' predictions (``state`` (T, 4), ``cov`` (T, 4, 4)): the
+    Mahalanobis distance plus ``ln |S| + 2 ln 2 pi``. (T, N) for every pair; with
+    ``pairwise`` false, (T,) for track k and point k."""
+    sxx, sxy, syy = innovation(cov, noise ** 2)
+    if pairwise:
+        sxx, sxy, syy = sxx[:, None], sxy[:, None], syy[:, None]
+        dx = points[None, :, 0] - state[:, None, 0]
+        dy = points[None, :, 1] - state[:, None, 1]
+    else:
+        dx, dy = points[:, 0] - state[:, 0], points[:, 1] - state[:, 1]
+    det = sxx * syy - sxy * sxy
+    return (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / det + np.log(det) + _LOG_2PI2
 
 
 def kalman_correct(state: np.ndarray, cov: np.ndarray, points: np.ndarray, noise: float,

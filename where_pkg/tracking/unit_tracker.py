@@ -30,12 +30,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..config import parse_settings, require
-from .kalman import discrete_motion, innovation, kalman_correct
+from .kalman import discrete_motion, kalman_correct, position_cost
 
 #: Cost given to a track-detection pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
-#: ``2 ln(2 pi)``: the constant of minus twice the log of a 2-D normal density.
-_LOG_2PI2 = 2.0 * math.log(2.0 * math.pi)
 #: Variance of the median of n normal readings, times n / sigma^2 (large n; pi / 2).
 _MEDIAN_EFFICIENCY = 0.5 * math.pi
 
@@ -320,19 +318,15 @@ class Tracker:
         if not t or not n:
             return empty, empty
         cfg = self.config
-        sxx, sxy, syy = innovation(self.cov, self.config.noise ** 2)
-        dx = points[None, :, 0] - self.state[:, None, 0]                   # (T, N)
-        dy = points[None, :, 1] - self.state[:, None, 1]
-        det = (sxx * syy - sxy * sxy)[:, None]
-        cost = (syy[:, None] * dx * dx - 2.0 * sxy[:, None] * dx * dy
-                + sxx[:, None] * dy * dy) / det + np.log(det) + _LOG_2PI2
+        cost = position_cost(self.state, self.cov, points, cfg.noise)          # (T, N)
         cost += self._height_cost(measured)
         p_d = np.full(t, cfg.detect_prob)
         if occluded is not None:
             p_d[occluded] = cfg.detect_prob_hidden
         cost -= 2.0 * np.log(p_d)[:, None]
         gate = cfg.gate + self.misses * cfg.gate_growth * dt
-        cost[dx * dx + dy * dy > (gate * gate)[:, None]] = _INFEASIBLE
+        far = np.sum((points[None, :, :] - self.state[:, None, :2]) ** 2, axis=-1)
+        cost[far > (gate * gate)[:, None]] = _INFEASIBLE
         # The choices "unseen" (a track's row) and "new" (a detection's column) on the
         # diagonals of the blocks beside the pairs; off them, never.
         full = np.full((t + n, n + t), _INFEASIBLE)
