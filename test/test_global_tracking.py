@@ -30,6 +30,7 @@ def human(x, y, *keys):
 
 # -- config --------------------------------------------------------------------------------
 @pytest.mark.parametrize("key, value", [("gate", 0), ("birth_frames", 0), ("birth_frames", 1.5),
+                                        ("birth_gap", -0.1),
                                         ("death_s", -1.0), ("noise", "big"), ("accel", 0.0),
                                         ("unit_swap", 1.0), ("detect_prob", 0.0),
                                         ("merge_error", 1.5)])
@@ -67,8 +68,9 @@ def test_a_track_keeps_its_id_from_its_first_frame_to_its_end():
     assert len({h.track for h in first}) == 1 and first[0].track > 0
     two = tracker.update(5 / 30, [human(2.0, 0.0), human(4.0, 0.0, ("id2", "p01"))])
     assert two[0].track == first[0].track and two[1].track not in (0, first[0].track)
-    tracker.update(6 / 30, [human(2.0, 0.0)])          # the newcomer missed once: dropped
-    again = tracker.update(7 / 30, [human(2.0, 0.0), human(4.0, 0.0, ("id2", "p01"))])
+    tracker.update(6 / 30, [human(2.0, 0.0)])          # the newcomer missed for longer
+    tracker.update(0.45, [human(2.0, 0.0)])            # than birth_gap: dropped
+    again = tracker.update(0.5, [human(2.0, 0.0), human(4.0, 0.0, ("id2", "p01"))])
     tracker.update(3.0, [])                             # everyone ended
     later = tracker.update(3.1, [human(2.0, 0.0)])
     ids = [first[0].track, two[1].track, again[1].track, later[0].track]
@@ -195,14 +197,37 @@ def test_a_mean_of_drifting_reports_is_no_surer_than_their_drift():
         assert (evidence > 2 * math.log(1000)) == decisive, (drift, evidence, heights.drift2)
 
 
-def test_tentative_track_missed_once_is_dropped():
-    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3))
+def test_tentative_track_unseen_longer_than_birth_gap_is_dropped():
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3, birth_gap=0.2))
     tracker.update(0.0, [human(2.0, 0.0)])
     tracker.update(1 / 30, [human(2.0, 0.0)])
-    tracker.update(2 / 30, [])
+    tracker.update(0.25, [])
     assert tracker.tracks == []
-    assert [tracker.update((3 + k) / 30, [human(2.0, 0.0)])[0].name for k in range(3)] == \
-        ["", "", "w01"]
+    assert [tracker.update(0.25 + (1 + k) / 30, [human(2.0, 0.0)])[0].name
+            for k in range(3)] == ["", "", "w01"]
+
+
+def test_a_split_off_human_s_track_dies_when_the_split_ends():
+    """A second human 0.3 m from a named person for two frames (their detections not
+    merged), then not: its tentative track is dropped at once, however young."""
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3, birth_gap=0.2))
+    for k in range(5):
+        tracker.update(k / 30, [human(2.0, 0.0)])
+    for k in range(5, 7):
+        tracker.update(k / 30, [human(2.0, 0.0), human(2.3, 0.0, ("id2", "p07"))])
+    tracker.update(7 / 30, [human(2.0, 0.0)])
+    assert [t.name for t in tracker.tracks] == ["w01"]
+
+
+def test_a_person_missed_among_their_first_frames_keeps_their_track():
+    """Missed in the second and third of their first frames (within birth_gap): the same
+    track throughout, named at its third hit."""
+    tracker = GlobalTracker(GlobalTrackerConfig(birth_frames=3, birth_gap=0.2))
+    out = [tracker.update(k / 30, [human(2.0 + 0.03 * k, 0.0)] if k not in (1, 2) else [])
+           for k in range(6)]
+    seen = [o[0] for o in out if o]
+    assert [h.track for h in seen] == [1, 1, 1, 1]
+    assert [h.name for h in seen] == ["", "", "w01", "w01"]
 
 
 def test_track_ends_after_death_s_unseen_and_names_are_never_reused():

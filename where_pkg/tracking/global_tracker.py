@@ -52,8 +52,10 @@ and a revision changes names from its frame on.
 
 Confirmed (named) tracks are associated first, then tentative ones with the humans left,
 then the rest start tentative tracks. A tentative track is named after ``birth_frames``
-consecutive hits (dropped on its first miss); a named track ends ``death_s`` seconds after it
-was last seen. Names are never reused.
+hits. Unseen, it is dropped, unless it has been unseen for no more than ``birth_gap`` with
+nobody of the frame within its gate: a person missed in one of their first frames keeps
+their track, a false or split-off detection dies young. A named track ends ``death_s``
+seconds after it was last seen. Names are never reused.
 """
 from __future__ import annotations
 
@@ -92,8 +94,11 @@ class GlobalTrackerConfig:
         error) as the kept detection changes.
     gate_growth : m/s by which the gate widens with the time a track has gone unseen (a
         walker may turn or change pace while no unit sees them).
-    birth_frames : consecutive frames a new person must be seen before being named (until
-        then their name is ""): a one-frame false detection gets no name.
+    birth_frames : frames a new person must be seen before being named (until then their
+        name is ""): a one-frame false detection gets no name.
+    birth_gap : seconds a tentative track may go unseen and still be the same person (a
+        miss among their first frames), if no human of the frame is within its gate (one
+        that is went to another track: the tentative one was split off it).
     death_s : seconds a named track is kept unseen before it ends (a walk through a blind
         spot between views, everyone in front of them at once).
     accel : process noise: the walker's random acceleration, as the one-sigma change of
@@ -121,6 +126,7 @@ class GlobalTrackerConfig:
     gate: float = 0.8
     gate_growth: float = 1.0
     birth_frames: int = 3
+    birth_gap: float = 0.2
     death_s: float = 3.0
     accel: float = 1.0
     noise: float = 0.05
@@ -139,6 +145,7 @@ class GlobalTrackerConfig:
             require(value > 0, where, key, value, "must be > 0")
         require(self.gate_growth >= 0, where, "gate_growth", self.gate_growth, "must be >= 0")
         require(self.lag >= 0, where, "lag", self.lag, "must be >= 0 s")
+        require(self.birth_gap >= 0, where, "birth_gap", self.birth_gap, "must be >= 0 s")
         require(self.birth_frames >= 1, where, "birth_frames", self.birth_frames,
                 "must be >= 1 frame")
         for key in ("detect_prob", "unit_swap", "merge_error"):
@@ -294,8 +301,8 @@ class GlobalTracker:
         self._add(points[new], now)
         self.heights.add(heights[new])
         self._own(keys, track_of, np.concatenate([seen, np.ones(len(new), dtype=bool)]), now)
-        # A tentative track missed once has most likely been a false or split detection.
-        keep = np.concatenate([seen | named, np.ones(len(new), dtype=bool)])
+        keep = np.concatenate([seen | named | self._missed_at_birth(seen, named, points, now),
+                               np.ones(len(new), dtype=bool)])
         out = []
         for human, t in zip(humans, track_of.tolist()):
             vx, vy = self.state[t, 2:].tolist()
@@ -448,6 +455,19 @@ class GlobalTracker:
             for key in stale:
                 del self.key_seen[key]
                 self.owner.pop(key, None)
+
+    def _missed_at_birth(self, seen: np.ndarray, named: np.ndarray, points: np.ndarray,
+                         now: float) -> np.ndarray:
+        """Which tentative tracks unseen this frame to keep: those unseen for no more than
+        ``birth_gap`` with no human of this frame within the gate. A human near one was
+        given to another track, and the tentative one was most likely a split or false
+        detection; unseen longer, so was one with nobody near."""
+        t = len(seen)
+        young = ~seen & ~named & (now - self.last_seen[:t] <= self.config.birth_gap)
+        if young.any() and len(points):
+            near = np.sum((self.state[:t][young, None, :2] - points[None, :, :]) ** 2, axis=-1)
+            young[np.flatnonzero(young)[near.min(axis=1) <= self.config.gate ** 2]] = False
+        return young
 
     def _add(self, points: np.ndarray, now: float) -> None:
         k = len(points)
