@@ -154,12 +154,18 @@ def cpu_seconds(pid: int) -> float:
 
 
 def spin_at(rate_hz: float, step: Callable[[], None]) -> None:
-    """Call ``step`` at ``rate_hz`` until ROS shuts down."""
+    """Call ``step`` at ``rate_hz`` until ROS shuts down (a publish that races the shutdown,
+    to a topic closed under it, ends the loop quietly)."""
     import rospy
 
     rate = rospy.Rate(rate_hz)
     while not rospy.is_shutdown():
-        step()
+        try:
+            step()
+        except rospy.ROSException:
+            if rospy.is_shutdown():
+                break
+            raise
         try:
             rate.sleep()
         except rospy.ROSInterruptException:
