@@ -104,6 +104,8 @@ class PsnChecks(unittest.TestCase):
         with self.lock:
             fusion = dict(self.fusion_values)
         self.assertGreaterEqual(int(fusion.get("name_revisions", "-1")), 0, fusion)
+        # The fused positions' error the tracker learnt: at least its configured 5 cm.
+        self.assertGreaterEqual(float(fusion.get("tracking_noise_m", "-1")), 0.05, fusion)
 
     def check_rate(self):
         """/where comes once per set of new frames: at the units' rate (between 80 % of the

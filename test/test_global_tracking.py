@@ -207,6 +207,18 @@ def test_tentative_track_unseen_longer_than_birth_gap_is_dropped():
             for k in range(3)] == ["", "", "w01"]
 
 
+@pytest.mark.parametrize("error, learnt", [(0.01, (0.05, 0.05)), (0.15, (0.10, 0.18))])
+def test_the_error_of_fused_positions_is_learnt_never_below_the_configured(error, learnt):
+    """A walker reported with ``error`` (m, per axis) for 10 s: the tracker's noise ends
+    near it (0.124 for 0.15: a filter that believed the reports sharper followed some of
+    their error), or at the configured 0.05 m when the reports are sharper than that."""
+    tracker, rng = GlobalTracker(), np.random.default_rng(7)
+    for k in range(300):
+        x, y = 1.0 + 0.04 * k + rng.normal(0, error), rng.normal(0, error)
+        tracker.update(k / 30, [human(x, y)])
+    assert learnt[0] <= tracker.noise <= learnt[1]
+
+
 def test_a_split_off_human_s_track_dies_when_the_split_ends():
     """A second human 0.3 m from a named person for two frames (their detections not
     merged), then not: its tentative track is dropped at once, however young."""

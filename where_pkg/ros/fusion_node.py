@@ -408,14 +408,15 @@ class FusionNode:
         out.status = [unit_status(unit, self.live.config, learnt.get(unit.sensor))
                       for unit in health]
         counts = {"sets_superseded": self.superseded, "sets_not_newer": self.live.not_newer,
-                  "name_revisions": self.core.tracker.revisions}
+                  "name_revisions": self.core.tracker.revisions,
+                  "tracking_noise_m": f"{self.core.tracker.noise:.3f}"}
         out.status.append(fusion_status(self.core.method, self.fusion_errors, delay,
                                         self.stages, counts))
         self.diag_pub.publish(out)
 
 
 def fusion_status(method: str, fusion_errors: int, stamp_delay: float | None,
-                  times: StageTimes, counts: Mapping[str, int] | None = None
+                  times: StageTimes, counts: Mapping[str, object] | None = None
                   ) -> DiagnosticStatus:
     """The fusion's /diagnostics entry: the method, fusions that failed (ERROR if any), the
     PSN's median stamp delay, ``counts`` (such as sets of frames not fused), and the times

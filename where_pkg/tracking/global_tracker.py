@@ -79,6 +79,11 @@ _INFEASIBLE = 1e9
 #: this more are ambiguous; a revision needs the evidence after to favour the swap by this
 #: much beyond that margin.
 _DECISIVE = 2.0 * math.log(1000.0)
+#: Hits after which a named track's misses teach the measurement noise (its filter has
+#: settled); how many misses the configured noise weighs as; how many are averaged.
+_STEADY_HITS = 10
+_NOISE_PRIOR = 100
+_NOISE_WINDOW = 1000
 
 UnitKey = tuple[str, str]   # (sensor, the unit's name for the person)
 
@@ -105,7 +110,8 @@ class GlobalTrackerConfig:
         velocity it makes in one second, m/s (white acceleration of spectral density
         ``accel**2``: an unseen track's velocity is ``accel * sqrt(t)`` less sure after t s).
     noise : measurement noise, the one-sigma error of a fused floor position, metres
-        (detector noise and the calibration error between units).
+        (detector noise and the calibration error between units): the least; the tracker
+        learns a larger one from how far its predictions miss (``GlobalTracker.noise``).
     max_speed : fastest walk believed, m/s; velocity estimates are clipped to it.
     detect_prob : chance that a tracked person is in a frame's fused set.
     new_density : how likely a fused human is someone not tracked yet, per square metre;
@@ -219,6 +225,9 @@ class GlobalTracker:
         self.ambiguities: dict[tuple[int, int], _Ambiguity] = {}
         #: Names revised by the look-ahead since the start.
         self.revisions = 0
+        #: The error of a fused position, m: learnt from the misses of steady tracks.
+        self.noise = config.noise
+        self._noise_count = _NOISE_PRIOR
         self._kept_bonus = 2.0 * math.log((1.0 - config.unit_swap) / config.unit_swap)
         self._merged_bonus = 2.0 * math.log((1.0 - config.unit_swap)
                                             / (config.unit_swap + config.merge_error))
@@ -285,6 +294,7 @@ class GlobalTracker:
                                         now)
         track_of[free[cols]] = np.flatnonzero(~named)[rows]
         matched = track_of[track_of >= 0]
+        self._learn_noise(matched, points[track_of >= 0], named)
         self._correct(matched, points[track_of >= 0])
         if self.config.heights:
             got = np.flatnonzero(track_of >= 0)
@@ -328,7 +338,7 @@ class GlobalTracker:
             return empty, empty, np.zeros((t, n))
         cfg = self.config
         state, pts = self.state[tracks], points[humans]
-        cost = position_cost(state, self.cov[tracks], pts, cfg.noise)      # (T, N)
+        cost = position_cost(state, self.cov[tracks], pts, self.noise)      # (T, N)
         cost -= 2.0 * math.log(cfg.detect_prob)
         if cfg.heights:
             cost += self.heights.cost(tracks, heights[humans])
@@ -428,12 +438,31 @@ class GlobalTracker:
                             if a not in pair and b not in pair}
         self.revisions += 1
 
+    def _learn_noise(self, rows: np.ndarray, points: np.ndarray, named: np.ndarray) -> None:
+        """Learn the error of a fused position from the named tracks matched this frame
+        (``rows``, their humans' ``points``): the square of how far each prediction missed,
+        less the track's own uncertainty, is twice the measurement's variance per axis. A
+        running mean of ``_NOISE_WINDOW`` misses, never below the configured ``noise``: fused
+        positions err more than that with noisy units, boxes or long range, and a tracker
+        that believes them sharper swaps people who pass close."""
+        steady = named[rows] & (self.hits[rows] >= _STEADY_HITS)
+        if not steady.any():
+            return
+        rows = rows[steady]
+        missed2 = np.sum((points[steady] - self.state[rows, :2]) ** 2, axis=1)
+        samples = (missed2 - self.cov[rows, 0, 0] - self.cov[rows, 1, 1]) / 2.0
+        noise2 = self.noise ** 2
+        for sample in samples.tolist():
+            self._noise_count += 1
+            noise2 += (sample - noise2) / min(self._noise_count, _NOISE_WINDOW)
+        self.noise = math.sqrt(max(noise2, self.config.noise ** 2))
+
     def _correct(self, rows: np.ndarray, points: np.ndarray) -> None:
         """Kalman update of the matched tracks with their humans' floor positions."""
         if not len(rows):
             return
         self.state[rows], self.cov[rows] = kalman_correct(
-            self.state[rows], self.cov[rows], points, self.config.noise, self.config.max_speed)
+            self.state[rows], self.cov[rows], points, self.noise, self.config.max_speed)
 
     def _own(self, keys: list[tuple[UnitKey, ...]], track_of: np.ndarray,
              seen: np.ndarray, now: float) -> None:
