@@ -154,8 +154,9 @@ def cpu_seconds(pid: int) -> float:
 
 
 def spin_at(rate_hz: float, step: Callable[[], None]) -> None:
-    """Call ``step`` at ``rate_hz`` until ROS shuts down (a publish that races the shutdown,
-    to a topic closed under it, ends the loop quietly)."""
+    """Call ``step`` at ``rate_hz`` until ROS shuts down. A publish that races the shutdown
+    ends the loop quietly: rospy closes the topics in its pre-shutdown hooks, before
+    ``is_shutdown`` turns true (``is_shutdown_requested`` already is)."""
     import rospy
 
     rate = rospy.Rate(rate_hz)
@@ -163,7 +164,7 @@ def spin_at(rate_hz: float, step: Callable[[], None]) -> None:
         try:
             step()
         except rospy.ROSException:
-            if rospy.is_shutdown():
+            if rospy.core.is_shutdown_requested():
                 break
             raise
         try:
