@@ -35,10 +35,11 @@
     ``~image_width`` (int, 640): pixels of the top view (64..4096).
     ``~tracking`` (dict, {}): settings of the global tracker that names each fused human
     (where_pkg.tracking.global_tracker.GlobalTrackerConfig: ``gate`` m, ``gate_growth`` m/s,
-    ``birth_frames``, ``death_s`` s, ``accel`` m/s per sqrt(s) (process noise), ``noise`` m
-    (measurement noise), ``max_speed``, ``detect_prob``, ``new_density``, ``unit_swap``,
-    ``merge_error``, ``heights`` (bool, true: each person's height is evidence of who they
-    are)).
+    ``birth_frames``, ``birth_gap`` s, ``death_s`` s, ``accel`` m/s per sqrt(s) (process
+    noise), ``noise`` m (the least measurement noise; a larger one is learnt, on
+    /diagnostics as ``tracking_noise_m``), ``max_speed``, ``detect_prob``, ``new_density``,
+    ``unit_swap``, ``merge_error``, ``heights`` (bool, true: each person's height is
+    evidence of who they are), ``lag`` s (how long a name may still be revised)).
     Every parameter is validated at start: a bad value stops the node with exit code 2 and
     a message naming it. An unknown key is ignored with a warning that names the nearest
     known one and the ``rosparam delete`` that clears it (a mistyped ``_key:=value`` stays

@@ -69,7 +69,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .heights import HeightModel
-from .kalman import kalman_correct, position_cost, predict_continuous
+from .kalman import floor_distance2, kalman_correct, position_cost, predict_continuous
 from ..detections import FusedHuman
 from ..config import parse_settings, require
 
@@ -283,16 +283,14 @@ class GlobalTracker:
         heights = self.heights.corrected(raw, units)
         named = np.array([bool(name) for name in self.names], dtype=bool)
         track_of = np.full(n, -1, dtype=np.intp)
-        free = np.arange(n)
-        rows, cols, cost = self._associate(np.flatnonzero(named), free, points, keys, heights,
-                                           now)
-        track_of[cols] = np.flatnonzero(named)[rows]
+        confirmed, tentative = np.flatnonzero(named), np.flatnonzero(~named)
+        rows, cols, cost = self._associate(confirmed, np.arange(n), points, keys, heights, now)
+        track_of[cols] = confirmed[rows]
         if self.config.heights and self.config.lag > 0:
-            self._look_back(np.flatnonzero(named), rows, cols, cost, heights, now)
+            self._look_back(confirmed, rows, cols, cost, heights, now)
         free = np.flatnonzero(track_of < 0)
-        rows, cols, _ = self._associate(np.flatnonzero(~named), free, points, keys, heights,
-                                        now)
-        track_of[free[cols]] = np.flatnonzero(~named)[rows]
+        rows, cols, _ = self._associate(tentative, free, points, keys, heights, now)
+        track_of[free[cols]] = tentative[rows]
         matched = track_of[track_of >= 0]
         self._learn_noise(matched, points[track_of >= 0], named)
         self._correct(matched, points[track_of >= 0])
@@ -349,8 +347,7 @@ class GlobalTracker:
                 if r is not None:
                     cost[r, c] -= self._kept_bonus if k == 0 else self._merged_bonus
         gate = cfg.gate + cfg.gate_growth * (now - self.last_seen[tracks])
-        far = np.sum((pts[None, :, :] - state[:, None, :2]) ** 2, axis=-1)
-        outside = far > (gate * gate)[:, None]
+        outside = floor_distance2(state, pts) > (gate * gate)[:, None]
         cost[outside] = _INFEASIBLE
         # The choices "unseen" (a track's row) and "new" (a human's column) on the diagonals
         # of the blocks beside the pairs; off them, never.
@@ -494,8 +491,8 @@ class GlobalTracker:
         t = len(seen)
         young = ~seen & ~named & (now - self.last_seen[:t] <= self.config.birth_gap)
         if young.any() and len(points):
-            near = np.sum((self.state[:t][young, None, :2] - points[None, :, :]) ** 2, axis=-1)
-            young[np.flatnonzero(young)[near.min(axis=1) <= self.config.gate ** 2]] = False
+            near = floor_distance2(self.state[:t][young], points).min(axis=1)
+            young[np.flatnonzero(young)[near <= self.config.gate ** 2]] = False
         return young
 
     def _add(self, points: np.ndarray, now: float) -> None:

@@ -73,21 +73,23 @@ def innovation(cov: np.ndarray, noise2: float) -> tuple[np.ndarray, np.ndarray, 
     return cov[:, 0, 0] + noise2, cov[:, 0, 1], cov[:, 1, 1] + noise2
 
 
-def position_cost(state: np.ndarray, cov: np.ndarray, points: np.ndarray, noise: float,
-                  pairwise: bool = True) -> np.ndarray:
-    """Minus twice the log-likelihood of floor ``points`` (N, 2) measured with ``noise`` (m,
-    one sigma) about tracks' predictions (``state`` (T, 4), ``cov`` (T, 4, 4)): the
-    Mahalanobis distance plus ``ln |S| + 2 ln 2 pi``. (T, N) for every pair; with
-    ``pairwise`` false, (T,) for track k and point k."""
+def position_cost(state: np.ndarray, cov: np.ndarray, points: np.ndarray,
+                  noise: float) -> np.ndarray:
+    """(T, N) minus twice the log-likelihood of floor ``points`` (N, 2) measured with
+    ``noise`` (m, one sigma) about tracks' predictions (``state`` (T, 4), ``cov`` (T, 4, 4)):
+    the Mahalanobis distance plus ``ln |S| + 2 ln 2 pi``."""
     sxx, sxy, syy = innovation(cov, noise ** 2)
-    if pairwise:
-        sxx, sxy, syy = sxx[:, None], sxy[:, None], syy[:, None]
-        dx = points[None, :, 0] - state[:, None, 0]
-        dy = points[None, :, 1] - state[:, None, 1]
-    else:
-        dx, dy = points[:, 0] - state[:, 0], points[:, 1] - state[:, 1]
+    sxx, sxy, syy = sxx[:, None], sxy[:, None], syy[:, None]
+    dx = points[None, :, 0] - state[:, None, 0]
+    dy = points[None, :, 1] - state[:, None, 1]
     det = sxx * syy - sxy * sxy
     return (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / det + np.log(det) + _LOG_2PI2
+
+
+def floor_distance2(state: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(T, N) squared floor distance of each of ``points`` (N, 2) from each track's
+    position (``state`` (T, 4)): the trackers' metric gates."""
+    return np.sum((points[None, :, :] - state[:, None, :2]) ** 2, axis=-1)
 
 
 def kalman_correct(state: np.ndarray, cov: np.ndarray, points: np.ndarray, noise: float,

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..config import parse_settings, require
-from .kalman import discrete_motion, kalman_correct, position_cost
+from .kalman import discrete_motion, floor_distance2, kalman_correct, position_cost
 
 #: Cost given to a track-detection pair outside the gate (never chosen over a feasible one).
 _INFEASIBLE = 1e9
@@ -325,8 +325,7 @@ class Tracker:
             p_d[occluded] = cfg.detect_prob_hidden
         cost -= 2.0 * np.log(p_d)[:, None]
         gate = cfg.gate + self.misses * cfg.gate_growth * dt
-        far = np.sum((points[None, :, :] - self.state[:, None, :2]) ** 2, axis=-1)
-        cost[far > (gate * gate)[:, None]] = _INFEASIBLE
+        cost[floor_distance2(self.state, points) > (gate * gate)[:, None]] = _INFEASIBLE
         # The choices "unseen" (a track's row) and "new" (a detection's column) on the
         # diagonals of the blocks beside the pairs; off them, never.
         full = np.full((t + n, n + t), _INFEASIBLE)
