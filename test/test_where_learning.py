@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from where_pkg.fusion import Fuser
-from where_pkg.fusion.where.calibration import consensus_pairs
+from where_pkg.fusion.where.calibration import VelocityMemory, consensus_pairs
 from where_pkg.fusion.where.errors import ErrorModel
 from where_pkg.layout import layout_from_dict
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
@@ -79,6 +79,75 @@ def test_report_noise_is_learnt(sigma):
     learnt_sigma = np.median([0.5 * (v["sigma_along_m"] + v["sigma_across_m"])
                               for v in fuser.report().values()])
     assert 0.6 * sigma < learnt_sigma < 1.3 * sigma
+
+
+def test_noise_near_the_spacing_of_people_is_learnt_from_the_steps_of_tracks():
+    # 0.3 m noise: the pairs it learns from lie within the calibration radius (0.6 m), so they
+    # are the smaller errors, and from them alone it learnt 0.13-0.16 m. Its units' own tracks
+    # step by the whole noise.
+    layout, frames = simulated("ring6_crowd.yaml", lateral_noise=0.0, position_noise=0.3,
+                               duration=6.0)
+    fuser, _ = learnt(layout, frames)
+    sigmas = [0.5 * (v["sigma_along_m"] + v["sigma_across_m"]) for v in fuser.report().values()]
+    assert 0.85 * 0.3 < np.median(sigmas) < 1.2 * 0.3, sigmas
+
+
+def _walked_steps(rng, sigma: float, every: int = 1, repeat: bool = False):
+    """The steps VelocityMemory finds over 200 frames of 20 walkers at 3 cm a frame, turning
+    slowly, reported with ``sigma`` noise every ``every`` frames (each report fused a
+    second time in the next frame with ``repeat``)."""
+    memory = VelocityMemory()
+    heading = rng.uniform(0.0, 2.0 * np.pi, 20)
+    truth = rng.uniform(0.0, 5.0, (20, 2))
+    out, last = [], None
+    for frame in range(200):
+        heading += 0.01
+        truth += 0.03 * np.column_stack([np.cos(heading), np.sin(heading)])
+        keys = [("u", str(k)) for k in range(20)]
+        if frame % every == 0:
+            last = truth + rng.normal(0.0, sigma, truth.shape)
+        elif not repeat:
+            memory.update([], np.zeros((0, 2)))
+            continue
+        memory.update(keys, last)
+        out.append(memory.steps[1])
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("every, repeat", [(1, False), (2, False), (1, True)])
+def test_the_steps_of_a_track_scatter_as_one_report(every, repeat):
+    steps = _walked_steps(np.random.default_rng(3), 0.1, every, repeat)
+    assert len(steps) > 1000
+    assert np.std(steps, axis=0) == pytest.approx([0.1, 0.1], rel=0.08)
+
+
+def test_the_steps_of_a_steady_walker_are_nearly_nil():
+    assert np.abs(_walked_steps(np.random.default_rng(4), 0.0)).max() < 0.002
+
+
+def _model_taught(pair_sigma: float, step_sigma: float | None) -> ErrorModel:
+    """A model of three units taught pairs with ``pair_sigma`` noise and steps along
+    tracks with ``step_sigma`` (None: no steps), both along x at 2 m."""
+    model = ErrorModel(np.tile([0.05 ** 2, 0.0, 0.0], (3, 1)), np.tile([0.05 ** 2, 0.0], (3, 1)),
+                       np.full(3, 0.5), np.full(3, 5.0), window=300, min_pairs=5)
+    rng, step_rng = np.random.default_rng(2), np.random.default_rng(5)
+    for _ in range(60):
+        a, b = np.array([0, 1, 2]), np.array([1, 2, 0])
+        rays = np.tile([[2.0, 0.0]], (3, 1))
+        model.add(a, b, rng.normal(0.0, pair_sigma * np.sqrt(2.0), (3, 2)), rays, rays,
+                  np.zeros((3, 3)), np.ones(3, dtype=bool))
+        if step_sigma is not None:
+            model.add_steps(np.repeat(np.arange(3), 4), step_rng.normal(0.0, step_sigma, (12, 2)),
+                            np.tile([[2.0, 0.0]], (12, 1)))
+        model.settle()
+    return model
+
+
+def test_steps_wider_than_the_pairs_widen_the_model_and_narrower_do_not_narrow_it():
+    assert _model_taught(0.1, 0.3).sigma(0, 2.0) == pytest.approx((0.3, 0.3), rel=0.15)
+    # A unit's error that holds from frame to frame does not show in its steps.
+    assert _model_taught(0.1, 0.01).sigma(0, 2.0) == pytest.approx(
+        _model_taught(0.1, None).sigma(0, 2.0))
 
 
 @pytest.mark.parametrize("scatter, tight", [(0.02, False), (0.2, True)])

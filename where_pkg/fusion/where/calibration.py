@@ -202,7 +202,13 @@ class VelocityMemory:
     """Each unit track's floor velocity, metres a frame, from its own earlier positions: the
     mean over up to SPAN frames before this one (a frame's noise would swamp a walker's
     2-5 cm a frame, and a velocity that held this frame's own error would let a lag smooth
-    the noise instead of finding a lag)."""
+    the noise instead of finding a lag).
+
+    Also each track's step of this frame (``steps``): its second difference over its last
+    three sightings, scaled to one report's noise. A walker's velocity hardly changes from
+    one frame to the next (1 m/s^2 moves a report 1 mm in a 30 Hz frame), so the scatter of
+    these steps is the noise of the unit's reports, whichever pairs of units are chosen and
+    however far apart their errors put them."""
 
     SPAN = 10
     LEAST_SPAN = 4
@@ -218,6 +224,9 @@ class VelocityMemory:
         self.count = np.zeros(0, dtype=np.intp)
         self.newest = np.zeros(0, dtype=np.intp)
         self.frame = 0
+        #: (rows, steps): the detections of the last update whose tracks had two sightings
+        #: before it, and their steps (see the class).
+        self.steps = (np.zeros(0, dtype=np.intp), np.zeros((0, 2)))
 
     def update(self, keys: list[tuple], xy: np.ndarray) -> np.ndarray:
         """(N, 2) velocity of each detection's track (0 where too short), then this frame's
@@ -238,6 +247,7 @@ class VelocityMemory:
             k = ids[known]
             out[known] = ((self.points[k, newest[known]] - self.points[k, oldest[known]])
                           / span[known][:, None])
+        self.steps = self._steps(ids, newest, count, xy)
         slot = (newest + 1) % (self.SPAN + 1)
         self.frames[ids, slot] = self.frame
         self.points[ids, slot] = xy
@@ -246,6 +256,26 @@ class VelocityMemory:
         if len(self.index) > 4 * max(len(keys), 64) and self.frame % 30 == 0:
             self._forget()
         return out
+
+    def _steps(self, ids: np.ndarray, newest: np.ndarray, count: np.ndarray,
+               xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, steps) of this frame's detections ``xy`` whose tracks (``ids``) have two
+        sightings before it: (p3 - p2) / g2 - (p2 - p1) / g1 over sightings g1 and g2
+        frames apart, divided by its noise's factor, sqrt(1/g1^2 + 1/g2^2 + (1/g1 +
+        1/g2)^2), so that it scatters as one report does. A sighting that repeats the one
+        before to the bit is a unit's frame fused again (a live fusion's frame without a
+        new one of that unit), no new report, and is left out."""
+        rows = np.flatnonzero(count >= 2)
+        k, second = ids[rows], newest[rows]
+        first = (second - 1) % (self.SPAN + 1)
+        p1, p2, p3 = self.points[k, first], self.points[k, second], xy[rows]
+        g1 = (self.frames[k, second] - self.frames[k, first]).astype(float)
+        g2 = (self.frame - self.frames[k, second]).astype(float)
+        fresh = (p1 != p2).any(axis=1) & (p2 != p3).any(axis=1)
+        rows, p1, p2, p3, g1, g2 = (v[fresh] for v in (rows, p1, p2, p3, g1, g2))
+        factor = np.sqrt(1.0 / g1 ** 2 + 1.0 / g2 ** 2 + (1.0 / g1 + 1.0 / g2) ** 2)
+        step = ((p3 - p2) / g2[:, None] - (p2 - p1) / g1[:, None]) / factor[:, None]
+        return rows, step
 
     def _grow(self, n: int) -> None:
         have = len(self.count)

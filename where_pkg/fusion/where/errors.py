@@ -17,6 +17,8 @@ ALONG_POWERS = (0, 2, 4)
 ACROSS_POWERS = (0, 2)
 #: Share of a Gaussian's pairs beyond ErrorModel.CAP (chi-square(2) 99 %).
 GAUSSIAN_BEYOND = 0.01
+#: Median of a chi-square with one degree of freedom.
+CHI2_1_MEDIAN = 0.454936
 
 
 def _basis(scaled: np.ndarray, powers) -> np.ndarray:
@@ -59,6 +61,9 @@ class ErrorModel(FadingPairs):
     TAIL_LEAST, TAIL_MOST = 0.002, 0.3
     #: ... and scattered by a broad Gaussian of this sigma (learnt from them), metres.
     TAIL_SIGMA, TAIL_SIGMA_MOST = 0.25, 0.5
+    #: Steps along tracks kept per unit (its latest), and how many it needs before they count.
+    STEP_SAMPLES = 600
+    STEP_LEAST = 50
 
     def __init__(self, prior_along: np.ndarray, prior_across: np.ndarray,
                  near: np.ndarray, far: np.ndarray, window: int, min_pairs: int):
@@ -92,11 +97,25 @@ class ErrorModel(FadingPairs):
         self.pair_counts = np.zeros((2, len(far), len(far)))
         #: (S, S) factor on the covariance of pairs of each two units (>= 1).
         self.inflation = np.ones((len(far), len(far)))
+        # Each unit's latest steps along its tracks: squared along its ray and across it, and
+        # the range; and how many it has had.
+        self.steps = np.zeros((len(far), self.STEP_SAMPLES, 3))
+        self.step_count = np.zeros(len(far), dtype=np.int64)
+        #: (S, 2) factor (>= 1) on each unit's variance along and across its rays: how much
+        #: wider its reports scatter along its own tracks than the pairs taught.
+        self.step_scale = np.ones((len(far), 2))
 
     # -- the model --------------------------------------------------------------------------
     def variances(self, sensor: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) variance along and across the ray of reports of ``sensor`` at floor range
         ``rng`` (metres)."""
+        along, across = self._paired_variances(sensor, rng)
+        widen = self.step_scale[sensor]
+        return along * widen[:, 0], across * widen[:, 1]
+
+    def _paired_variances(self, sensor: np.ndarray, rng: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """``variances`` as the pairs taught them, before the steps widen them."""
         scaled = rng / self.scale[sensor]
         out = []
         for theta, prior, powers in zip(self.theta, self.prior, (ALONG_POWERS, ACROSS_POWERS)):
@@ -146,6 +165,23 @@ class ErrorModel(FadingPairs):
         Gaussian part, the others count only towards the tail. Folded in and solved at
         ``settle``."""
         self.queue(a, b, residual, ray_a, ray_b, known.T, core)
+
+    def add_steps(self, sensor: np.ndarray, step: np.ndarray, ray: np.ndarray) -> None:
+        """Keep one frame's steps along unit tracks (VelocityMemory.steps): ``step`` (K, 2)
+        of reports of ``sensor`` along ``ray`` (K, 2, from the sensor to the report)."""
+        if not len(sensor):
+            return
+        rng = np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 0.1)
+        ux, uy = ray[:, 0] / rng, ray[:, 1] / rng
+        order = np.argsort(sensor, kind="stable")
+        unit = sensor[order]
+        within = np.arange(len(unit)) - np.searchsorted(unit, unit)
+        slot = (self.step_count[unit] + within) % self.STEP_SAMPLES
+        sx, sy = step[order, 0], step[order, 1]
+        self.steps[unit, slot] = np.column_stack([
+            (sx * ux[order] + sy * uy[order]) ** 2, (sx * uy[order] - sy * ux[order]) ** 2,
+            rng[order]])
+        self.step_count += np.bincount(unit, minlength=len(self.step_count))
 
     def _fold(self) -> None:
         fade, batch = self.take()
@@ -223,3 +259,14 @@ class ErrorModel(FadingPairs):
                 lower = np.linalg.cholesky(normal[s])
                 theta[row] = nnls(lower.T, np.linalg.solve(lower, rhs[s]))[0]
             self.theta[k][learnt] = theta
+        self._solve_steps()
+
+    def _solve_steps(self) -> None:
+        """Each unit's step_scale: the median of its steps' squares over what the pairs'
+        model says, along and across, as a share of a Gaussian's median (at least 1)."""
+        have = np.minimum(self.step_count, self.STEP_SAMPLES)
+        for unit in np.flatnonzero(have >= self.STEP_LEAST).tolist():
+            kept = self.steps[unit, :have[unit]]
+            along, across = self._paired_variances(np.full(len(kept), unit), kept[:, 2])
+            ratio = np.median(kept[:, :2] / np.column_stack([along, across]), axis=0)
+            self.step_scale[unit] = np.maximum(ratio / CHI2_1_MEDIAN, 1.0)

@@ -344,6 +344,8 @@ class WhereRule:
             origin = self.sensor_xy[sensor]
             self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
                             xy[b] - origin[b], known[:, a] + known[:, b], core)
+            rows, step = self.velocities.steps
+            self.errors.add_steps(sensor[rows], step, xy[rows] - origin[rows])
             self.errors.settle()
 
     # -- what it learnt ---------------------------------------------------------------------
