@@ -88,8 +88,11 @@ def test_noise_near_the_spacing_of_people_is_learnt_from_the_steps_of_tracks():
     layout, frames = simulated("ring6_crowd.yaml", lateral_noise=0.0, position_noise=0.3,
                                duration=6.0)
     fuser, _ = learnt(layout, frames)
-    sigmas = [0.5 * (v["sigma_along_m"] + v["sigma_across_m"]) for v in fuser.report().values()]
+    report = fuser.report().values()
+    sigmas = [0.5 * (v["sigma_along_m"] + v["sigma_across_m"]) for v in report]
     assert 0.85 * 0.3 < np.median(sigmas) < 1.2 * 0.3, sigmas
+    # The report says the steps widened it (where_fuse's summary, /diagnostics).
+    assert np.median([max(v["widened_by_steps"]) for v in report]) > 1.3, list(report)
 
 
 def _walked_steps(rng, sigma: float, every: int = 1, repeat: bool = False):

@@ -72,7 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"where_fuse: learnt {sensor}: {v['pairs']} pairs, shift {v['shift_m']} m, "
                   f"turn {v['turn_deg']} deg, bias {v['bias_m']} m, lag {v['lag_frames']} "
                   f"frames, noise {v['sigma_along_m']} m along / {v['sigma_across_m']} m "
-                  f"across at {v['range_m']} m, detects {v['detection_rate']:.0%} of people "
+                  f"across at {v['range_m']} m{_widened(v)}, detects "
+                  f"{v['detection_rate']:.0%} of people "
                   f"in view ({'a witness' if v['witness'] else 'not yet a witness'}), "
                   f"{v['rejected']} reports judged false, {v['held_jumps']} jumps held, "
                   f"people reported at {_band(v)}", file=sys.stderr)
@@ -87,6 +88,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             except OSError as err:
                 return refused("where_fuse", f"cannot write {args.report}: {err.strerror}")
     return 0
+
+
+def _widened(learnt: dict) -> str:
+    """How much the steps of the unit's tracks widened its noise, if at all."""
+    along, across = learnt.get("widened_by_steps", (1.0, 1.0))
+    if max(along, across) <= 1.0:
+        return ""
+    return f" (x{along} along, x{across} across from its tracks' steps)"
 
 
 def _band(learnt: dict) -> str:

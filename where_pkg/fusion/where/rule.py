@@ -375,6 +375,8 @@ class WhereRule:
                 "range_m": round(rng, 2),
                 "sigma_along_m": round(along, 3),
                 "sigma_across_m": round(across, 3),
+                "widened_by_steps": [round(float(v), 2)
+                                     for v in np.sqrt(self.errors.step_scale[k])],
                 "detection_rate": round(float(detection_rate[k]), 3),
                 "witness": bool(witness[k]),
                 "repeat_miss_rate": round(float(repeat[k]), 3),
