@@ -95,37 +95,49 @@ def test_noise_near_the_spacing_of_people_is_learnt_from_the_steps_of_tracks():
     assert np.median([max(v["widened_by_steps"]) for v in report]) > 1.3, list(report)
 
 
-def _walked_steps(rng, sigma: float, every: int = 1, repeat: bool = False):
+def _walked_steps(rng, sigma: float, every: int = 1, repeat: bool = False,
+                  period: float | None = None, turn: float = 0.01):
     """The steps VelocityMemory finds over 200 frames of 20 walkers at 3 cm a frame, turning
-    slowly, reported with ``sigma`` noise every ``every`` frames (each report fused a
-    second time in the next frame with ``repeat``)."""
+    by ``turn`` a frame, reported with ``sigma`` noise every ``every`` frames (fused again
+    unchanged in the frames between with ``repeat``); frames ``period`` seconds apart where
+    given (None: no stamps)."""
     memory = VelocityMemory()
     heading = rng.uniform(0.0, 2.0 * np.pi, 20)
     truth = rng.uniform(0.0, 5.0, (20, 2))
     out, last = [], None
     for frame in range(200):
-        heading += 0.01
+        heading += turn
         truth += 0.03 * np.column_stack([np.cos(heading), np.sin(heading)])
         keys = [("u", str(k)) for k in range(20)]
+        stamp = None if period is None else frame * period
         if frame % every == 0:
             last = truth + rng.normal(0.0, sigma, truth.shape)
         elif not repeat:
-            memory.update([], np.zeros((0, 2)))
+            memory.update([], np.zeros((0, 2)), stamp)
             continue
-        memory.update(keys, last)
+        memory.update(keys, last, stamp)
         out.append(memory.steps[1])
     return np.concatenate(out)
 
 
-@pytest.mark.parametrize("every, repeat", [(1, False), (2, False), (1, True)])
-def test_the_steps_of_a_track_scatter_as_one_report(every, repeat):
-    steps = _walked_steps(np.random.default_rng(3), 0.1, every, repeat)
+@pytest.mark.parametrize("every, repeat, period", [(1, False, None), (2, False, None),
+                                                   (2, True, None), (1, False, 1 / 30)])
+def test_the_steps_of_a_track_scatter_as_one_report(every, repeat, period):
+    steps = _walked_steps(np.random.default_rng(3), 0.1, every, repeat, period)
     assert len(steps) > 1000
     assert np.std(steps, axis=0) == pytest.approx([0.1, 0.1], rel=0.08)
 
 
 def test_the_steps_of_a_steady_walker_are_nearly_nil():
     assert np.abs(_walked_steps(np.random.default_rng(4), 0.0)).max() < 0.002
+
+
+def test_frames_far_apart_in_time_give_no_steps():
+    # A 2 Hz dataset: walkers turn and change pace between its frames, and their steps would
+    # be motion, not noise. The same frames unstamped are taken as a stream's.
+    walk = dict(sigma=0.0, turn=0.3)
+    assert len(_walked_steps(np.random.default_rng(4), period=0.5, **walk)) == 0
+    assert len(_walked_steps(np.random.default_rng(4), period=None, **walk)) > 1000
 
 
 def _model_taught(pair_sigma: float, step_sigma: float | None) -> ErrorModel:

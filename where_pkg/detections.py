@@ -77,6 +77,8 @@ class DetectionBatch:
     #: (S,) the units whose frame this is, with reports or none (None: not known; a rule
     #: then takes the units with a report): a unit with no frame is no evidence of absence.
     present: np.ndarray | None = None
+    #: The frame's capture stamp, seconds (None: not known; frames are then the clock).
+    stamp: float | None = None
 
     def __post_init__(self):
         self.roi_size = self.roi[:, 2] * self.roi[:, 3]
@@ -238,9 +240,11 @@ def _checked_arrays(detections: Sequence[Detection], layout: Layout):
 
 
 def to_batch(detections: Sequence[Detection], layout: Layout,
-             present: Iterable[str] | None = None) -> DetectionBatch:
+             present: Iterable[str] | None = None,
+             stamp: float | None = None) -> DetectionBatch:
     """Validate detections and put them in psn with the calibration; ``present``: the ids
-    of the units whose frames these are (reports or none), where known."""
+    of the units whose frames these are (reports or none), where known; ``stamp``: the
+    frame's capture time, seconds, where known."""
     n = len(detections)
     arrays = _checked_arrays(detections, layout)
     if arrays is None:
@@ -259,4 +263,5 @@ def to_batch(detections: Sequence[Detection], layout: Layout,
         mask = np.zeros(len(layout.sensor_ids), dtype=bool)
         mask[[layout.index[sid] for sid in present if sid in layout.index]] = True
         mask[sensor] = True
-    return DetectionBatch(detections, sensor, position, optical, roi, present=mask)
+    return DetectionBatch(detections, sensor, position, optical, roi, present=mask,
+                          stamp=None if stamp is None else float(stamp))

@@ -116,7 +116,7 @@ def fuse_stream(fuser: Fuser, source: IO[str], sink: IO[str], name: str,
         frames += 1
         try:
             stamp, detections = parse_frame(line)
-            humans = fuser.fuse(detections)
+            humans = fuser.fuse(detections, stamp=stamp)
             out = format_output(stamp, humans, rejected=fuser.rejected)
         except (FrameFormatError, DetectionError) as err:
             bad += 1

@@ -689,7 +689,8 @@ def score_study(study: Study, methods: Sequence[str] = ("where", "paper", "dista
     scores = {}
     for method in methods:
         fuser = Fuser(study.layout.with_fusion(method))
-        counts = [len(fuser.fuse(frame.detections)) for frame in study.frames]
+        counts = [len(fuser.fuse(frame.detections, stamp=frame.stamp))
+                  for frame in study.frames]
         scores[method] = count_score(counts, study.true_counts)
     return scores
 

@@ -56,7 +56,8 @@ def score_frames(layout: Layout, frames: Sequence[SimFrame], methods: Sequence[s
         tracker = GlobalTracker(tracking)
         scorer = RunScorer(gate)
         for frame in frames:
-            scorer.add(tracker.update(frame.stamp, fuser.fuse(frame.detections)), frame)
+            fused = fuser.fuse(frame.detections, stamp=frame.stamp)
+            scorer.add(tracker.update(frame.stamp, fused), frame)
         rows.append({**(identity or {}), "method": method, "sensors": len(layout.sensor_ids),
                      **scorer.result().to_dict(), "name_revisions": tracker.revisions})
     return rows

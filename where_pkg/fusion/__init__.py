@@ -57,11 +57,14 @@ class Fuser:
         self.rejected: list[Detection] = []
 
     def fuse(self, detections: Sequence[Detection],
-             present: Iterable[str] | None = None) -> list[FusedHuman]:
+             present: Iterable[str] | None = None,
+             stamp: float | None = None) -> list[FusedHuman]:
         """Fuse one frame; raises DetectionError naming a bad detection. ``present``: the
         units whose frames these are, reports or none (a live fusion knows; offline, the
-        units with a report are taken as the frame's)."""
-        batch = to_batch(detections, self.layout, present)
+        units with a report are taken as the frame's). ``stamp``: the frame's time in
+        seconds, where known (``where`` learns noise from tracks only at a unit rate of
+        10 Hz or more)."""
+        batch = to_batch(detections, self.layout, present, stamp)
         result = self.rule.fuse(batch)
         self.rejected = [batch.detections[i] for i in batch.order.tolist()
                          if result.owner[i] < 0]

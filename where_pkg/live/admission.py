@@ -427,7 +427,7 @@ class LiveFusion:
     def fuse(self, now: float) -> tuple[float | None, list[FusedHuman], list[str]]:
         """(stamp of the newest frame used, fused humans, ids of the units used)."""
         stamp, detections, used, _ = self.frames(now)
-        return stamp, self.fuser.fuse(detections, used), used
+        return stamp, self.fuser.fuse(detections, used, stamp), used
 
     def health(self, now: float) -> list[UnitHealth]:
         out = []

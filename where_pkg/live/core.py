@@ -91,7 +91,7 @@ class FusionCore:
         """Fuse ``frames``' result: the named humans and the stamp of /where (the newest
         frame's, else ``now``). ``used``: the live units (a silent or cut-off unit is no
         witness of anyone's absence)."""
-        humans = self.live.fuser.fuse(detections, used)
+        humans = self.live.fuser.fuse(detections, used, stamp)
         # The tracker and trails belong to the fusion thread: no lock held while naming.
         stamp = now if stamp is None else stamp
         humans = self.tracker.update(stamp, humans)

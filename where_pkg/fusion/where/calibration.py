@@ -6,6 +6,8 @@ near surface of a body rather than its centre is off along its rays, in every fr
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.special import fdtri
 
@@ -205,15 +207,19 @@ class VelocityMemory:
     the noise instead of finding a lag).
 
     Also each track's step of this frame (``steps``): its second difference over its last
-    three sightings, scaled to one report's noise. A walker's velocity hardly changes from
-    one frame to the next (1 m/s^2 moves a report 1 mm in a 30 Hz frame), so the scatter of
-    these steps is the noise of the unit's reports, whichever pairs of units are chosen and
-    however far apart their errors put them."""
+    three distinct sightings, scaled to one report's noise. A walker's velocity hardly
+    changes from one frame to the next (1 m/s^2 moves a report 1 mm in a 30 Hz frame), so
+    the scatter of these steps is the noise of the unit's reports, whichever pairs of units
+    are chosen and however far apart their errors put them. Where the frames' stamps say
+    the sightings lie more than STEP_INTERVAL_S apart (a 2 Hz dataset), a walker's turns and
+    changes of pace would show in them too (1 m/s^2 over 0.5 s is 25 cm): no steps there."""
 
     SPAN = 10
     LEAST_SPAN = 4
     #: A track unseen for more frames than this starts afresh.
     GAP = 2
+    #: The longest time between two sightings that a step spans, seconds (10 Hz).
+    STEP_INTERVAL_S = 0.1
 
     def __init__(self):
         self.index: dict[tuple, int] = {}
@@ -224,13 +230,20 @@ class VelocityMemory:
         self.count = np.zeros(0, dtype=np.intp)
         self.newest = np.zeros(0, dtype=np.intp)
         self.frame = 0
-        #: (rows, steps): the detections of the last update whose tracks had two sightings
-        #: before it, and their steps (see the class).
+        # Per track: the frame, stamp and floor point of its last two distinct sightings
+        # (the newer second): a report fused again unchanged (a live fusion's frame without
+        # a new one of that unit) is no new sighting.
+        self.distinct_frames = np.zeros((0, 2), dtype=np.int64)
+        self.distinct_stamps = np.zeros((0, 2))
+        self.distinct_points = np.zeros((0, 2, 2))
+        #: (rows, steps): the detections of the last update whose tracks had two distinct
+        #: sightings before it, and their steps (see the class).
         self.steps = (np.zeros(0, dtype=np.intp), np.zeros((0, 2)))
 
-    def update(self, keys: list[tuple], xy: np.ndarray) -> np.ndarray:
+    def update(self, keys: list[tuple], xy: np.ndarray,
+               stamp: float | None = None) -> np.ndarray:
         """(N, 2) velocity of each detection's track (0 where too short), then this frame's
-        positions are added."""
+        positions are added; ``stamp``: the frame's time in seconds, where known."""
         self.frame += 1
         ids = np.fromiter((self.index.setdefault(key, len(self.index)) for key in keys),
                           dtype=np.intp, count=len(keys))
@@ -247,7 +260,7 @@ class VelocityMemory:
             k = ids[known]
             out[known] = ((self.points[k, newest[known]] - self.points[k, oldest[known]])
                           / span[known][:, None])
-        self.steps = self._steps(ids, newest, count, xy)
+        self.steps = self._steps(ids, xy, math.nan if stamp is None else float(stamp))
         slot = (newest + 1) % (self.SPAN + 1)
         self.frames[ids, slot] = self.frame
         self.points[ids, slot] = xy
@@ -257,24 +270,30 @@ class VelocityMemory:
             self._forget()
         return out
 
-    def _steps(self, ids: np.ndarray, newest: np.ndarray, count: np.ndarray,
-               xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _steps(self, ids: np.ndarray, xy: np.ndarray,
+               stamp: float) -> tuple[np.ndarray, np.ndarray]:
         """(rows, steps) of this frame's detections ``xy`` whose tracks (``ids``) have two
-        sightings before it: (p3 - p2) / g2 - (p2 - p1) / g1 over sightings g1 and g2
-        frames apart, divided by its noise's factor, sqrt(1/g1^2 + 1/g2^2 + (1/g1 +
-        1/g2)^2), so that it scatters as one report does. A sighting that repeats the one
-        before to the bit is a unit's frame fused again (a live fusion's frame without a
-        new one of that unit), no new report, and is left out."""
-        rows = np.flatnonzero(count >= 2)
-        k, second = ids[rows], newest[rows]
-        first = (second - 1) % (self.SPAN + 1)
-        p1, p2, p3 = self.points[k, first], self.points[k, second], xy[rows]
-        g1 = (self.frames[k, second] - self.frames[k, first]).astype(float)
-        g2 = (self.frame - self.frames[k, second]).astype(float)
-        fresh = (p1 != p2).any(axis=1) & (p2 != p3).any(axis=1)
-        rows, p1, p2, p3, g1, g2 = (v[fresh] for v in (rows, p1, p2, p3, g1, g2))
+        distinct sightings before it, each at most GAP frames (and STEP_INTERVAL_S, where
+        the stamps are known) from the next: (p3 - p2) / g2 - (p2 - p1) / g1 over sightings
+        g1 and g2 frames apart, divided by its noise's factor, sqrt(1/g1^2 + 1/g2^2 + (1/g1
+        + 1/g2)^2), so that it scatters as one report does. Then the distinct sightings
+        move on."""
+        frames, stamps, points = self.distinct_frames, self.distinct_stamps, self.distinct_points
+        p1, p2 = points[ids, 0], points[ids, 1]
+        fresh = (xy != p2).any(axis=1)
+        g1 = (frames[ids, 1] - frames[ids, 0]).astype(float)
+        g2 = (self.frame - frames[ids, 1]).astype(float)
+        spans = np.column_stack([stamps[ids, 1] - stamps[ids, 0], stamp - stamps[ids, 1]])
+        usable = (fresh & (g1 >= 1) & (g1 <= self.GAP) & (g2 <= self.GAP)
+                  & ~(spans > self.STEP_INTERVAL_S).any(axis=1))
+        rows = np.flatnonzero(usable)
+        p1, p2, p3, g1, g2 = p1[rows], p2[rows], xy[rows], g1[rows], g2[rows]
         factor = np.sqrt(1.0 / g1 ** 2 + 1.0 / g2 ** 2 + (1.0 / g1 + 1.0 / g2) ** 2)
         step = ((p3 - p2) / g2[:, None] - (p2 - p1) / g1[:, None]) / factor[:, None]
+        moved = ids[fresh]
+        for arr, value in ((frames, self.frame), (stamps, stamp), (points, xy[fresh])):
+            arr[moved, 0] = arr[moved, 1]
+            arr[moved, 1] = value
         return rows, step
 
     def _grow(self, n: int) -> None:
@@ -286,6 +305,10 @@ class VelocityMemory:
         self.points = np.concatenate([self.points, np.zeros((more, self.SPAN + 1, 2))])
         self.count = np.concatenate([self.count, np.zeros(more, dtype=np.intp)])
         self.newest = np.concatenate([self.newest, np.zeros(more, dtype=np.intp)])
+        self.distinct_frames = np.concatenate([self.distinct_frames,
+                                               np.full((more, 2), -10 ** 9)])
+        self.distinct_stamps = np.concatenate([self.distinct_stamps, np.full((more, 2), np.nan)])
+        self.distinct_points = np.concatenate([self.distinct_points, np.zeros((more, 2, 2))])
 
     def _forget(self) -> None:
         """Drop the tracks unseen for a while (unit names are never reused, so they pile
@@ -296,6 +319,9 @@ class VelocityMemory:
         self.index = {key: j for j, (key, _) in enumerate(keep)}
         self.frames, self.points = self.frames[old], self.points[old]
         self.count, self.newest = self.count[old], self.newest[old]
+        self.distinct_frames = self.distinct_frames[old]
+        self.distinct_stamps = self.distinct_stamps[old]
+        self.distinct_points = self.distinct_points[old]
 
 
 class NearestBySensor:

@@ -270,7 +270,7 @@ class WhereRule:
         shift, cut_sigma = self.views.border_cut(batch)
         position[:, :2] += shift
         centred = position[:, :2].copy()
-        velocity = self.velocities.update(keys, centred)
+        velocity = self.velocities.update(keys, centred, batch.stamp)
         if self.options.self_calibration:
             position[:, :2] = self.offsets.correct(centred, sensor, velocity)
         ray, r2 = self._rays(position[:, :2], sensor)
