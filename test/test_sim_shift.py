@@ -287,6 +287,10 @@ def test_the_shift_suite_is_valid():
     assert {"plaza", "paper_snapshot", "ring6_straddling"} <= cases
     noise = sorted({run.x for run in suite.runs if run.group == "position_noise"})
     assert noise[0] <= 0.02 and noise[-1] >= 0.3
+    noisy_snapshots = {run.case for run in suite.runs if run.group == "snapshot_noise"
+                       and run.data["position_noise"] >= 0.2}
+    assert {"paper_snapshot", "plaza_snapshot"} <= noisy_snapshots
+    assert all(run.data["snapshot"] for run in suite.runs if run.group == "snapshot_noise")
 
 
 def test_the_straddling_suite_is_the_shift_suites_straddling_cases_over_more_seeds():

@@ -10,8 +10,9 @@ description: >
   growing with range). Sweeps of an isotropic floor-plane position noise (lateral noise
   off), of a near-surface offset in metres (surface_bias off), of outlier jumps, of misses
   and of spurious detections; independent snapshots (everyone placed afresh each frame, no
-  unit names kept: 60 frames 10 s apart); pairs 0.3-0.5 m apart straddling a unit's view
-  border (the other people min_spacing apart). 10 s at 30 Hz per run.
+  unit names kept: 60 frames 10 s apart), also with position noise; pairs 0.3-0.5 m apart
+  straddling a unit's view border (the other people min_spacing apart). 10 s at 30 Hz per
+  run.
 methods: [where, where_oracle, paper, distance]
 seeds: [1, 2]
 gate: 0.5
@@ -48,6 +49,15 @@ sweeps:
     set: {lateral_noise: 0.0}
     values: [0.02, 0.05, 0.1, 0.2, 0.3]
     scenarios: [paper, ring6, plaza]
+  - name: snapshot_noise
+    key: position_noise
+    label: floor-plane position noise in independent snapshots, sigma (m)
+    description: >
+      The same noise on the snapshots (60 frames 10 s apart, no unit names kept): the
+      error model has no tracks to learn from, only the pairs of each frame.
+    set: {lateral_noise: 0.0}
+    values: [0.1, 0.2]
+    scenarios: [paper_snapshot, ring6_snapshot, plaza_snapshot]
   - name: surface_offset
     key: surface_offset
     label: near-surface offset along the ray (m)
