@@ -291,6 +291,7 @@ def test_the_shift_suite_is_valid():
                        and run.data["position_noise"] >= 0.2}
     assert {"paper_snapshot", "plaza_snapshot"} <= noisy_snapshots
     assert all(run.data["snapshot"] for run in suite.runs if run.group == "snapshot_noise")
+    assert {run.data["rate"] for run in suite.runs if run.group == "low_rate_noise"} == {2.0}
 
 
 def test_the_straddling_suite_is_the_shift_suites_straddling_cases_over_more_seeds():

@@ -10,9 +10,9 @@ description: >
   growing with range). Sweeps of an isotropic floor-plane position noise (lateral noise
   off), of a near-surface offset in metres (surface_bias off), of outlier jumps, of misses
   and of spurious detections; independent snapshots (everyone placed afresh each frame, no
-  unit names kept: 60 frames 10 s apart), also with position noise; pairs 0.3-0.5 m apart
-  straddling a unit's view border (the other people min_spacing apart). 10 s at 30 Hz per
-  run.
+  unit names kept: 60 frames 10 s apart), also with position noise; streams of 2 frames a
+  second (Wildtrack's rate), also with position noise; pairs 0.3-0.5 m apart straddling a
+  unit's view border (the other people min_spacing apart). 10 s at 30 Hz per run.
 methods: [where, where_oracle, paper, distance]
 seeds: [1, 2]
 gate: 0.5
@@ -30,6 +30,12 @@ scenarios:
   plaza_snapshot:
     scenario: plaza_crowd.yaml
     set: {snapshot: true, rate: 0.1, duration: 600}
+  paper_2hz:
+    scenario: paper_crowd.yaml
+    set: {rate: 2.0, duration: 150}
+  plaza_2hz:
+    scenario: plaza_crowd.yaml
+    set: {rate: 2.0, duration: 150}
   paper_straddling:
     scenario: paper_crowd.yaml
     set: {people: {walkers: 4, straddling: {pairs: 2, spacing: [0.3, 0.5]}}}
@@ -58,6 +64,15 @@ sweeps:
     set: {lateral_noise: 0.0}
     values: [0.1, 0.2]
     scenarios: [paper_snapshot, ring6_snapshot, plaza_snapshot]
+  - name: low_rate_noise
+    key: position_noise
+    label: floor-plane position noise at 2 Hz, sigma (m)
+    description: >
+      The same noise on streams of 2 frames a second (Wildtrack's and MultiviewX's
+      annotation rate; 300 frames, names kept): people move 0.5-0.7 m between frames.
+    set: {lateral_noise: 0.0}
+    values: [0.1, 0.2]
+    scenarios: [paper_2hz, plaza_2hz]
   - name: surface_offset
     key: surface_offset
     label: near-surface offset along the ray (m)
