@@ -9,7 +9,7 @@ import pytest
 
 from where_pkg.fusion import Fuser
 from where_pkg.fusion.where.calibration import VelocityMemory, consensus_pairs
-from where_pkg.fusion.where.errors import ErrorModel
+from where_pkg.fusion.where.errors import ErrorModel, chosen_share
 from where_pkg.layout import layout_from_dict
 from where_pkg.sim import Simulation, load_scenario, scenario_from_dict
 
@@ -133,11 +133,13 @@ def test_the_steps_of_a_steady_walker_are_nearly_nil():
 
 
 def test_frames_far_apart_in_time_give_no_steps():
-    # A 2 Hz dataset: walkers turn and change pace between its frames, and their steps would
-    # be motion, not noise. The same frames unstamped are taken as a stream's.
+    # 1 Hz: walkers turn and change pace between its frames, and their steps would be
+    # motion, not noise. The same frames unstamped are taken as a stream's, and 2 Hz
+    # (Wildtrack's annotations) still gives steps.
     walk = dict(sigma=0.0, turn=0.3)
-    assert len(_walked_steps(np.random.default_rng(4), period=0.5, **walk)) == 0
+    assert len(_walked_steps(np.random.default_rng(4), period=1.0, **walk)) == 0
     assert len(_walked_steps(np.random.default_rng(4), period=None, **walk)) > 1000
+    assert len(_walked_steps(np.random.default_rng(4), period=0.5, **walk)) > 1000
 
 
 def _model_taught(pair_sigma: float, step_sigma: float | None) -> ErrorModel:
@@ -163,6 +165,46 @@ def test_steps_wider_than_the_pairs_widen_the_model_and_narrower_do_not_narrow_i
     # A unit's error that holds from frame to frame does not show in its steps.
     assert _model_taught(0.1, 0.01).sigma(0, 2.0) == pytest.approx(
         _model_taught(0.1, None).sigma(0, 2.0))
+
+
+def test_the_share_of_a_gaussian_within_a_reach_is_its_truncated_second_moment():
+    e = np.random.default_rng(1).normal(0.0, 0.2, (200000, 2))
+    r2 = np.sum(e ** 2, axis=1)
+    for reach in (0.1, 0.3, 0.6):
+        kept = r2[r2 < reach ** 2]
+        assert chosen_share(np.array([reach]), np.array([0.04]))[0] == pytest.approx(
+            kept.mean() / r2.mean(), rel=0.02)
+    assert chosen_share(np.array([np.inf, 0.0]), np.array([0.04, 0.04])).tolist() == [1.0, 0.0]
+
+
+def _model_taught_near(sigma: float, told: bool, frames: int = 60) -> ErrorModel:
+    """A model of three units (prior 0.05 m) taught only the pairs of one person's reports,
+    ``sigma`` noise each, that a neighbour 0.25-0.9 m away let be chosen (within 0.6 m and
+    0.3 m nearer than the neighbour), their reach told or not."""
+    model = ErrorModel(np.tile([0.05 ** 2, 0.0, 0.0], (3, 1)), np.tile([0.05 ** 2, 0.0], (3, 1)),
+                       np.full(3, 0.5), np.full(3, 5.0), window=300, min_pairs=5)
+    rng = np.random.default_rng(7)
+    a, b = np.array([0, 1, 2] * 4), np.array([1, 2, 0] * 4)
+    rays = np.tile([[2.0, 0.0]], (12, 1))
+    for _ in range(frames):
+        e = rng.normal(0.0, sigma * np.sqrt(2.0), (12, 2))
+        reach = np.minimum(0.6, rng.uniform(0.25, 0.9, 12) - 0.3)
+        near = np.hypot(e[:, 0], e[:, 1]) < reach
+        model.add(a[near], b[near], e[near], rays[near], rays[near], np.zeros((3, near.sum())),
+                  np.ones(near.sum(), dtype=bool), reach[near] if told else None)
+        model.settle()
+    return model
+
+
+def test_pairs_chosen_by_being_near_teach_the_whole_noise_when_their_reach_is_known():
+    # Snapshots: 60 frames, no tracks. Alone, the pairs chosen near show two thirds of the
+    # 0.2 m noise; told how near each had to be, the model learns it.
+    assert max(_model_taught_near(0.2, told=False).sigma(0, 2.0)) < 0.14
+    assert _model_taught_near(0.2, told=True).sigma(0, 2.0) == pytest.approx((0.2, 0.2),
+                                                                             rel=0.2)
+    # Where the model is already as wide, it stays.
+    assert _model_taught_near(0.03, told=True).sigma(0, 2.0) == pytest.approx(
+        _model_taught_near(0.03, told=False).sigma(0, 2.0))
 
 
 @pytest.mark.parametrize("scatter, tight", [(0.02, False), (0.2, True)])

@@ -91,11 +91,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _widened(learnt: dict) -> str:
-    """How much the steps of the unit's tracks widened its noise, if at all."""
+    """How much the steps of the unit's tracks and the reach of its lone pairs widened its
+    noise, if at all."""
     along, across = learnt.get("widened_by_steps", (1.0, 1.0))
-    if max(along, across) <= 1.0:
-        return ""
-    return f" (x{along} along, x{across} across from its tracks' steps)"
+    near = learnt.get("widened_by_near_pairs", 1.0)
+    parts = []
+    if max(along, across) > 1.0:
+        parts.append(f"x{along} along, x{across} across from its tracks' steps")
+    if near > 1.0:
+        parts.append(f"x{near} from how near its lone pairs had to be")
+    return f" ({'; '.join(parts)})" if parts else ""
 
 
 def _band(learnt: dict) -> str:

@@ -62,8 +62,8 @@ class Fuser:
         """Fuse one frame; raises DetectionError naming a bad detection. ``present``: the
         units whose frames these are, reports or none (a live fusion knows; offline, the
         units with a report are taken as the frame's). ``stamp``: the frame's time in
-        seconds, where known (``where`` learns noise from tracks only at a unit rate of
-        10 Hz or more)."""
+        seconds, where known (``where`` learns noise from tracks only where a unit's
+        sightings are at most 0.6 s apart)."""
         batch = to_batch(detections, self.layout, present, stamp)
         result = self.rule.fuse(batch)
         self.rejected = [batch.detections[i] for i in batch.order.tolist()

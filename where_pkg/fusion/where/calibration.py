@@ -210,16 +210,18 @@ class VelocityMemory:
     three distinct sightings, scaled to one report's noise. A walker's velocity hardly
     changes from one frame to the next (1 m/s^2 moves a report 1 mm in a 30 Hz frame), so
     the scatter of these steps is the noise of the unit's reports, whichever pairs of units
-    are chosen and however far apart their errors put them. Where the frames' stamps say
-    the sightings lie more than STEP_INTERVAL_S apart (a 2 Hz dataset), a walker's turns and
-    changes of pace would show in them too (1 m/s^2 over 0.5 s is 25 cm): no steps there."""
+    are chosen and however far apart their errors put them. The walker's turns and changes
+    of pace grow with the square of the time between sightings: at 2 Hz (Wildtrack's
+    annotations) a turn of 30 degrees in 2 s at 1.3 m/s moves a step by 3.5 cm, less than
+    a camera's error there; at 1 Hz by 14 cm. Where the frames' stamps put sightings more
+    than STEP_INTERVAL_S apart, no steps."""
 
     SPAN = 10
     LEAST_SPAN = 4
     #: A track unseen for more frames than this starts afresh.
     GAP = 2
-    #: The longest time between two sightings that a step spans, seconds (10 Hz).
-    STEP_INTERVAL_S = 0.1
+    #: The longest time between two sightings that a step spans, seconds (2 Hz, jittered).
+    STEP_INTERVAL_S = 0.6
 
     def __init__(self):
         self.index: dict[tuple, int] = {}

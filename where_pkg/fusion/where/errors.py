@@ -7,6 +7,8 @@ scatter, so it is learnt from the pairs of detections that are surely one person
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import nnls
 
@@ -23,6 +25,44 @@ CHI2_1_MEDIAN = 0.454936
 
 def _basis(scaled: np.ndarray, powers) -> np.ndarray:
     return np.stack([scaled ** p for p in powers], axis=-1)
+
+
+def chosen_share(reach: np.ndarray, variance: np.ndarray) -> np.ndarray:
+    """E[|e|^2 | |e| < reach] / E[|e|^2] for a 2-D Gaussian residual e of ``variance`` per
+    axis: 1 - x / (e^x - 1), x = reach^2 / (2 variance). The pairs are chosen by being near
+    (within the calibration radius, and SEPARATION nearer than any other report), so the
+    chosen ones show only this share of the noise: with people 0.45 m apart, a pair next to
+    a neighbour is chosen within 0.15 m, whatever the noise."""
+    x = np.square(reach) / (2.0 * np.maximum(variance, 1e-12))
+    with np.errstate(over="ignore", invalid="ignore"):
+        share = 1.0 - x / np.expm1(x)
+    return np.where(np.isfinite(x) & (x < 700.0), np.nan_to_num(share, nan=0.0), 1.0)
+
+
+def _truncated_scale(r2: np.ndarray, reach: np.ndarray, variance: np.ndarray, cap: float,
+                     most: float, steps: int = 24) -> float:
+    """The kappa in [1, most] at which residuals of squared length ``r2``, each seen only
+    within its ``reach`` and within ``cap`` of kappa ``variance`` (per axis), have the mean
+    a Gaussian of kappa ``variance`` has so truncated (bisection on log kappa; 1 if the
+    model is already as wide)."""
+    def excess(kappa: float) -> float:
+        scaled = kappa * variance
+        cut = np.minimum(reach, np.sqrt(cap * scaled))
+        seen = r2 < cut ** 2
+        return float(np.sum(scaled[seen] * chosen_share(cut[seen], scaled[seen])
+                            - 0.5 * r2[seen]))
+    if excess(1.0) >= 0.0:
+        return 1.0
+    if excess(most) < 0.0:
+        return most
+    low, high = 0.0, math.log(most)
+    for _ in range(steps):
+        mid = 0.5 * (low + high)
+        if excess(math.exp(mid)) < 0.0:
+            low = mid
+        else:
+            high = mid
+    return math.exp(0.5 * (low + high))
 
 
 class ErrorModel(FadingPairs):
@@ -64,6 +104,9 @@ class ErrorModel(FadingPairs):
     #: Steps along tracks kept per unit (its latest), and how many it needs before they count.
     STEP_SAMPLES = 600
     STEP_LEAST = 50
+    #: Lone pairs kept per unit (its latest) with how near they had to be to be chosen, how
+    #: many it needs before they count, and the most they may widen its variance.
+    NEAR_SAMPLES, NEAR_LEAST, NEAR_MOST = 600, 30, 25.0
 
     def __init__(self, prior_along: np.ndarray, prior_across: np.ndarray,
                  near: np.ndarray, far: np.ndarray, window: int, min_pairs: int):
@@ -104,13 +147,20 @@ class ErrorModel(FadingPairs):
         #: (S, 2) factor (>= 1) on each unit's variance along and across its rays: how much
         #: wider its reports scatter along its own tracks than the pairs taught.
         self.step_scale = np.ones((len(far), 2))
+        # Each unit's latest lone pairs: |residual|^2, the reach it was chosen within, its own
+        # range, the other unit and its range; and how many it has had.
+        self.near = np.zeros((len(far), self.NEAR_SAMPLES, 5))
+        self.near_count = np.zeros(len(far), dtype=np.int64)
+        #: (S,) factor (>= 1) on each unit's variance: how much wider its lone pairs scatter,
+        #: as far as their being chosen near lets them show it, than the model says.
+        self.near_scale = np.ones(len(far))
 
     # -- the model --------------------------------------------------------------------------
     def variances(self, sensor: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) variance along and across the ray of reports of ``sensor`` at floor range
         ``rng`` (metres)."""
         along, across = self._paired_variances(sensor, rng)
-        widen = self.step_scale[sensor]
+        widen = self.step_scale[sensor] * self.near_scale[sensor, None]
         return along * widen[:, 0], across * widen[:, 1]
 
     def _paired_variances(self, sensor: np.ndarray, rng: np.ndarray
@@ -157,14 +207,36 @@ class ErrorModel(FadingPairs):
 
     # -- learning ---------------------------------------------------------------------------
     def add(self, a: np.ndarray, b: np.ndarray, residual: np.ndarray, ray_a: np.ndarray,
-            ray_b: np.ndarray, known: np.ndarray, core: np.ndarray) -> None:
+            ray_b: np.ndarray, known: np.ndarray, core: np.ndarray,
+            reach: np.ndarray | None = None) -> None:
         """Keep one frame's pairs: sensors a[k] and b[k] saw one person ``residual[k]`` (2,)
         apart, along rays ray_a[k], ray_b[k] (from each sensor to its report); ``known``
         (3, K): the part of the residual's covariance that is not the reports' noise (how
         far the corrections may still be off); ``core`` (K,): the pairs that teach the
-        Gaussian part, the others count only towards the tail. Folded in and solved at
-        ``settle``."""
+        Gaussian part, the others count only towards the tail; ``reach`` (K,): for a pair
+        chosen by being near, the longest residual at which it would still have been chosen
+        (nan: not chosen so). Folded in and solved at ``settle``."""
         self.queue(a, b, residual, ray_a, ray_b, known.T, core)
+        if reach is not None:
+            self._keep_near(a, b, residual, ray_a, ray_b, np.asarray(reach, dtype=float))
+
+    def _keep_near(self, a, b, residual, ray_a, ray_b, reach) -> None:
+        """Keep the pairs with a reach in both units' rings of lone pairs."""
+        ok = np.isfinite(reach) & (reach > 0.0)
+        if not ok.any():
+            return
+        r2 = np.sum(residual[ok] ** 2, axis=1)
+        range_a, range_b = np.hypot(*ray_a[ok].T), np.hypot(*ray_b[ok].T)
+        unit = np.concatenate([a[ok], b[ok]])
+        rows = np.column_stack([np.tile(r2, 2), np.tile(reach[ok], 2),
+                                np.concatenate([range_a, range_b]),
+                                np.concatenate([b[ok], a[ok]]),
+                                np.concatenate([range_b, range_a])])
+        order = np.argsort(unit, kind="stable")
+        unit, rows = unit[order], rows[order]
+        within = np.arange(len(unit)) - np.searchsorted(unit, unit)
+        self.near[unit, (self.near_count[unit] + within) % self.NEAR_SAMPLES] = rows
+        self.near_count += np.bincount(unit, minlength=len(self.near_count))
 
     def add_steps(self, sensor: np.ndarray, step: np.ndarray, ray: np.ndarray) -> None:
         """Keep one frame's steps along unit tracks (VelocityMemory.steps): ``step`` (K, 2)
@@ -260,6 +332,26 @@ class ErrorModel(FadingPairs):
                 theta[row] = nnls(lower.T, np.linalg.solve(lower, rhs[s]))[0]
             self.theta[k][learnt] = theta
         self._solve_steps()
+        self._solve_near()
+
+    def _solve_near(self) -> None:
+        """Each unit's near_scale: the factor kappa >= 1 on its pairs' variance V (per axis,
+        both units' model) at which the lone pairs' mean |e|^2 / 2 is what a Gaussian of
+        kappa V shows within each pair's reach: V kappa chosen_share(reach, kappa V). Pairs
+        beyond CAP of kappa V are the tail, and left out. Only for units without steps:
+        where a unit's tracks show its noise, they are the better measure (nothing chose
+        them; a lone pair of two people taken for one, frequent when the noise nears their
+        spacing, would widen it further)."""
+        have = np.minimum(self.near_count, self.NEAR_SAMPLES)
+        stepped = np.minimum(self.step_count, self.STEP_SAMPLES) >= self.STEP_LEAST
+        self.near_scale[:] = 1.0
+        for unit in np.flatnonzero((have >= self.NEAR_LEAST) & ~stepped).tolist():
+            r2, reach, own, other, other_range = self.near[unit, :have[unit]].T
+            other = other.astype(np.intp)
+            mine = self.variances(np.full(len(own), unit), own)
+            theirs = self.variances(other, other_range)
+            v = 0.5 * (mine[0] + mine[1] + theirs[0] + theirs[1])
+            self.near_scale[unit] = _truncated_scale(r2, reach, v, self.CAP, self.NEAR_MOST)
 
     def _solve_steps(self) -> None:
         """Each unit's step_scale: the median of its steps' squares over what the pairs'

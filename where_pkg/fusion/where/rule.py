@@ -12,8 +12,8 @@ from ..interface import FusionResult
 from ..common import close_pairs, component_labels, group_means, \
     owners_from_labels, sorted_by_rank, units_in_groups
 from .assignment import Pairs, assign, chunks, inverse2, mahalanobis2, matrices
-from .calibration import (NearestBySensor, OffsetEstimator, VelocityMemory, consensus_pairs,
-                          unambiguous)
+from .calibration import (SEPARATION, NearestBySensor, OffsetEstimator, VelocityMemory,
+                          consensus_pairs, unambiguous)
 from .errors import ErrorModel
 from .existence import SPLIT_RADIUS, ExistenceModel
 from .memory import AssociationMemory, PairHistory, multi_member_groups
@@ -327,10 +327,16 @@ class WhereRule:
                                    lj[near], ld[near], ISOLATION_RADIUS)
             keep = unambiguous(lone, li, lj, ld, sensor)
             li, lj = li[keep], lj[keep]
+            # How far apart each could have been and still be chosen (ErrorModel.near_scale).
+            reach = np.minimum.reduce([np.full(len(li), o.calibration_radius),
+                                       lone.second(li, sensor[lj]) - SEPARATION,
+                                       lone.second(lj, sensor[li]) - SEPARATION])
             surely = self.views.in_view(position[np.concatenate([li, lj])],
                                         np.concatenate([sensor[lj], sensor[li]]))
             overlap = surely[:len(li)] & surely[len(li):]
-            li, lj = li[overlap], lj[overlap]
+            li, lj, reach = li[overlap], lj[overlap], reach[overlap]
+        else:
+            reach = np.zeros(0)
         ci, cj, tight = consensus_pairs(labels, sensor, xy, o.calibration_radius)
         a, b = np.concatenate([li, ci]), np.concatenate([lj, cj])
         if o.self_calibration:
@@ -343,7 +349,8 @@ class WhereRule:
         if o.learn_errors:
             origin = self.sensor_xy[sensor]
             self.errors.add(sensor[a], sensor[b], xy[a] - xy[b], xy[a] - origin[a],
-                            xy[b] - origin[b], known[:, a] + known[:, b], core)
+                            xy[b] - origin[b], known[:, a] + known[:, b], core,
+                            np.concatenate([reach, np.full(len(ci), np.nan)]))
             rows, step = self.velocities.steps
             self.errors.add_steps(sensor[rows], step, xy[rows] - origin[rows])
             self.errors.settle()
@@ -377,6 +384,7 @@ class WhereRule:
                 "sigma_across_m": round(across, 3),
                 "widened_by_steps": [round(float(v), 2)
                                      for v in np.sqrt(self.errors.step_scale[k])],
+                "widened_by_near_pairs": round(float(np.sqrt(self.errors.near_scale[k])), 2),
                 "detection_rate": round(float(detection_rate[k]), 3),
                 "witness": bool(witness[k]),
                 "repeat_miss_rate": round(float(repeat[k]), 3),
