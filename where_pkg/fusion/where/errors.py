@@ -65,6 +65,17 @@ def _truncated_scale(r2: np.ndarray, reach: np.ndarray, variance: np.ndarray, ca
     return math.exp(0.5 * (low + high))
 
 
+def _keep_latest(ring: np.ndarray, count: np.ndarray, unit: np.ndarray,
+                 rows: np.ndarray) -> None:
+    """Write ``rows`` into each one's ``unit``'s ring (S, N, C), oldest first overwritten,
+    in their order; ``count`` (S,): how many each unit has had (updated)."""
+    order = np.argsort(unit, kind="stable")
+    unit = unit[order]
+    within = np.arange(len(unit)) - np.searchsorted(unit, unit)
+    ring[unit, (count[unit] + within) % ring.shape[1]] = rows[order]
+    count += np.bincount(unit, minlength=len(count))
+
+
 class ErrorModel(FadingPairs):
     """Per sensor, the variance of a report along its ray and across it, each a non-negative
     combination of powers of the range, learnt from pairs of one person's detections.
@@ -165,7 +176,8 @@ class ErrorModel(FadingPairs):
 
     def _paired_variances(self, sensor: np.ndarray, rng: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray]:
-        """``variances`` as the pairs taught them, before the steps widen them."""
+        """``variances`` as the pairs taught them, before the steps or the lone pairs'
+        reach widen them."""
         scaled = rng / self.scale[sensor]
         out = []
         for theta, prior, powers in zip(self.theta, self.prior, (ALONG_POWERS, ACROSS_POWERS)):
@@ -232,11 +244,7 @@ class ErrorModel(FadingPairs):
                                 np.concatenate([range_a, range_b]),
                                 np.concatenate([b[ok], a[ok]]),
                                 np.concatenate([range_b, range_a])])
-        order = np.argsort(unit, kind="stable")
-        unit, rows = unit[order], rows[order]
-        within = np.arange(len(unit)) - np.searchsorted(unit, unit)
-        self.near[unit, (self.near_count[unit] + within) % self.NEAR_SAMPLES] = rows
-        self.near_count += np.bincount(unit, minlength=len(self.near_count))
+        _keep_latest(self.near, self.near_count, unit, rows)
 
     def add_steps(self, sensor: np.ndarray, step: np.ndarray, ray: np.ndarray) -> None:
         """Keep one frame's steps along unit tracks (VelocityMemory.steps): ``step`` (K, 2)
@@ -245,15 +253,9 @@ class ErrorModel(FadingPairs):
             return
         rng = np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 0.1)
         ux, uy = ray[:, 0] / rng, ray[:, 1] / rng
-        order = np.argsort(sensor, kind="stable")
-        unit = sensor[order]
-        within = np.arange(len(unit)) - np.searchsorted(unit, unit)
-        slot = (self.step_count[unit] + within) % self.STEP_SAMPLES
-        sx, sy = step[order, 0], step[order, 1]
-        self.steps[unit, slot] = np.column_stack([
-            (sx * ux[order] + sy * uy[order]) ** 2, (sx * uy[order] - sy * ux[order]) ** 2,
-            rng[order]])
-        self.step_count += np.bincount(unit, minlength=len(self.step_count))
+        sx, sy = step[:, 0], step[:, 1]
+        _keep_latest(self.steps, self.step_count, sensor, np.column_stack([
+            (sx * ux + sy * uy) ** 2, (sx * uy - sy * ux) ** 2, rng]))
 
     def _fold(self) -> None:
         fade, batch = self.take()
