@@ -170,6 +170,30 @@ def test_zone_polygon_and_circle():
     assert circle.contains(1.2, 1.2) and not circle.contains(1.6, 1.0)
 
 
+def test_approach_is_judged_on_the_walk_not_on_one_velocity():
+    """A walker heading 57 degrees off id1 (closing at 0.33 m/s), whose fused position
+    steps 8 cm sideways towards id1 where another unit takes over and whose tracker
+    velocity then points at id1 for a few frames, as /where shows it through depth units:
+    no approach. A person walking straight at id1 from 4 m: one."""
+    engine = GestureEngine(load_evaluators({"approach": {"target": "id1"}}, LAYOUT))
+    rng = np.random.default_rng(3)
+    events = []
+    for k in range(150):                                     # 5 s at 30 Hz
+        t = k / 30
+        y = -0.8 + 0.6 * t
+        handover = t >= 1.0
+        walker = (3.5 - 0.08 * handover + rng.normal(0, 0.02), y + rng.normal(0, 0.02), 1.0)
+        swing = 1.0 <= t < 1.2                               # the tracker's jump, in velocity
+        velocity = (-0.4, 0.5, 0.0) if swing else (0.0, 0.6, 0.0)
+        walk = max(0.0, min(t - 1.0, 2.9))                   # from t = 1 s, 1 m/s, 2.9 m
+        performer = (4.0 - walk + rng.normal(0, 0.02), 0.5 + rng.normal(0, 0.02), 1.0)
+        moving = 1.0 <= t < 3.9
+        events += engine.update(t, [PersonRecord("walker", walker, velocity),
+                                    PersonRecord("performer", performer,
+                                                 (-1.0 * moving, 0.0, 0.0))])
+    assert [e.person for e in events] == ["performer"], events
+
+
 def test_occurrences_report_once_and_bridge_short_gaps():
     occ = Occurrences(hold=0.3, release=0.5)
     stamps = np.arange(0.0, 4.0, 0.1)

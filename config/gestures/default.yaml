@@ -18,4 +18,4 @@ evaluators:
   approach:                   # walking towards unit id1
     target: id1               # a sensor id of the layout, or [x, y]
     min_speed: 0.3            # m/s closing speed
-    window: 0.8               # seconds the distance must keep falling
+    window: 1.2               # seconds the walk towards it is judged over

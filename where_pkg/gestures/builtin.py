@@ -117,7 +117,7 @@ class ApproachSettings(OccurrenceSettings):
     target: tuple[float, float] = setting(parse=_point)
     min_speed: float = setting(0.3, above=0.0, unit="m/s")
     min_alignment: float = setting(0.7, minimum=-1.0, maximum=1.0)
-    window: float = setting(0.8, above=0.0, unit="s")
+    window: float = setting(1.2, above=0.0, unit="s")
     within: float | None = setting(None, above=0.0, unit="m")
 
 
@@ -355,13 +355,17 @@ class Dwell(_Occurring):
 
 # -- approach -------------------------------------------------------------------------------
 class Approach(_Occurring):
-    """Walking towards a target: the floor velocity's component towards ``target`` is at
-    least ``min_speed`` and at least ``min_alignment`` of the speed (heading within about
-    45 degrees of it), and the distance fell by ``min_speed`` per second or more over the
-    last ``window`` seconds.
+    """Walking towards a target, over the last ``window`` seconds: the distance to
+    ``target`` fell by at least ``min_speed`` per second, and the floor velocity fitted to
+    the window's positions closes on the target at ``min_speed`` or more, heading within
+    about 45 degrees of it (``min_alignment`` of its speed).
+
+    The heading is the window's fitted velocity, not the newest one: a tracker's velocity
+    swings for a moment where a walker turns, and one frame of it pointing at the target is
+    not a walk towards it.
 
     Settings: ``target`` (required: [x, y] psn metres, or a sensor id of the layout),
-    ``min_speed`` (m/s, 0.3), ``min_alignment`` (0.7), ``window`` (s, 0.8), ``within``
+    ``min_speed`` (m/s, 0.3), ``min_alignment`` (0.7), ``window`` (s, 1.2), ``within``
     (m: only nearer than this to the target; null: anywhere), ``hold`` (s, 0),
     ``release`` (s, 0.5).
     """
@@ -395,23 +399,27 @@ class Approach(_Occurring):
                           float(track.positions[row, 1]) - self.target[1])
 
     def condition(self, track: PersonTrack) -> tuple[bool, float | None]:
-        tx, ty = self.target
-        x, y = track.positions[-1, :2].tolist()
-        vx, vy = track.velocities[-1, :2].tolist()
-        dist, speed = math.hypot(tx - x, ty - y), math.hypot(vx, vy)
-        if dist > self.within or dist < 1e-6 or speed < self.min_speed:
-            return False, None
-        closing = (vx * (tx - x) + vy * (ty - y)) / dist
-        if closing < self.min_speed or closing < self.min_alignment * speed:
-            return False, None
         stamps = track.stamps
         now = float(stamps[-1])
+        dist = self._distance(track, -1)
+        if dist > self.within or dist < 1e-6:
+            return False, None
         first = int(np.searchsorted(stamps, now - self.window))
         span = now - float(stamps[first])
         if span < 0.75 * self.window:
             return False, None          # too little history to tell
-        fell = (self._distance(track, first) - dist) / span
-        return fell >= self.min_speed, float(stamps[first])
+        if (self._distance(track, first) - dist) / span < self.min_speed:
+            return False, None          # the cheap test first: most people are not closing
+        times = stamps[first:] - stamps[first:].mean()
+        floor = track.positions[first:, :2]
+        centre = floor.mean(axis=0)
+        velocity = times @ (floor - centre) / float(times @ times)
+        towards = np.asarray(self.target) - centre
+        closing = float(velocity @ towards) / max(float(np.hypot(*towards)), 1e-6)
+        speed = float(np.hypot(*velocity))
+        if closing < self.min_speed or closing < self.min_alignment * speed:
+            return False, None
+        return True, float(stamps[first])
 
 
 #: The built-ins by short name.
