@@ -65,6 +65,15 @@ def _truncated_scale(r2: np.ndarray, reach: np.ndarray, variance: np.ndarray, ca
     return math.exp(0.5 * (low + high))
 
 
+def _ray_covariance(along: np.ndarray, across: np.ndarray, ray: np.ndarray,
+                    r2: np.ndarray) -> np.ndarray:
+    """(3, N) floor-plane covariance (xx, xy, yy) of variances ``along`` and ``across``
+    rays ``ray`` (N, 2) of squared length ``r2``."""
+    coef = (along - across) / r2
+    rx, ry = ray[:, 0], ray[:, 1]
+    return np.stack([across + coef * rx * rx, coef * rx * ry, across + coef * ry * ry])
+
+
 def _keep_latest(ring: np.ndarray, count: np.ndarray, unit: np.ndarray,
                  rows: np.ndarray) -> None:
     """Write ``rows`` into each one's ``unit``'s ring (S, N, C), oldest first overwritten,
@@ -196,10 +205,13 @@ class ErrorModel(FadingPairs):
         """(3, N) floor-plane covariance (xx, xy, yy) of reports along ``ray`` (N, 2, from
         the sensor), ``extra_across`` (variance) added across the ray."""
         along, across = self.variances(sensor, np.sqrt(r2))
-        across = across + extra_across
-        coef = (along - across) / r2
-        rx, ry = ray[:, 0], ray[:, 1]
-        return np.stack([across + coef * rx * rx, coef * rx * ry, across + coef * ry * ry])
+        return _ray_covariance(along, across + extra_across, ray, r2)
+
+    def _paired_covariance(self, sensor: np.ndarray, ray: np.ndarray,
+                           r2: np.ndarray) -> np.ndarray:
+        """``covariance`` as the pairs taught it, before the steps or the lone pairs' reach
+        widen it."""
+        return _ray_covariance(*self._paired_variances(sensor, np.sqrt(r2)), ray, r2)
 
     def tail(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(share, variance per axis) of the broad part of pairs of sensors a[k], b[k]."""
@@ -270,9 +282,12 @@ class ErrorModel(FadingPairs):
         known = known.T
         r2a = np.maximum(np.sum(ray_a ** 2, axis=1), 0.01)
         r2b = np.maximum(np.sum(ray_b ** 2, axis=1), 0.01)
-        cov_a = self.covariance(a, ray_a, r2a)
-        cov_b = self.covariance(b, ray_b, r2b)
-        total = cov_a + cov_b + known
+        # Residuals are judged (capped, the tail, each pair of units) against the model
+        # the gate uses; each unit's share is what is left after the other's model as
+        # the pairs taught it, so that what steps and reach add does not feed back.
+        total = self.covariance(a, ray_a, r2a) + self.covariance(b, ray_b, r2b) + known
+        cov_a = self._paired_covariance(a, ray_a, r2a)
+        cov_b = self._paired_covariance(b, ray_b, r2b)
         d2 = ((total[2] * e[:, 0] ** 2 - 2 * total[1] * e[:, 0] * e[:, 1]
                + total[0] * e[:, 1] ** 2) / (total[0] * total[2] - total[1] ** 2))
         capped = np.minimum(1.0, self.CAP / np.maximum(d2, 1e-12))
@@ -338,21 +353,24 @@ class ErrorModel(FadingPairs):
 
     def _solve_near(self) -> None:
         """Each unit's near_scale: the factor kappa >= 1 on its pairs' variance V (per axis,
-        both units' model) at which the lone pairs' mean |e|^2 / 2 is what a Gaussian of
-        kappa V shows within each pair's reach: V kappa chosen_share(reach, kappa V). Pairs
-        beyond CAP of kappa V are the tail, and left out. Only for units without steps:
-        where a unit's tracks show its noise, they are the better measure (nothing chose
-        them; a lone pair of two people taken for one, frequent when the noise nears their
-        spacing, would widen it further)."""
+        both units' model as the pairs taught it, the other's widened by its steps) at which
+        the lone pairs' mean |e|^2 / 2 is what a Gaussian of kappa V shows within each pair's
+        reach: V kappa chosen_share(reach, kappa V). Pairs beyond CAP of kappa V are the
+        tail, and left out. The others' kappa is not in V: each unit's is its own estimate
+        of how much wider all its pairs scatter, whatever order the units are solved in.
+        Only for units without steps: where a unit's tracks show its noise, they are the
+        better measure (nothing chose them; a lone pair of two people taken for one,
+        frequent when the noise nears their spacing, would widen it further)."""
         have = np.minimum(self.near_count, self.NEAR_SAMPLES)
         stepped = np.minimum(self.step_count, self.STEP_SAMPLES) >= self.STEP_LEAST
         self.near_scale[:] = 1.0
         for unit in np.flatnonzero((have >= self.NEAR_LEAST) & ~stepped).tolist():
             r2, reach, own, other, other_range = self.near[unit, :have[unit]].T
             other = other.astype(np.intp)
-            mine = self.variances(np.full(len(own), unit), own)
-            theirs = self.variances(other, other_range)
-            v = 0.5 * (mine[0] + mine[1] + theirs[0] + theirs[1])
+            mine = self._paired_variances(np.full(len(own), unit), own)
+            theirs = self._paired_variances(other, other_range)
+            widen = self.step_scale[other]
+            v = 0.5 * (mine[0] + mine[1] + theirs[0] * widen[:, 0] + theirs[1] * widen[:, 1])
             self.near_scale[unit] = _truncated_scale(r2, reach, v, self.CAP, self.NEAR_MOST)
 
     def _solve_steps(self) -> None:
