@@ -9,6 +9,8 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -413,3 +415,17 @@ def test_the_gesture_node_takes_its_window_and_the_package_evaluators_by_default
     engine = build_engine({"window": 30.0},
                           get_param=lambda name, default=None: psn if name == "/psn" else default)
     assert engine.window == 30.0 and engine.evaluators
+
+
+def test_the_approach_scenes_bench_prints_its_table_and_names_a_bad_value():
+    """bench/approach_scenes.py on two random scenes: one row per person, and every count
+    of scenes adding up; a bad --scenes is refused naming it."""
+    script = [sys.executable, str(HERE.parent / "bench" / "approach_scenes.py")]
+    out = subprocess.run(script + ["--scenes", "2"], capture_output=True, text=True,
+                         check=True).stdout
+    rows = {line.split("|")[1].strip(): [int(c) for c in line.split("|")[2:-1]]
+            for line in out.splitlines() if line.startswith(("| approacher", "| passer"))}
+    assert set(rows) == {"approacher", "passer"}
+    assert all(sum(counts[:3]) == 2 for counts in rows.values()), out
+    bad = subprocess.run(script + ["--scenes", "0"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--scenes must be >= 1" in bad.stderr and "got 0" in bad.stderr
