@@ -329,11 +329,16 @@ def check_back(rec: Records, t_repair: float) -> dict:
             "agree": agree}
 
 
-def check_backlog(rec: Records, t_repair: float) -> dict:
+def check_backlog(rec: Records, t_cut: float, t_repair: float) -> dict:
     """After a link is back, VICTIM's frames queued during the cut reach the master late:
-    where_fusion refuses those older than ~max_age as stale (if the observer saw any), and
-    they never pass for a skewed clock (VICTIM's clock_skew_s stays within ~max_skew)."""
-    late = [r for r in rec.of("unit", t_repair) if r["s"] == VICTIM and r["age"] > MAX_AGE + 0.2]
+    where_fusion refuses as stale those that arrive more than ~max_age later than VICTIM's
+    frames usually do (if the observer saw any so late, by the same measure: its age less
+    VICTIM's median age before the cut, which a loaded machine makes a few tenths of a
+    second), and they never pass for a skewed clock (VICTIM's clock_skew_s stays within
+    ~max_skew)."""
+    usual = float(np.median([r["age"] for r in rec.of("unit", end=t_cut) if r["s"] == VICTIM]))
+    late = [r for r in rec.of("unit", t_repair)
+            if r["s"] == VICTIM and r["age"] - usual > MAX_AGE + 0.2]
     rows = rec.of("diag", t_repair)
     skews = [float(r["skew"][VICTIM]) for r in rows
              if r.get("skew", {}).get(VICTIM, "unknown") != "unknown"]
@@ -383,7 +388,7 @@ def test_psn_across_hosts(psn):
         t_plug = time.monotonic()
         psn.net.plug(host)
         figures["link"] = {"rto_capped": psn.rto_capped, **check_outage(rec, t_cut, t_plug),
-                           **check_back(rec, t_plug), **check_backlog(rec, t_plug)}
+                           **check_back(rec, t_plug), **check_backlog(rec, t_cut, t_plug)}
         assert figures["link"]["correct_s"] <= link_bound(LINK_CUT_S, psn.rto_capped), figures
 
         # 3. VICTIM's where_unit killed; unit.launch respawns it.
