@@ -263,5 +263,14 @@ def to_batch(detections: Sequence[Detection], layout: Layout,
         mask = np.zeros(len(layout.sensor_ids), dtype=bool)
         mask[[layout.index[sid] for sid in present if sid in layout.index]] = True
         mask[sensor] = True
-    return DetectionBatch(detections, sensor, position, optical, roi, present=mask,
-                          stamp=None if stamp is None else float(stamp))
+    batch = DetectionBatch(detections, sensor, position, optical, roi, present=mask,
+                           stamp=None if stamp is None else float(stamp))
+    # The rules see the detections in their canonical order (DetectionBatch.order), so
+    # that no tie anywhere in them (an argmin, an assignment between equal costs, two
+    # reports of one unit at one place) is broken by the order they arrived in.
+    order = batch.order
+    if np.array_equal(order, np.arange(n)):
+        return batch
+    return DetectionBatch([detections[i] for i in order.tolist()], sensor[order],
+                          position[order], optical[order], roi[order], present=mask,
+                          stamp=batch.stamp)
