@@ -100,6 +100,17 @@ class DetectionBatch:
                            self.position[:, 1], self.position[:, 0], names, self.sensor,
                            -self.roi_size))
 
+    def in_order(self) -> "DetectionBatch":
+        """This batch with its detections in ``order``: what the fusion gives the rules, so
+        that no tie anywhere in them (an argmin, an assignment between equal costs, two
+        reports of one unit at one place) is broken by the order they arrived in."""
+        order = self.order
+        if np.array_equal(order, np.arange(len(order))):
+            return self
+        return DetectionBatch([self.detections[i] for i in order.tolist()],
+                              self.sensor[order], self.position[order], self.optical[order],
+                              self.roi[order], present=self.present, stamp=self.stamp)
+
     @functools.cached_property
     def rank(self) -> np.ndarray:
         """Inverse of ``order``: rank[i] is detection i's place in it."""
@@ -263,14 +274,5 @@ def to_batch(detections: Sequence[Detection], layout: Layout,
         mask = np.zeros(len(layout.sensor_ids), dtype=bool)
         mask[[layout.index[sid] for sid in present if sid in layout.index]] = True
         mask[sensor] = True
-    batch = DetectionBatch(detections, sensor, position, optical, roi, present=mask,
-                           stamp=None if stamp is None else float(stamp))
-    # The rules see the detections in their canonical order (DetectionBatch.order), so
-    # that no tie anywhere in them (an argmin, an assignment between equal costs, two
-    # reports of one unit at one place) is broken by the order they arrived in.
-    order = batch.order
-    if np.array_equal(order, np.arange(n)):
-        return batch
-    return DetectionBatch([detections[i] for i in order.tolist()], sensor[order],
-                          position[order], optical[order], roi[order], present=mask,
-                          stamp=batch.stamp)
+    return DetectionBatch(detections, sensor, position, optical, roi, present=mask,
+                          stamp=None if stamp is None else float(stamp))

@@ -64,7 +64,7 @@ class Fuser:
         units with a report are taken as the frame's). ``stamp``: the frame's time in
         seconds, where known (``where`` learns noise from tracks only where a unit's
         sightings are at most 0.6 s apart)."""
-        batch = to_batch(detections, self.layout, present, stamp)
+        batch = to_batch(detections, self.layout, present, stamp).in_order()
         result = self.rule.fuse(batch)
         self.rejected = [batch.detections[i] for i in batch.order.tolist()
                          if result.owner[i] < 0]
