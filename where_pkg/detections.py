@@ -107,9 +107,12 @@ class DetectionBatch:
         order = self.order
         if np.array_equal(order, np.arange(len(order))):
             return self
-        return DetectionBatch([self.detections[i] for i in order.tolist()],
-                              self.sensor[order], self.position[order], self.optical[order],
-                              self.roi[order], present=self.present, stamp=self.stamp)
+        ordered = DetectionBatch([self.detections[i] for i in order.tolist()],
+                                 self.sensor[order], self.position[order],
+                                 self.optical[order], self.roi[order], present=self.present,
+                                 stamp=self.stamp)
+        ordered.__dict__["order"] = np.arange(len(order))   # known: not sorted again
+        return ordered
 
     @functools.cached_property
     def rank(self) -> np.ndarray:

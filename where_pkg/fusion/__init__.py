@@ -66,8 +66,8 @@ class Fuser:
         sightings are at most 0.6 s apart)."""
         batch = to_batch(detections, self.layout, present, stamp).in_order()
         result = self.rule.fuse(batch)
-        self.rejected = [batch.detections[i] for i in batch.order.tolist()
-                         if result.owner[i] < 0]
+        self.rejected = [det for det, owner in zip(batch.detections, result.owner.tolist())
+                         if owner < 0]
         return humans_from_owners(batch, result.owner, result.position, self.layout)
 
     def settle(self) -> None:

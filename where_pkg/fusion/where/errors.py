@@ -179,7 +179,12 @@ class ErrorModel(FadingPairs):
     def variances(self, sensor: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) variance along and across the ray of reports of ``sensor`` at floor range
         ``rng`` (metres)."""
-        along, across = self._paired_variances(sensor, rng)
+        return self._widened(sensor, *self._paired_variances(sensor, rng))
+
+    def _widened(self, sensor: np.ndarray, along: np.ndarray, across: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Paired variances of reports of ``sensor`` widened by the steps and the lone
+        pairs' reach."""
         widen = self.step_scale[sensor] * self.near_scale[sensor, None]
         return along * widen[:, 0], across * widen[:, 1]
 
@@ -206,12 +211,6 @@ class ErrorModel(FadingPairs):
         the sensor), ``extra_across`` (variance) added across the ray."""
         along, across = self.variances(sensor, np.sqrt(r2))
         return _ray_covariance(along, across + extra_across, ray, r2)
-
-    def _paired_covariance(self, sensor: np.ndarray, ray: np.ndarray,
-                           r2: np.ndarray) -> np.ndarray:
-        """``covariance`` as the pairs taught it, before the steps or the lone pairs' reach
-        widen it."""
-        return _ray_covariance(*self._paired_variances(sensor, np.sqrt(r2)), ray, r2)
 
     def tail(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(share, variance per axis) of the broad part of pairs of sensors a[k], b[k]."""
@@ -285,9 +284,12 @@ class ErrorModel(FadingPairs):
         # Residuals are judged (capped, the tail, each pair of units) against the model
         # the gate uses; each unit's share is what is left after the other's model as
         # the pairs taught it, so that what steps and reach add does not feed back.
-        total = self.covariance(a, ray_a, r2a) + self.covariance(b, ray_b, r2b) + known
-        cov_a = self._paired_covariance(a, ray_a, r2a)
-        cov_b = self._paired_covariance(b, ray_b, r2b)
+        paired_a = self._paired_variances(a, np.sqrt(r2a))
+        paired_b = self._paired_variances(b, np.sqrt(r2b))
+        total = (_ray_covariance(*self._widened(a, *paired_a), ray_a, r2a)
+                 + _ray_covariance(*self._widened(b, *paired_b), ray_b, r2b) + known)
+        cov_a = _ray_covariance(*paired_a, ray_a, r2a)
+        cov_b = _ray_covariance(*paired_b, ray_b, r2b)
         d2 = ((total[2] * e[:, 0] ** 2 - 2 * total[1] * e[:, 0] * e[:, 1]
                + total[0] * e[:, 1] ** 2) / (total[0] * total[2] - total[1] ** 2))
         capped = np.minimum(1.0, self.CAP / np.maximum(d2, 1e-12))
